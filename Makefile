@@ -1,0 +1,30 @@
+# Two commands do all set-up on a fresh machine (see README):
+#   make demo   -- create .venv if needed, install, run the main job on examples/tapping.hrc
+#   make test   -- create .venv if needed, install, run the whole test suite
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.hrcdsl-installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/hrcdsl check examples/tapping.hrc
+
+test: $(STAMP)
+	$(PY) -m ruff check hrcdsl tests bench
+	$(PY) -m mypy
+	$(PY) -m pytest
+
+lint: $(STAMP)
+	$(PY) -m ruff check hrcdsl tests bench
+	$(PY) -m mypy
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,1 @@
+"""One module per ``hrcdsl`` subcommand: ``configure(parser)`` and ``run(args) -> int``."""

@@ -1,0 +1,1 @@
+"""The task language front end: grammar, AST, checker, compiler."""

@@ -1,0 +1,365 @@
+"""Long-term memory (LTM): the compiled program the executive runs.
+
+This module is the contract between the language front end
+(:mod:`hrcdsl.lang`, which produces a :class:`Program`) and the attentional
+executive (:mod:`hrcdsl.executive`, which consumes it). It is plain data and
+imports nothing heavier than the standard library and numpy.
+
+Everything here is *ground*: schema parameters are substituted, quantifiers
+over integer ranges are expanded, parameters (``param lambda = 0.5``) are
+folded into constants. A releaser or postcondition is a :class:`Condition`:
+its expression tree (for explanations and graphs), the world keys it reads
+(for incremental evaluation) and a compiled Python function (for speed).
+
+World keys are canonical strings with no spaces:
+
+* declared variables: ``tool``, ``tapped(3)``;
+* derived predicates: ``busy``, ``near(hole(2))`` (see :meth:`Program.derived`);
+* robot facts, one set per target ``T``: ``reached(T)`` (bool, end effector
+  within the target's ``radius``), ``inside(T)`` (bool, within its ``area``)
+  and ``distance(T)`` (number, metres, straight line from the end effector).
+
+Values are ``bool``, numbers (``int``/``float``) and atoms (``str``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from hrcdsl.diagnostics import Span
+
+Value = bool | int | float | str
+"""A world value: bool, number, or atom (``str``)."""
+
+VarType = Literal["bool", "number", "atom"]
+Primitive = Literal["reach", "tap", "hold", "follow", "monitor"]
+"""Motion primitives. ``reach``/``tap``/``hold`` need a target; ``follow`` is
+compliant follow-the-human; ``monitor`` never moves (needs no resource)."""
+Mode = Literal["passive", "guided", "proactive"]
+MOVING_PRIMITIVES: frozenset[str] = frozenset({"reach", "tap", "hold", "follow"})
+
+
+@dataclass(frozen=True, slots=True)
+class Term:
+    """A ground term such as ``hole(1)`` or ``tappingTask(3)``."""
+
+    name: str
+    args: tuple[int | str | Term, ...] = ()
+
+    def __str__(self) -> str:
+        """Canonical key: ``name`` or ``name(a,b)`` with no spaces."""
+        if not self.args:
+            return self.name
+        return f"{self.name}({','.join(str(a) for a in self.args)})"
+
+
+# --- ground expressions -------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Const:
+    """A literal value."""
+
+    value: Value
+
+
+@dataclass(frozen=True, slots=True)
+class Ref:
+    """Reads world key ``key`` (a variable, derived predicate or robot fact)."""
+
+    key: str
+    type: VarType
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    """Logical negation."""
+
+    operand: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class And:
+    """Conjunction; ``And(())`` is true."""
+
+    operands: tuple[Expr, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Or:
+    """Disjunction; ``Or(())`` is false."""
+
+    operands: tuple[Expr, ...]
+
+
+CompareOp = Literal["==", "!=", "<", "<=", ">", ">="]
+ArithOp = Literal["+", "-", "*", "/"]
+
+
+@dataclass(frozen=True, slots=True)
+class Compare:
+    """A comparison; ``==``/``!=`` work on every type, the others on numbers."""
+
+    op: CompareOp
+    left: Expr
+    right: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Arith:
+    """Arithmetic on numbers."""
+
+    op: ArithOp
+    left: Expr
+    right: Expr
+
+
+Expr = Const | Ref | Not | And | Or | Compare | Arith
+
+
+def expr_deps(expr: Expr) -> frozenset[str]:
+    """The world keys an expression reads."""
+    out: set[str] = set()
+    stack: list[Expr] = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Ref):
+            out.add(e.key)
+        elif isinstance(e, Not):
+            stack.append(e.operand)
+        elif isinstance(e, And | Or):
+            stack.extend(e.operands)
+        elif isinstance(e, Compare | Arith):
+            stack.append(e.left)
+            stack.append(e.right)
+    return frozenset(out)
+
+
+def _py(expr: Expr, names: dict[str, str]) -> str:
+    if isinstance(expr, Const):
+        return repr(expr.value)
+    if isinstance(expr, Ref):
+        return f"w[{expr.key!r}]"
+    if isinstance(expr, Not):
+        return f"(not {_py(expr.operand, names)})"
+    if isinstance(expr, And | Or):
+        if not expr.operands:
+            return "True" if isinstance(expr, And) else "False"
+        joiner = " and " if isinstance(expr, And) else " or "
+        return "(" + joiner.join(_py(o, names) for o in expr.operands) + ")"
+    if isinstance(expr, Compare):
+        return f"({_py(expr.left, names)} {expr.op} {_py(expr.right, names)})"
+    if isinstance(expr, Arith):
+        if expr.op == "/":
+            return f"_div({_py(expr.left, names)}, {_py(expr.right, names)})"
+        return f"({_py(expr.left, names)} {expr.op} {_py(expr.right, names)})"
+    raise TypeError(f"not an expression: {expr!r}")
+
+
+def _div(a: float, b: float) -> float:
+    return a / b if b != 0 else float("inf") if a > 0 else float("-inf") if a < 0 else 0.0
+
+
+def compile_expr(expr: Expr) -> Callable[[Mapping[str, Value]], Value]:
+    """Compile a ground expression into one Python function of the world mapping.
+
+    Division by zero yields ±inf (0/0 yields 0) rather than raising, so a
+    releaser can never crash a tick.
+    """
+    src = f"lambda w: {_py(expr, {})}"
+    fn: Callable[[Mapping[str, Value]], Value] = eval(  # generated from our own IR, no builtins
+        compile(src, "<hrcdsl-condition>", "eval"), {"_div": _div, "__builtins__": {}}
+    )
+    return fn
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A compiled releaser, postcondition or completion condition.
+
+    ``text`` is the source text after substitution (``tool == tap and not busy``),
+    used in explanations, traces and graphs.
+    """
+
+    expr: Expr
+    text: str
+    span: Span | None = None
+    deps: frozenset[str] = field(init=False)
+    evaluate: Callable[[Mapping[str, Value]], Value] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "deps", expr_deps(self.expr))
+        object.__setattr__(self, "evaluate", compile_expr(self.expr))
+
+    @staticmethod
+    def true(span: Span | None = None) -> Condition:
+        """The always-true condition."""
+        return Condition(Const(True), "true", span)
+
+
+# --- the schema library ---------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Effect:
+    """``key := value``, applied exactly once when a behavior is accomplished."""
+
+    key: str
+    value: Value
+
+
+@dataclass(frozen=True)
+class BehaviorSpec:
+    """What a concrete task (behavior) does.
+
+    ``completion`` is the behavior's accomplishment test. ``None`` means the
+    primitive's own end decides (the controller reports it: a ``tap`` is done
+    once its in-and-out motion finished; ``reach`` defaults to
+    ``reached(target)`` in the compiler; ``follow``/``monitor``/``hold``
+    without ``until`` never finish).
+    """
+
+    primitive: Primitive
+    target: Term | None
+    resources: tuple[str, ...]
+    completion: Condition | None
+    effects: tuple[Effect, ...] = ()
+
+
+@dataclass(frozen=True)
+class Subtask:
+    """One ``(m_i, r_i)`` pair of a schema's list, with its edge weight ``w`` (default 1)."""
+
+    term: Term
+    releaser: Condition
+    weight: float = 1.0
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class TaskInstance:
+    """A schema ``schema(m, l, p)`` instantiated for one ground term.
+
+    Abstract when ``behavior is None`` (it has ``subtasks``), concrete (a
+    behavior) otherwise. ``postcondition`` ``p``: ``None`` for an abstract task
+    means "accomplished when every subtask is"; for a behavior the
+    completion condition lives in :attr:`BehaviorSpec.completion`.
+    """
+
+    term: Term
+    subtasks: tuple[Subtask, ...]
+    postcondition: Condition | None
+    behavior: BehaviorSpec | None = None
+    span: Span | None = None
+
+    @property
+    def is_behavior(self) -> bool:
+        """True for a concrete task."""
+        return self.behavior is not None
+
+
+@dataclass(frozen=True)
+class TargetDef:
+    """A named location.
+
+    ``position`` (3,) in metres (world frame), ``radius`` the reach tolerance in
+    metres (``reached``), ``area`` the radius of its area of interest in metres
+    (``inside``).
+    """
+
+    term: Term
+    position: npt.NDArray[np.float64]
+    radius: float
+    area: float
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class VariableDef:
+    """A declared world variable (one ground key) and its initial value."""
+
+    key: str
+    type: VarType
+    initial: Value
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class ResourceDef:
+    """A non-shareable resource behaviors contend for (Eq. 2)."""
+
+    name: str
+    span: Span | None = None
+
+
+class SchemaLibrary(Protocol):
+    """Instantiates schemas on demand (argument substitution) and derived predicates."""
+
+    def instantiate(self, term: Term) -> TaskInstance:
+        """The instance of ``term``; raises ``KeyError`` when no schema or behavior matches."""
+        ...
+
+    def derived(self, key: str) -> Condition | None:
+        """The defining condition of derived-predicate key ``key`` (``None`` if not derived)."""
+        ...
+
+
+@dataclass(frozen=True)
+class StaticLibrary:
+    """A :class:`SchemaLibrary` over a fixed table (for tests and generated programs)."""
+
+    instances: Mapping[Term, TaskInstance]
+    derived_conditions: Mapping[str, Condition] = field(default_factory=dict)
+
+    def instantiate(self, term: Term) -> TaskInstance:
+        """Look ``term`` up."""
+        return self.instances[term]
+
+    def derived(self, key: str) -> Condition | None:
+        """Look ``key`` up."""
+        return self.derived_conditions.get(key)
+
+
+DEFAULT_LAMBDA = 0.5
+"""Eq. 5's reliability threshold λ when the file sets none."""
+DEFAULT_BALANCE = 0.5
+"""``m_h`` when the file sets none (the paper's study used 50–50)."""
+
+
+@dataclass(frozen=True)
+class Program:
+    """A compiled, checked task file: the LTM plus its declarations.
+
+    ``params`` holds every ``param NAME = value`` (numbers, after folding);
+    the executive reads ``lambda`` (λ of Eq. 5, default 0.5) and ``d_max``
+    (``d_MAX`` of Eq. 4 in metres; default: the robot's, else 1.0).
+    """
+
+    root: Term
+    library: SchemaLibrary
+    targets: Mapping[str, TargetDef] = field(default_factory=dict)
+    resources: Mapping[str, ResourceDef] = field(default_factory=dict)
+    variables: Mapping[str, VariableDef] = field(default_factory=dict)
+    params: Mapping[str, float] = field(default_factory=dict)
+    balance: float = DEFAULT_BALANCE
+    mode: Mode = "proactive"
+    robot: str | None = None
+    files: tuple[str, ...] = ()
+
+    def instantiate(self, term: Term) -> TaskInstance:
+        """Instantiate ``term`` from the LTM."""
+        return self.library.instantiate(term)
+
+    def derived(self, key: str) -> Condition | None:
+        """The condition defining a derived-predicate key, or ``None``."""
+        return self.library.derived(key)
+
+    @property
+    def lam(self) -> float:
+        """λ of Eq. 5."""
+        return float(self.params.get("lambda", DEFAULT_LAMBDA))
