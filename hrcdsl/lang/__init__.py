@@ -1,1 +1,161 @@
-"""The task language front end: grammar, AST, checker, compiler."""
+"""The task language front end: grammar, AST, checker, compiler.
+
+Phases (one module each): :mod:`~hrcdsl.lang.parser` (text -> AST,
+syntax diagnostics), :mod:`~hrcdsl.lang.loader` (includes),
+:mod:`~hrcdsl.lang.checker` (static checks), :mod:`~hrcdsl.lang.compiler`
+(the schema library, ground checks), :mod:`~hrcdsl.lang.symbols` (the
+index the language server uses), :mod:`~hrcdsl.lang.printer`.
+
+>>> r = check_source("schema(s, [(b, true)], done).\\n"
+...                  "behavior b monitor until done\\n"
+...                  "var done = false\\n")
+>>> r.ok, str(r.program.root)
+(True, 's')
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from hrcdsl.diagnostics import Diagnostic, Severity
+from hrcdsl.errors import ProgramError, UsageError
+from hrcdsl.lang import ast
+from hrcdsl.lang.checker import Checker
+from hrcdsl.lang.compiler import CompiledLibrary, expand, usage_warnings
+from hrcdsl.lang.loader import decode, load_program
+from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
+from hrcdsl.ltm import Program
+
+__all__ = [
+    "CheckResult",
+    "Reference",
+    "Symbol",
+    "SymbolIndex",
+    "check_file",
+    "check_source",
+    "load",
+]
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Everything the checker found about one program."""
+
+    diagnostics: tuple[Diagnostic, ...]
+    """Sorted by file, line, column."""
+    program: Program | None
+    """The compiled program; ``None`` when there are errors."""
+    modules: Mapping[str, ast.Module]
+    """File path -> AST for the root file and every include that parsed."""
+    symbols: SymbolIndex
+
+    @property
+    def ok(self) -> bool:
+        """True when no diagnostic is an error."""
+        return not any(d.severity is Severity.ERROR for d in self.diagnostics)
+
+    @property
+    def errors(self) -> tuple[Diagnostic, ...]:
+        """The error diagnostics."""
+        return tuple(d for d in self.diagnostics if d.is_error)
+
+
+_INPUT_CODES = frozenset({"E100", "E101", "E102", "E103"})
+
+
+def _sorted(diags: list[Diagnostic]) -> tuple[Diagnostic, ...]:
+    uniq: dict[tuple[object, ...], Diagnostic] = {}
+    for d in diags:
+        uniq.setdefault((d.code, d.span, d.message), d)
+    return tuple(
+        sorted(uniq.values(), key=lambda d: (d.span.file, d.span.line, d.span.column, d.code))
+    )
+
+
+def check_source(
+    text: str, file: str = "<input>", *, read: Callable[[str], str] | None = None
+) -> CheckResult:
+    """Parse, check and compile the program whose root file ``file`` has text ``text``.
+
+    ``read(path)`` returns the text of an included file (default: read it from
+    disk as UTF-8). Never raises for a user's mistake: every problem is a
+    diagnostic.
+    """
+    loaded = load_program(text, file, read)
+    diags = list(loaded.diags)
+    checker = Checker(loaded.order if loaded.order else [ast.Module(file, ())])
+    checker.run()
+    syntax_broken = any(d.code in _INPUT_CODES for d in diags)
+    if not syntax_broken:
+        # after a syntax error the declarations are incomplete, so the semantic
+        # findings would be mostly noise: report only what the parser found
+        diags.extend(checker.diags)
+    program: Program | None = None
+    t = checker.t
+    if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
+        lib = CompiledLibrary(t)
+        usage, ground = expand(lib, checker.root_term)
+        diags.extend(ground)
+        if not any(d.is_error for d in diags):
+            diags.extend(usage_warnings(t, usage, checker.used_params))
+            program = Program(
+                root=checker.root_term,
+                library=lib,
+                targets=dict(t.targets),
+                resources=dict(t.resources),
+                variables=dict(t.variables),
+                params=checker.final_params(),
+                balance=t.balance_value,
+                mode=t.mode_value,
+                robot=t.robot.name.name if t.robot is not None else None,
+                files=tuple(loaded.modules),
+            )
+    symbols = build_index(
+        loaded.modules.values(),
+        [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs],
+        t.var_types,
+    )
+    return CheckResult(_sorted(diags), program, dict(loaded.modules), symbols)
+
+
+def check_file(path: str | os.PathLike[str]) -> CheckResult:
+    """:func:`check_source` on a file; a missing or unreadable root file raises ``UsageError``."""
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as fh:
+            data = fh.read()
+    except IsADirectoryError:
+        raise UsageError(f"{name} is a directory, not a task file") from None
+    except OSError as exc:
+        raise UsageError(f"cannot read {name}: {exc.strerror or exc}") from None
+    text, diag = decode(data, name)
+    if text is None:
+        assert diag is not None
+        return CheckResult((diag,), None, {}, SymbolIndex())
+    return check_source(text, name)
+
+
+def load(path: str | os.PathLike[str]) -> Program:
+    """The compiled program of task file ``path``.
+
+    Raises :class:`~hrcdsl.errors.ProgramError` (with the diagnostics) when the
+    file has errors, :class:`~hrcdsl.errors.UsageError` when it cannot be read.
+    """
+    result = check_file(path)
+    if result.program is None:
+        errors = result.errors
+        first = errors[0] if errors else None
+        where = (
+            f": {first.span.file}:{first.span.line}:{first.span.column}: {first.message}"
+            if first
+            else ""
+        )
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise ProgramError(
+            f"{os.fspath(path)} has {len(errors)} error{'s' if len(errors) != 1 else ''}{where}{more}; "
+            f"run 'hrcdsl check {os.fspath(path)}'",
+            result.diagnostics,
+        )
+    return result.program

@@ -1,0 +1,108 @@
+"""Run a task file on the simulated robot (pybullet iiwa) with a simulated operator.
+
+The operator knows an order of the targets (the robot does not) and corrects
+the robot by hand; the executive picks targets from accessibility and the
+estimated intention (Eqs. 1-5), the shared controller pulls the robot along
+(Eq. 7) and the admittance lets the hand guide it. Headless by default.
+
+examples:
+  hrcdsl run examples/tapping.hrc
+  hrcdsl run examples/tapping.hrc --mode guided --operator 1,3,5,2,4 --seed 3
+  hrcdsl run examples/tapping.hrc --mode passive --trace run.jsonl --quiet
+
+--operator takes 1-based indices into the targets in declaration order, or
+target keys (hole(2),hole(4)); the default is a permutation drawn from --seed.
+--intention: lstm (the shipped network; default when it is installed),
+geometric (force direction vs. each path, no learning) or none.
+
+The summary lists the targets accomplished in order, the execution time, the
+operator's effort (the impulse ∫‖F_h‖dt in N·s) and the protective stops.
+Exit status: 0 task accomplished, 1 not accomplished within --duration,
+2 bad input (a task file with errors prints its diagnostics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+DEFAULT_DURATION = 150.0
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the ``run`` options."""
+    parser.add_argument("file", help="the task file (.hrc)")
+    parser.add_argument("--mode", choices=("passive", "guided", "proactive"),
+                        help="interaction mode (default: the file's, else proactive)")
+    parser.add_argument("--balance", type=float, metavar="M_H",
+                        help="m_h of Eq. 3 in [0, 1] (default: the file's, else 0.5)")
+    parser.add_argument("--robot", metavar="NAME|URDF",
+                        help="iiwa, panda, ur5, a robot .toml or a .urdf (default: the file's)")
+    parser.add_argument("--ee-frame", metavar="FRAME",
+                        help="end-effector link (needed with a bare .urdf)")
+    parser.add_argument("--operator", metavar="ORDER",
+                        help="the operator's target order, e.g. 1,3,5,2,4")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
+                        help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")
+    parser.add_argument("--intention", choices=("lstm", "geometric", "none"),
+                        help="intention estimator (default: lstm if shipped, else geometric)")
+    parser.add_argument("--gui", action="store_true",
+                        help="open pybullet's window (needs a display) and run in real time")
+    parser.add_argument("--trace", metavar="FILE.jsonl",
+                        help="write one JSON record per executive tick")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+def _print_diagnostics(diags: tuple[object, ...]) -> None:
+    from hrcdsl.diagnostics import Diagnostic
+
+    for d in diags:
+        if isinstance(d, Diagnostic):
+            s = d.span
+            print(f"{s.file}:{s.line}:{s.column}: {d.severity.value}: {d.message} [{d.code}]",
+                  file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load, run, print the summary; 0 accomplished, 1 not within the duration, 2 bad input."""
+    from hrcdsl.errors import ProgramError
+    from hrcdsl.lang import load
+    from hrcdsl.runner import RunConfig, summary_lines
+    from hrcdsl.runner import run as run_program
+
+    config = RunConfig(
+        mode=args.mode, balance=args.balance, robot=args.robot, ee_frame=args.ee_frame,
+        operator=args.operator, seed=args.seed, duration=args.duration,
+        intention=args.intention, gui=args.gui, trace=args.trace,
+    )
+    try:
+        program = load(args.file)
+    except ProgramError as exc:
+        _print_diagnostics(exc.diagnostics)
+        raise
+    show = not args.quiet and sys.stderr.isatty()
+    bar = None
+    progress = None
+    if show:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(config.duration), unit="s", desc="simulating", file=sys.stderr,
+                   leave=False, bar_format="{desc}: {n:.0f}/{total:.0f} s sim {postfix}")
+
+        def progress(t: float, n_done: int) -> None:
+            assert bar is not None
+            bar.n = min(t, config.duration)
+            bar.set_postfix_str(f"{n_done} accomplished", refresh=False)
+            bar.refresh()
+
+    try:
+        result = run_program(program, config, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in summary_lines(result):
+        print(line)
+    if args.trace:
+        print(f"trace written to {args.trace} ({result.ticks} records)")
+    return 0 if result.accomplished else 1

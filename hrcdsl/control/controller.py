@@ -1,0 +1,205 @@
+"""One control tick: force filter → Eq. 7 → admittance → limits → IK → joint command.
+
+:class:`CartesianController` is the low-level loop of the paper's Fig. 1 in
+position mode, run at the control rate (default 1 kHz)::
+
+    f_h   = deadband(α-smoothed f_ext)                       measured human force (N)
+    f_a   = K_p (x_d − x_c) + K_d (ẋ_d − ẋ_c)                Eq. 7, 0 without a reference
+    M ẍ + D ẋ + K (x − x_eq) = f_h + f_a                     admittance → (x_cmd, ẋ_cmd)
+    ‖ẋ_cmd‖ ≤ v_max,  x_cmd ∈ workspace                      Cartesian limits
+    q_cmd = DLS-IK step toward (x_cmd, R_hold) from q_cmd⁻   joint command (rad)
+    q_min ≤ q_cmd ≤ q_max,  |q_cmd − q_cmd⁻| ≤ dq_max·dt     joint limits
+
+``x_c``/``ẋ_c`` in Eq. 7 are the admittance's own state, i.e. the commanded
+end-effector motion the position-controlled robot tracks (this keeps the loop
+free of the robot's tracking lag). The IK integrates on the previous *command*
+(not the measured joints), so the command stays smooth; the orientation held
+is the one at :meth:`CartesianController.reset`. If the IK cannot keep up
+(the commanded point is kinematically out of reach), the admittance state is
+pulled back to within ``lag_limit`` (m) of what the joints achieve, so the
+operator never pushes a virtual point that the arm left behind.
+
+The measured force ``f_ext`` (N) is the force the operator exerts *on* the end
+effector, in world axes (the first three entries of the back end's wrench).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hrcdsl.control.admittance import Admittance
+from hrcdsl.control.errors import ControlConfigError
+from hrcdsl.control.kinematics import Kinematics
+from hrcdsl.control.robot import RobotConfig
+from hrcdsl.control.safety import Event, SafetyMonitor, all_finite
+from hrcdsl.control.shared import shared_force
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """The result of one :meth:`CartesianController.step` (arrays are fresh copies).
+
+    ``q_cmd`` (rad) and ``dq_cmd`` (rad/s): the joint command, always inside
+    the limits; ``x_cmd`` (m) and ``v_cmd`` (m/s): the commanded end-effector
+    motion; ``f_a`` (N): Eq. 7's autonomous force; ``f_h`` (N): the filtered
+    human force fed to the admittance; ``events``: safety events raised this
+    tick; ``stopped``: a protective stop is latched; ``held``: this tick held
+    the last safe command (stop or fault).
+    """
+
+    q_cmd: FloatArray
+    dq_cmd: FloatArray
+    x_cmd: FloatArray
+    v_cmd: FloatArray
+    f_a: FloatArray
+    f_h: FloatArray
+    events: tuple[Event, ...]
+    stopped: bool
+    held: bool
+
+
+class CartesianController:
+    """Admittance + shared control + IK for one robot at period ``dt`` (s).
+
+    ``lag_limit`` (m) bounds how far the admittance state may run ahead of the
+    pose the joints achieve.
+    """
+
+    def __init__(self, cfg: RobotConfig, kin: Kinematics, dt: float, *,
+                 lag_limit: float = 0.01) -> None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ControlConfigError(f"control period dt must be > 0 s, got {dt}")
+        self.cfg = cfg
+        self.kin = kin
+        self.dt = float(dt)
+        self.lag_limit = float(lag_limit)
+        self.safety = SafetyMonitor(cfg, dt)
+        home_x = kin.fk(cfg.home_q)
+        self.admittance = Admittance(cfg.M, cfg.D, cfg.K, dt, home_x)
+        self.Kp = np.array(cfg.Kp)
+        self.Kd = np.array(cfg.Kd)
+        self.alpha = float(cfg.force_alpha)
+        self.deadband = float(cfg.force_deadband)
+        self.q_cmd = np.array(cfg.home_q, dtype=np.float64)
+        self.R_hold = kin.home_rotation.copy()
+        self._f_filt = np.zeros(3)
+        self._f_h = np.zeros(3)
+        self._zero3 = np.zeros(3)
+        self._zero_q = np.zeros(kin.nq)
+        self._x_prev = np.zeros(3)
+        self._initialised = False
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, q: FloatArray) -> None:
+        """Synchronise with the measured joints ``q`` (rad): command, admittance, filter."""
+        qa = np.asarray(q, dtype=np.float64)
+        if qa.shape != (self.kin.nq,) or not all_finite(qa):
+            raise ControlConfigError(f"reset needs {self.kin.nq} finite joint angles, got {q!r}")
+        self.q_cmd = np.clip(qa, self.cfg.q_min, self.cfg.q_max)
+        x, R = self.kin.fk_pose(self.q_cmd)
+        self.R_hold = R
+        self.admittance.reset(x, 0.0)
+        self.admittance.set_equilibrium(x)
+        self._f_filt[:] = 0.0
+        self._initialised = True
+
+    def reset_stop(self, t: float, q: FloatArray) -> Event:
+        """Clear a latched protective stop and re-synchronise with ``q`` (rad)."""
+        ev = self.safety.reset(t)
+        self.safety.drain()
+        keep_R = self.R_hold.copy()
+        self.reset(q)
+        self.R_hold = keep_R
+        return ev
+
+    @property
+    def stopped(self) -> bool:
+        """A protective stop is latched."""
+        return self.safety.stopped
+
+    # ------------------------------------------------------------------ the tick
+
+    def _hold(self) -> ControlOutput:
+        """Hold the last safe command with zero velocity."""
+        adm = self.admittance
+        adm.v[:] = 0.0
+        return ControlOutput(
+            q_cmd=self.q_cmd.copy(), dq_cmd=self._zero_q.copy(), x_cmd=adm.x.copy(),
+            v_cmd=self._zero3.copy(), f_a=self._zero3.copy(), f_h=self._zero3.copy(),
+            events=self.safety.drain(), stopped=self.safety.stopped, held=True,
+        )
+
+    def step(
+        self,
+        t: float,
+        q: FloatArray,
+        dq: FloatArray,
+        f_ext: FloatArray,
+        reference: tuple[FloatArray, FloatArray] | None,
+    ) -> ControlOutput:
+        """One control tick at time ``t`` (s).
+
+        ``q`` (rad) and ``dq`` (rad/s): measured joint state; ``f_ext`` (N, (3,)):
+        measured human force on the end effector (world axes); ``reference``:
+        ``(x_d, ẋ_d)`` (m, m/s) from the shared controller/primitive, or None
+        (no target wins: zero autonomous force, fully compliant).
+        """
+        safety = self.safety
+        x_d = v_d = None
+        if reference is not None:
+            x_d, v_d = reference
+        if not safety.inputs_ok(t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d):
+            return self._hold()
+        if not self._initialised:
+            self.reset(q)
+        if safety.stopped or safety.check_force(t, f_ext):
+            return self._hold()
+
+        # Force smoothing (exponential, α per tick) and a magnitude deadband (N).
+        ff = self._f_filt
+        ff += self.alpha * (f_ext - ff)
+        mag = math.sqrt(float(ff @ ff))
+        f_h = self._f_h
+        if mag > self.deadband:
+            np.multiply(ff, (mag - self.deadband) / mag, out=f_h)
+        else:
+            f_h[:] = 0.0
+
+        adm = self.admittance
+        if x_d is None or v_d is None:
+            f_a = self._zero3
+            f_tot = f_h
+        else:
+            f_a = shared_force(self.Kp, self.Kd, x_d, v_d, adm.x, adm.v)
+            f_tot = f_h + f_a
+        self._x_prev[:] = adm.x
+        x_cmd, v_cmd = adm.step(f_tot)
+        if safety.limit_speed(t, v_cmd):
+            np.add(self._x_prev, self.dt * v_cmd, out=x_cmd)
+        safety.limit_workspace(t, x_cmd, v_cmd)
+
+        # IK from the previous command toward the commanded point.
+        kin = self.kin
+        q_prev = self.q_cmd
+        x_ach, R_ach, J = kin.fk_jacobian(q_prev)
+        lag = x_cmd - x_ach
+        lag_n = math.sqrt(float(lag @ lag))
+        if lag_n > self.lag_limit:
+            # The joints cannot follow: keep the virtual point within reach of the arm.
+            np.add(x_ach, lag * (self.lag_limit / lag_n), out=x_cmd)
+        q_new = kin.dls(q_prev, x_ach, R_ach, J, x_cmd, dt=self.dt, R_des=self.R_hold)
+        safety.limit_joints(t, q_new, q_prev)
+        dq_cmd = (q_new - q_prev) / self.dt
+        self.q_cmd = q_new
+        return ControlOutput(
+            q_cmd=q_new.copy(), dq_cmd=dq_cmd, x_cmd=x_cmd.copy(), v_cmd=v_cmd.copy(),
+            f_a=np.array(f_a), f_h=f_h.copy(), events=safety.drain(),
+            stopped=False, held=False,
+        )

@@ -1,0 +1,335 @@
+"""Pinocchio kinematics: forward kinematics, frame Jacobian, damped-least-squares IK.
+
+All quantities are in the world frame of the URDF's root link (pybullet loads
+the same URDF with its fixed base at the origin, so the frames agree):
+positions in m, rotations as 3×3 matrices, angles in rad. The Jacobian is
+Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian of the end-effector frame:
+rows 0–2 map joint velocities (rad/s) to the frame origin's linear velocity
+(m/s), rows 3–5 to its angular velocity (rad/s), both in world axes.
+
+The differential IK (:meth:`Kinematics.ik_step`) is a damped least-squares
+step with a posture task in the (damped) null space::
+
+    z  = k_post·dt·(q_post − q)                         # posture / null-space task
+    dq = z + Jᵀ (J Jᵀ + λ² I)⁻¹ (e − J z)               # e = [x_des − x ; w·log(R_des Rᵀ)]
+
+then scaled uniformly so that ``|dq_i| ≤ dq_max_i·dt`` and, when a joint would
+leave its limits, that joint is frozen at its limit and the step re-solved
+without it (clamp and re-solve). The numpy DLS step was chosen over pin-pink
+by measurement (see docs/control.md): the issue measured pink+daqp at ≈ 77 µs per
+solve against ≈ 15 µs for this step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hrcdsl.control.errors import FrameNotFound, Unreachable, UrdfError
+from hrcdsl.control.robot import RobotConfig, Workspace
+
+FloatArray = NDArray[np.float64]
+
+
+def _pin():  # type: ignore[no-untyped-def]
+    import pinocchio
+
+    return pinocchio
+
+
+class Kinematics:
+    """Kinematic model of one arm (Pinocchio), built from a :class:`RobotConfig`.
+
+    Joints not in ``cfg.joint_names`` (e.g. ``cfg.locked_joints``) are locked
+    at their configured values with ``pinocchio.buildReducedModel``.
+    """
+
+    def __init__(self, cfg: RobotConfig) -> None:
+        pin = _pin()
+        self.cfg = cfg
+        try:
+            full = pin.buildModelFromUrdf(str(cfg.urdf_path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad files
+            raise UrdfError(str(cfg.urdf_path), f"Pinocchio cannot load it ({exc})") from None
+        keep = set(cfg.joint_names)
+        locked_values = dict(cfg.locked_joints)
+        lock_ids: list[int] = []
+        q_ref = pin.neutral(full)
+        for jid in range(1, full.njoints):
+            jname = full.names[jid]
+            if jname in keep:
+                continue
+            lock_ids.append(jid)
+            if jname in locked_values and full.joints[jid].nq == 1:
+                q_ref[full.joints[jid].idx_q] = locked_values[jname]
+        model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+        names = tuple(model.names[1:])
+        if names != cfg.joint_names or model.nq != model.nv:
+            raise UrdfError(
+                str(cfg.urdf_path),
+                f"joints {names} (nq={model.nq}) do not match the config's {cfg.joint_names}; "
+                "continuous joints are not supported, give them limits",
+            )
+        if not model.existFrame(cfg.ee_frame):
+            raise FrameNotFound(cfg.ee_frame, [f.name for f in model.frames], str(cfg.urdf_path))
+        self._pin = pin
+        self.model = model
+        self.data = model.createData()
+        self.frame_id = int(model.getFrameId(cfg.ee_frame))
+        self.nq = int(model.nq)
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._q_lo = np.array(cfg.q_min, dtype=np.float64)
+        self._q_hi = np.array(cfg.q_max, dtype=np.float64)
+        self._dq_max = np.array(cfg.dq_max, dtype=np.float64)
+        self._post = np.array(cfg.home_q, dtype=np.float64)
+        self._lam2 = float(cfg.ik_damping) ** 2
+        self._w_rot = float(cfg.orientation_weight)
+        self._eye6 = np.eye(6)
+        self._eye3 = np.eye(3)
+        self._e = np.zeros(6)
+        self._cached_dt = -1.0
+        self._cached_inv_vmax = np.zeros(self.nq)
+        # Orientation the IK holds when asked for a position only: the home orientation.
+        self.home_rotation = self.fk_pose(cfg.home_q)[1]
+
+    # ------------------------------------------------------------------ FK / Jacobian
+
+    def _check_q(self, q: FloatArray) -> FloatArray:
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (self.nq,):
+            raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
+        return q
+
+    def fk(self, q: FloatArray) -> FloatArray:
+        """End-effector frame position (m, world) at joint angles ``q`` (rad)."""
+        return self.fk_pose(q)[0]
+
+    def fk_pose(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """End-effector frame ``(position (3,) m, rotation (3, 3))`` in the world frame."""
+        pin = self._pin
+        pin.forwardKinematics(self.model, self.data, self._check_q(q))
+        pose = pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        return np.array(pose.translation), np.array(pose.rotation)
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """(6, nq) ``LOCAL_WORLD_ALIGNED`` frame Jacobian (linear rows first) at ``q``."""
+        return np.array(
+            self._pin.computeFrameJacobian(
+                self.model, self.data, self._check_q(q), self.frame_id, self._lwa
+            )
+        )
+
+    def fk_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Position (m), rotation and (6, nq) Jacobian in one pass (the control-loop call).
+
+        The arrays are views of Pinocchio's buffers, valid until the next call.
+        """
+        J = self._pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self._lwa)
+        pose = self.data.oMf[self.frame_id]
+        return pose.translation, pose.rotation, J
+
+    # ------------------------------------------------------------------ IK
+
+    def ik_step(
+        self,
+        q: FloatArray,
+        x_des: FloatArray,
+        *,
+        dt: float,
+        posture: FloatArray | None = None,
+        R_des: FloatArray | None = None,
+        max_step: float | None = None,
+    ) -> FloatArray:
+        """One damped-least-squares step from ``q`` (rad) toward ``x_des`` (m).
+
+        ``dt`` (s) bounds the step by the joint velocity limits (``|Δq_i| ≤
+        dq_max_i·dt``) and scales the posture task; ``posture`` (rad, default
+        ``home_q``) is pulled in the null space; ``R_des`` is the desired
+        orientation (default: the home orientation; ignored when the config's
+        ``orientation_weight`` is 0); ``max_step`` (m) clips the position error
+        of one step (used by :meth:`solve_ik`). Returns the next joint vector,
+        always inside the joint limits.
+        """
+        q = self._check_q(q)
+        x, R, J = self.fk_jacobian(q)
+        return self.dls(q, x, R, J, x_des, dt=dt, posture=posture, R_des=R_des,
+                        max_step=max_step)
+
+    def dls(
+        self,
+        q: FloatArray,
+        x: FloatArray,
+        R: FloatArray,
+        J: FloatArray,
+        x_des: FloatArray,
+        *,
+        dt: float,
+        posture: FloatArray | None = None,
+        R_des: FloatArray | None = None,
+        max_step: float | None = None,
+    ) -> FloatArray:
+        """The DLS step of :meth:`ik_step` given ``fk_jacobian(q)``'s ``x``, ``R``, ``J``."""
+        e = self._e
+        np.subtract(x_des, x, out=e[:3])
+        if max_step is not None:
+            n = math.sqrt(float(e[:3] @ e[:3]))
+            if n > max_step:
+                e[:3] *= max_step / n
+        if self._w_rot > 0.0:
+            Rd = self.home_rotation if R_des is None else R_des
+            e[3:] = self._pin.log3(Rd @ R.T)
+            e[3:] *= self._w_rot
+            Jt = J.copy()
+            Jt[3:] *= self._w_rot
+            task, eye = e, self._eye6
+        else:
+            Jt = J[:3]
+            task, eye = e[:3], self._eye3
+        post = self._post if posture is None else posture
+        z = (self.cfg.posture_gain * dt) * (post - q)
+        inv_vmax = self._inv_vmax(dt)
+        A = Jt @ Jt.T
+        A += self._lam2 * eye
+        dq = z + Jt.T @ np.linalg.solve(A, task - Jt @ z)
+        dq = self._scale(dq, inv_vmax)
+        q_next = q + dq
+        if (q_next < self._q_lo).any() or (q_next > self._q_hi).any():
+            q_next = self._clamp_resolve(q, dq, Jt, task, z, eye, inv_vmax)
+        np.clip(q_next, self._q_lo, self._q_hi, out=q_next)
+        return q_next
+
+    def _inv_vmax(self, dt: float) -> FloatArray:
+        """1 / (dq_max·dt), cached for the last ``dt`` (the control loop uses one)."""
+        if dt != self._cached_dt:
+            if not dt > 0.0:
+                raise ValueError(f"dt must be > 0 s, got {dt}")
+            self._cached_dt = dt
+            self._cached_inv_vmax = 1.0 / (self._dq_max * dt)
+        return self._cached_inv_vmax
+
+    @staticmethod
+    def _scale(dq: FloatArray, inv_vmax: FloatArray) -> FloatArray:
+        """Scale ``dq`` uniformly so that no joint exceeds its velocity limit."""
+        ratio = float(np.max(np.abs(dq) * inv_vmax))
+        if ratio > 1.0:
+            dq /= ratio
+        return dq
+
+    def _clamp_resolve(
+        self,
+        q: FloatArray,
+        dq: FloatArray,
+        Jt: FloatArray,
+        task: FloatArray,
+        z: FloatArray,
+        eye: FloatArray,
+        inv_vmax: FloatArray,
+    ) -> FloatArray:
+        """Freeze joints that would leave their limits at the limit; re-solve for the rest."""
+        lo = self._q_lo - q
+        hi = self._q_hi - q
+        free = np.ones(self.nq, dtype=bool)
+        fixed = np.zeros(self.nq)
+        Jf = Jt.copy()
+        for _ in range(self.nq):
+            bad = free & ((dq < lo) | (dq > hi))
+            if not bad.any():
+                break
+            fixed[bad] = np.clip(dq[bad], lo[bad], hi[bad])
+            free &= ~bad
+            Jf[:, bad] = 0.0
+            if not free.any():
+                dq = fixed.copy()
+                break
+            zf = np.where(free, z, 0.0)
+            rhs = task - Jt @ fixed - Jf @ zf
+            A = Jf @ Jf.T
+            A += self._lam2 * eye
+            dq = np.where(free, zf + Jf.T @ np.linalg.solve(A, rhs), fixed)
+            dq = self._scale(dq, inv_vmax)
+        return q + dq
+
+    def solve_ik(
+        self,
+        x_des: FloatArray,
+        q0: FloatArray | None = None,
+        *,
+        R_des: FloatArray | None = None,
+        tol: float = 1e-4,
+        max_iter: int = 300,
+    ) -> FloatArray:
+        """Joint angles (rad) placing the end-effector frame at ``x_des`` (m) within ``tol`` (m).
+
+        Iterates :meth:`ik_step` (with a 5 cm step cap) from ``q0`` (default
+        ``home_q``); if the position cannot be reached with the desired
+        orientation it retries position-only. Raises :class:`Unreachable`
+        with the remaining distance when both fail.
+        """
+        target = np.asarray(x_des, dtype=np.float64)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise Unreachable(np.resize(np.nan_to_num(target.reshape(-1)), 3), math.inf,
+                              self.cfg.name)
+        start = np.array(self.cfg.home_q if q0 is None else q0, dtype=np.float64)
+        best = math.inf
+        for weight in (self._w_rot, 0.0) if self._w_rot > 0 else (0.0,):
+            saved = self._w_rot
+            self._w_rot = weight
+            try:
+                q = start.copy()
+                for it in range(max_iter):
+                    # The posture pull leaves a λ-sized bias; drop it for the final iterations.
+                    post = None if it < max_iter // 2 else q
+                    q = self.ik_step(q, target, dt=0.05, posture=post, R_des=R_des, max_step=0.05)
+                    err = float(np.linalg.norm(self.fk(q) - target))
+                    best = min(best, err)
+                    if err <= tol:
+                        return q
+            finally:
+                self._w_rot = saved
+        raise Unreachable(target, best, self.cfg.name)
+
+    def reachable(self, x: FloatArray | tuple[float, float, float]) -> bool:
+        """Cheap geometric test: ``x`` (m) is inside the workspace box and reach sphere."""
+        return self.cfg.workspace.contains(np.asarray(x, dtype=np.float64))
+
+
+def measure_workspace(cfg: RobotConfig) -> RobotConfig:
+    """A copy of ``cfg`` whose workspace is measured from the kinematics (for a bare URDF).
+
+    The shoulder is the second movable joint's origin at the home posture (the
+    first if there is only one); the reach is the summed length of the joint
+    origins' chain from there to the end-effector frame; the box is the
+    reach cube around the shoulder, cut at the base's height; ``d_max`` is
+    twice the reach.
+    """
+    import dataclasses
+
+    kin = Kinematics(cfg)
+    pin = kin._pin
+    pin.forwardKinematics(kin.model, kin.data, np.asarray(cfg.home_q))
+    pin.updateFramePlacements(kin.model, kin.data)
+    origins = [np.array(kin.data.oMi[j].translation) for j in range(1, kin.model.njoints)]
+    origins.append(np.array(kin.data.oMf[kin.frame_id].translation))
+    shoulder = origins[1] if len(origins) > 2 else origins[0]
+    k0 = 1 if len(origins) > 2 else 0
+    reach = float(sum(np.linalg.norm(b - a) for a, b in zip(origins[k0:], origins[k0 + 1:],
+                                                            strict=False)))
+    reach = max(reach, 0.05)
+    box_min = shoulder - reach
+    box_min[2] = max(box_min[2], float(origins[0][2]) - 0.05) if origins else box_min[2]
+    ws = Workspace(
+        center=_ro(shoulder),
+        reach=reach,
+        box_min=_ro(box_min),
+        box_max=_ro(shoulder + reach),
+        d_max=2.0 * reach,
+    )
+    return dataclasses.replace(cfg, workspace=ws)
+
+
+def _ro(a: FloatArray) -> FloatArray:
+    out = np.array(a, dtype=np.float64)
+    out.setflags(write=False)
+    return out

@@ -1,0 +1,475 @@
+"""Robot configurations: URDF source, end-effector frame, limits and default gains.
+
+A robot is described by a small TOML file in ``robots/`` (shipped in the
+package as ``hrcdsl/robots/*.toml``)::
+
+    name = "iiwa"
+    urdf = "pybullet_data:kuka_iiwa/model.urdf"
+    ee_frame = "lbr_iiwa_link_7"
+
+    [joints]
+    home = [0.0, 0.6, 0.0, -1.4, 0.0, 1.1, 0.0]         # rad
+    velocity_limit_deg = [85, 85, 100, 75, 130, 135, 135]  # °/s
+    torque_limit = [320, 320, 176, 176, 110, 40, 40]      # N·m
+
+    [workspace]                  # read by the checker too: keep these key names
+    center = [0.0, 0.0, 0.36]    # m, the shoulder
+    reach = 0.88                 # m
+    box_min = [-0.85, -0.85, 0.05]
+    box_max = [0.85, 0.85, 1.2]
+    d_max = 1.2                  # m, Eq. 4's d_MAX
+
+:func:`load_robot` accepts a packaged name (``iiwa``, ``panda``, ``ur5``), the
+path to such a TOML file, or the path to any URDF plus its end-effector frame
+(limits then come from the URDF and gains from the defaults below). The URDF
+source is a spec string: ``pybullet_data:REL`` (inside ``pybullet_data``),
+``example-robot-data:REL`` (inside example-robot-data's ``robots/`` folder) or
+a plain path (relative to the TOML file). The same URDF feeds Pinocchio and
+pybullet.
+
+This module imports neither Pinocchio nor pybullet unless a bare URDF is given
+(its workspace is then measured with Pinocchio): the checker can load configs
+cheaply.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.resources
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hrcdsl.control.errors import (
+    FrameNotFound,
+    RobotConfigError,
+    RobotNotFound,
+    UrdfError,
+)
+
+FloatArray = NDArray[np.float64]
+
+#: Defaults used when a robot file (or a bare URDF) leaves a value out.
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "admittance": {"mass": 5.0, "damping": 25.0, "stiffness": 0.0},
+    "shared": {"kp": 200.0, "kd": 40.0},
+    "safety": {"cartesian_speed_limit": 0.25, "force_limit": 50.0, "force_limit_time": 0.1},
+    "force_filter": {"alpha": 0.05, "deadband": 1.5},
+    "ik": {"damping": 0.02, "orientation_weight": 0.3, "posture_gain": 2.0},
+}
+
+
+def _frozen(values: Any, n: int | None = None, what: str = "", src: str = "") -> FloatArray:
+    """A read-only float64 vector, validated for length ``n`` and finiteness."""
+    try:
+        arr = np.array(values, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise RobotConfigError(src, f"{what} must be a list of numbers ({exc})") from None
+    if n is not None and arr.shape[0] != n:
+        raise RobotConfigError(src, f"{what} has {arr.shape[0]} values, expected {n}")
+    if not np.all(np.isfinite(arr)):
+        raise RobotConfigError(src, f"{what} must be finite numbers")
+    arr.setflags(write=False)
+    return arr
+
+
+def _gain3(value: Any, what: str, src: str) -> FloatArray:
+    """A scalar or 3-vector gain as a read-only (3,) array."""
+    if isinstance(value, int | float):
+        value = [float(value)] * 3
+    return _frozen(value, 3, what, src)
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """The Cartesian region the arm may be commanded into (world frame, metres).
+
+    ``center`` is the shoulder, ``reach`` the radius of the sphere around it the
+    end-effector frame can reach, ``box_min``/``box_max`` the axis-aligned box
+    the commanded position is clamped into, and ``d_max`` Eq. 4's ``d_MAX``:
+    the longest planned path considered (``a_i = (d_MAX − d(i)) / d_MAX``).
+    """
+
+    center: FloatArray
+    reach: float
+    box_min: FloatArray
+    box_max: FloatArray
+    d_max: float
+
+    def contains(self, x: FloatArray | tuple[float, float, float]) -> bool:
+        """True when ``x`` (m) is inside the box and within ``reach`` of the shoulder."""
+        p = np.asarray(x, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            return False
+        if np.any(p < self.box_min) or np.any(p > self.box_max):
+            return False
+        return float(np.linalg.norm(p - self.center)) <= self.reach
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Everything the control layer and the simulator need to know about one arm.
+
+    Vectors are read-only float64 numpy arrays. Joint vectors follow
+    ``joint_names`` (the actuated joints in kinematic-tree order, which is also
+    Pinocchio's order; map to pybullet joint indices by name). ``locked_joints``
+    are held at fixed values (e.g. the panda's fingers).
+
+    Units: positions in m, angles in rad, ``dq_max`` in rad/s, ``tau_max`` in
+    N·m, ``M`` in kg, ``D`` and ``Kd`` in N·s/m, ``K`` and ``Kp`` in N/m,
+    ``cartesian_speed_limit`` in m/s, ``force_limit`` in N held for
+    ``force_limit_time`` s, ``force_deadband`` in N, ``force_alpha`` the
+    exponential smoothing factor per control tick (dimensionless, (0, 1]).
+    ``ik_damping`` is the damped-least-squares λ (m), ``orientation_weight``
+    converts orientation error to task units (m/rad; 0 = position only) and
+    ``posture_gain`` (1/s) pulls redundant joints toward ``home_q``.
+    """
+
+    name: str
+    urdf_path: Path
+    ee_frame: str
+    joint_names: tuple[str, ...]
+    home_q: FloatArray
+    q_min: FloatArray
+    q_max: FloatArray
+    dq_max: FloatArray
+    tau_max: FloatArray
+    workspace: Workspace
+    M: FloatArray
+    D: FloatArray
+    K: FloatArray
+    Kp: FloatArray
+    Kd: FloatArray
+    cartesian_speed_limit: float
+    force_limit: float
+    force_limit_time: float
+    force_alpha: float
+    force_deadband: float
+    ik_damping: float = 0.02
+    orientation_weight: float = 0.3
+    posture_gain: float = 2.0
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    links: tuple[str, ...] = field(default=(), repr=False)
+
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joint_names)
+
+
+# --------------------------------------------------------------------------- URDF
+
+
+@dataclass(frozen=True)
+class _UrdfJoint:
+    name: str
+    kind: str
+    parent: str
+    child: str
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+def _parse_urdf(path: Path) -> tuple[list[str], list[_UrdfJoint]]:
+    """Links (in file order) and movable joints in kinematic-tree (depth-first) order."""
+    if not path.is_file():
+        raise UrdfError(str(path), "URDF file not found")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise UrdfError(str(path), f"not a valid URDF (XML error: {exc})") from None
+    if root.tag != "robot":
+        raise UrdfError(str(path), f"not a URDF: the root element is <{root.tag}>, not <robot>")
+    links = [el.get("name", "") for el in root.findall("link")]
+    joints: list[_UrdfJoint] = []
+    for el in root.findall("joint"):
+        parent, child, limit = el.find("parent"), el.find("child"), el.find("limit")
+        if parent is None or child is None:
+            raise UrdfError(str(path), f"joint {el.get('name')!r} lacks <parent> or <child>")
+        kind = el.get("type", "")
+
+        def attr(name: str, default: float, lim: ET.Element | None = limit) -> float:
+            if lim is None or lim.get(name) is None:
+                return default
+            try:
+                return float(lim.get(name, default))
+            except ValueError:
+                raise UrdfError(str(path), f"joint {el.get('name')!r}: bad limit {name}") from None
+
+        if kind == "continuous":
+            lo, hi = -2 * math.pi, 2 * math.pi
+        else:
+            lo, hi = attr("lower", -math.pi), attr("upper", math.pi)
+        joints.append(
+            _UrdfJoint(
+                name=el.get("name", ""),
+                kind=kind,
+                parent=parent.get("link", ""),
+                child=child.get("link", ""),
+                lower=lo,
+                upper=hi,
+                velocity=attr("velocity", 1.0) or 1.0,
+                effort=attr("effort", 100.0) or 100.0,
+            )
+        )
+    if not links:
+        raise UrdfError(str(path), "the URDF has no links")
+    children = {j.child for j in joints}
+    roots = [name for name in links if name not in children]
+    if len(roots) != 1:
+        raise UrdfError(str(path), f"expected one root link, found {roots}")
+    by_parent: dict[str, list[_UrdfJoint]] = {}
+    for j in joints:
+        by_parent.setdefault(j.parent, []).append(j)
+    ordered: list[_UrdfJoint] = []
+    stack = [roots[0]]
+    while stack:
+        link = stack.pop()
+        kids = by_parent.get(link, [])
+        for j in kids:
+            if j.kind in ("revolute", "continuous", "prismatic"):
+                ordered.append(j)
+        stack.extend(j.child for j in reversed(kids))
+    # Depth-first with a stack visits the first child's subtree first, like Pinocchio.
+    return links, ordered
+
+
+# --------------------------------------------------------------------------- sources
+
+
+def _erd_robots_dir() -> Path:
+    """example-robot-data's ``robots/`` folder (cmeel layout), located via the installed package."""
+    try:
+        import example_robot_data  # type: ignore[import-not-found,unused-ignore]
+
+        base = getattr(example_robot_data, "EXAMPLE_ROBOT_DATA_MODEL_DIR", None)
+        if base:
+            return Path(base)
+    except ImportError:
+        pass
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise UrdfError("example-robot-data", "the example-robot-data package is not installed") from None
+    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+
+
+def resolve_urdf(spec: str, relative_to: Path | None = None) -> Path:
+    """Absolute path of a URDF spec (``pybullet_data:REL``, ``example-robot-data:REL`` or a path)."""
+    if spec.startswith("pybullet_data:"):
+        import pybullet_data
+
+        return (Path(pybullet_data.getDataPath()) / spec.split(":", 1)[1]).resolve()
+    if spec.startswith("example-robot-data:"):
+        return (_erd_robots_dir() / spec.split(":", 1)[1]).resolve()
+    path = Path(spec).expanduser()
+    if not path.is_absolute() and relative_to is not None:
+        path = relative_to / path
+    return path.resolve()
+
+
+def _packaged_dir() -> Path:
+    return Path(str(importlib.resources.files("hrcdsl") / "robots"))
+
+
+def known_robots() -> tuple[str, ...]:
+    """Names of the packaged robot configurations, sorted."""
+    return tuple(sorted(p.stem for p in _packaged_dir().glob("*.toml")))
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def _section(data: dict[str, Any], name: str, src: str) -> dict[str, Any]:
+    sec = data.get(name, {})
+    if not isinstance(sec, dict):
+        raise RobotConfigError(src, f"[{name}] must be a table")
+    return {**DEFAULTS.get(name, {}), **sec}
+
+
+def _number(sec: dict[str, Any], key: str, what: str, src: str, *, positive: bool = False) -> float:
+    value = sec.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise RobotConfigError(src, f"{what}.{key} must be a finite number")
+    if positive and value <= 0:
+        raise RobotConfigError(src, f"{what}.{key} must be > 0")
+    if value < 0:
+        raise RobotConfigError(src, f"{what}.{key} must be >= 0")
+    return float(value)
+
+
+def _build(data: dict[str, Any], src: str, base_dir: Path | None,
+           ee_override: str | None) -> RobotConfig:
+    """Validate a parsed robot table and build the :class:`RobotConfig`."""
+    name = data.get("name")
+    if not isinstance(name, str) or not name:
+        raise RobotConfigError(src, "missing 'name' (a string)")
+    spec = data.get("urdf")
+    if not isinstance(spec, str) or not spec:
+        raise RobotConfigError(src, "missing 'urdf' (e.g. \"pybullet_data:kuka_iiwa/model.urdf\")")
+    urdf_path = resolve_urdf(spec, base_dir)
+    links, joints = _parse_urdf(urdf_path)
+    ee = ee_override or data.get("ee_frame")
+    if not isinstance(ee, str) or not ee:
+        raise RobotConfigError(src, "missing 'ee_frame' (a link of the URDF)")
+    if ee not in links:
+        raise FrameNotFound(ee, links, str(urdf_path))
+
+    jt = data.get("joints", {})
+    if not isinstance(jt, dict):
+        raise RobotConfigError(src, "[joints] must be a table")
+    locked_raw = jt.get("locked", {})
+    if not isinstance(locked_raw, dict):
+        raise RobotConfigError(src, "joints.locked must be a table {joint = value}")
+    by_name = {j.name: j for j in joints}
+    for jname in locked_raw:
+        if jname not in by_name:
+            raise RobotConfigError(src, f"joints.locked names {jname!r}, not a movable joint")
+    locked = tuple((k, float(v)) for k, v in locked_raw.items())
+    names = jt.get("names")
+    if names is None:
+        active = [j for j in joints if j.name not in locked_raw]
+    else:
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise RobotConfigError(src, "joints.names must be a list of joint names")
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise RobotConfigError(src, f"joints.names lists unknown joints {missing}")
+        active = [by_name[n] for n in names]
+    nq = len(active)
+    if nq == 0:
+        raise UrdfError(str(urdf_path), "the URDF has no movable joints")
+    q_min = _frozen(jt.get("lower", [j.lower for j in active]), nq, "joints.lower", src)
+    q_max = _frozen(jt.get("upper", [j.upper for j in active]), nq, "joints.upper", src)
+    if np.any(q_min >= q_max):
+        raise RobotConfigError(src, "joints.lower must be below joints.upper")
+    if "velocity_limit_deg" in jt:
+        dq = np.radians(_frozen(jt["velocity_limit_deg"], nq, "joints.velocity_limit_deg", src))
+    else:
+        dq = jt.get("velocity_limit", [j.velocity for j in active])
+    dq_max = _frozen(dq, nq, "joints.velocity_limit", src)
+    tau_max = _frozen(jt.get("torque_limit", [j.effort for j in active]), nq,
+                      "joints.torque_limit", src)
+    if np.any(dq_max <= 0) or np.any(tau_max <= 0):
+        raise RobotConfigError(src, "joint velocity and torque limits must be > 0")
+    home_default = np.clip(np.zeros(nq), q_min, q_max)
+    home = _frozen(jt.get("home", home_default), nq, "joints.home", src)
+    if np.any(home < q_min) or np.any(home > q_max):
+        raise RobotConfigError(src, "joints.home lies outside the joint limits")
+
+    ws = data.get("workspace")
+    if not isinstance(ws, dict):
+        raise RobotConfigError(src, "missing [workspace] table (center, reach, box_min, box_max, d_max)")
+    workspace = Workspace(
+        center=_frozen(ws.get("center"), 3, "workspace.center", src),
+        reach=_number(ws, "reach", "workspace", src, positive=True),
+        box_min=_frozen(ws.get("box_min"), 3, "workspace.box_min", src),
+        box_max=_frozen(ws.get("box_max"), 3, "workspace.box_max", src),
+        d_max=_number(ws, "d_max", "workspace", src, positive=True),
+    )
+    if np.any(workspace.box_min >= workspace.box_max):
+        raise RobotConfigError(src, "workspace.box_min must be below workspace.box_max")
+
+    adm = _section(data, "admittance", src)
+    sh = _section(data, "shared", src)
+    sf = _section(data, "safety", src)
+    ff = _section(data, "force_filter", src)
+    ik = _section(data, "ik", src)
+    M = _gain3(adm["mass"], "admittance.mass", src)
+    if np.any(M <= 0):
+        raise RobotConfigError(src, "admittance.mass must be > 0")
+    gains = {k: _gain3(v, f"gain {k}", src) for k, v in
+             {"D": adm["damping"], "K": adm["stiffness"], "Kp": sh["kp"], "Kd": sh["kd"]}.items()}
+    for k, g in gains.items():
+        if np.any(g < 0):
+            raise RobotConfigError(src, f"gain {k} must be >= 0")
+    alpha = _number(ff, "alpha", "force_filter", src, positive=True)
+    if alpha > 1:
+        raise RobotConfigError(src, "force_filter.alpha must be in (0, 1]")
+    return RobotConfig(
+        name=name,
+        urdf_path=urdf_path,
+        ee_frame=ee,
+        joint_names=tuple(j.name for j in active),
+        home_q=home,
+        q_min=q_min,
+        q_max=q_max,
+        dq_max=dq_max,
+        tau_max=tau_max,
+        workspace=workspace,
+        M=M,
+        D=gains["D"],
+        K=gains["K"],
+        Kp=gains["Kp"],
+        Kd=gains["Kd"],
+        cartesian_speed_limit=_number(sf, "cartesian_speed_limit", "safety", src, positive=True),
+        force_limit=_number(sf, "force_limit", "safety", src, positive=True),
+        force_limit_time=_number(sf, "force_limit_time", "safety", src),
+        force_alpha=alpha,
+        force_deadband=_number(ff, "deadband", "force_filter", src),
+        ik_damping=_number(ik, "damping", "ik", src, positive=True),
+        orientation_weight=_number(ik, "orientation_weight", "ik", src),
+        posture_gain=_number(ik, "posture_gain", "ik", src),
+        locked_joints=locked,
+        links=tuple(links),
+    )
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise RobotConfigError(str(path), "robot file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RobotConfigError(str(path), f"not valid TOML ({exc})") from None
+
+
+def _bare_urdf(path: Path, ee_frame: str | None) -> RobotConfig:
+    """Config for a URDF given on the command line: URDF limits, default gains, measured workspace."""
+    links, joints = _parse_urdf(path)
+    if ee_frame is None:
+        raise FrameNotFound("", links, str(path))
+    if ee_frame not in links:
+        raise FrameNotFound(ee_frame, links, str(path))
+    data: dict[str, Any] = {
+        "name": path.stem,
+        "urdf": str(path),
+        "ee_frame": ee_frame,
+        # Placeholder workspace, replaced below once kinematics can measure it.
+        "workspace": {"center": [0.0, 0.0, 0.0], "reach": 1.0, "box_min": [-1.0, -1.0, -1.0],
+                      "box_max": [1.0, 1.0, 1.0], "d_max": 1.0},
+    }
+    cfg = _build(data, str(path), None, None)
+    from hrcdsl.control.kinematics import measure_workspace
+
+    return measure_workspace(cfg)
+
+
+def load_robot(name_or_urdf: str, ee_frame: str | None = None) -> RobotConfig:
+    """Load a robot by packaged name, robot TOML path, or URDF path (+ ``ee_frame``).
+
+    ``ee_frame`` overrides the configured end-effector link; it is required for
+    a bare URDF. Raises :class:`RobotNotFound`, :class:`RobotConfigError`,
+    :class:`UrdfError` or :class:`FrameNotFound` (all :class:`hrcdsl.errors.HrcError`).
+    """
+    text = str(name_or_urdf).strip()
+    known = known_robots()
+    if text in known:
+        path = _packaged_dir() / f"{text}.toml"
+        return _build(_read_toml(path), f"robots/{text}.toml", path.parent, ee_frame)
+    looks_like_path = text.endswith((".urdf", ".toml", ".xml")) or "/" in text or "\\" in text
+    if not looks_like_path:
+        raise RobotNotFound(text, known)
+    path = Path(text).expanduser().resolve()
+    if text.endswith(".toml"):
+        return _build(_read_toml(path), str(path), path.parent, ee_frame)
+    return _bare_urdf(path, ee_frame)

@@ -1,0 +1,233 @@
+"""Online intention scoring: :class:`LstmIntention`, the executive's ``IntentionSource``.
+
+One LSTM *state* per candidate target (the paper allocates one network per
+target; all of ours share the trained weights, so a "network instance" is its
+``(h, c)`` state). Each tick:
+
+1. **Contact gate.** ``‖F‖`` (N) is low-pass filtered (time constant
+   ``force_tau``, default 0.05 s). Contact starts when the filtered force
+   exceeds ``contact_on`` (default 2 N) and ends when it falls below
+   ``contact_off`` (default 1 N). Without contact every state is reset and
+   every score is 0: the networks were trained on interactions that begin at
+   first touch, and "no hand on the robot" is no evidence for any target.
+2. **Snapshots.** For every candidate with a planned path in ``obs.paths``,
+   ``h_i = (d_p, d_h, ‖F‖)`` against its path, normalised
+   (:mod:`hrcdsl.intention.features`).
+3. **One batched step.** A single :class:`torch.nn.LSTMCell` call on the
+   ``(n_targets, 3)`` batch advances all states; a linear layer and a softmax
+   give ``y_i = (P(C), P(DC), P(O), P(DO))``.
+4. **Score.** ``s_h(i) = P_i(C) + P_i(DC)`` — the probability that the
+   operator is driving the robot *to this target* (along its path, or with a
+   deviation that keeps the target); O (against the motion) and DO (another
+   target) say it is not. ``s_h ∈ [0, 1]``; it goes into Eq. 5.
+5. **Δ/λ rule.** A :class:`~hrcdsl.intention.rule.RuleState` per target is
+   updated with ``y_i``; :meth:`LstmIntention.classes` gives the current class.
+
+States are created (zero) when a candidate appears and dropped when it
+disappears. The networks were trained at 100 Hz: if :meth:`scores` is called
+faster (``obs.time`` advanced by less than half a period), the previous scores
+are returned without stepping. A NaN/inf force counts as zero force; a
+malformed path gives that candidate a score of 0; no NaN ever leaves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import torch
+
+from hrcdsl.intention.errors import ModelFileError
+from hrcdsl.intention.features import normalise, pack_paths, snapshots
+from hrcdsl.intention.geometric import ObservationLike
+from hrcdsl.intention.models import LstmNet, load_model
+from hrcdsl.intention.rule import CLASSES, DEFAULT_DELTA, DEFAULT_LAMBDA, RuleState
+
+SCORE_CLASSES: tuple[int, ...] = (CLASSES.index("C"), CLASSES.index("DC"))
+"""Classes whose probabilities sum to ``s_h``: C and DC (the operator keeps this target)."""
+
+
+class LstmIntention:
+    """Batched per-target LSTM scoring (see the module docstring); an ``IntentionSource``."""
+
+    def __init__(
+        self,
+        model: LstmNet,
+        *,
+        delta: int = DEFAULT_DELTA,
+        lam: float = DEFAULT_LAMBDA,
+        rate_hz: float = 100.0,
+        contact_on: float = 2.0,
+        contact_off: float = 1.0,
+        force_tau: float = 0.05,
+    ) -> None:
+        if not isinstance(model, LstmNet):
+            raise TypeError("LstmIntention needs an LstmNet")
+        if not (0.0 <= contact_off <= contact_on) or rate_hz <= 0 or force_tau <= 0:
+            raise ValueError("need 0 <= contact_off <= contact_on (N), rate_hz > 0, force_tau > 0 s")
+        self.model = model.eval()
+        self._cell = model.cell().eval()
+        self._head = model.head
+        self.hidden = model.hidden
+        self.delta = delta
+        self.lam = lam
+        self.period = 1.0 / rate_hz
+        self.contact_on = contact_on
+        self.contact_off = contact_off
+        self.force_tau = force_tau
+        RuleState(delta, lam)  # validates Δ and λ
+        self.reset()
+
+    @classmethod
+    def from_file(cls, path: str | Path, **kwargs: float) -> LstmIntention:
+        """Load a saved LSTM (:func:`hrcdsl.intention.models.load_model`); FF files are refused."""
+        loaded = load_model(path)
+        if not isinstance(loaded.model, LstmNet):
+            raise ModelFileError(path, "holds an FF network; online scoring needs an LSTM")
+        return cls(loaded.model, **kwargs)  # type: ignore[arg-type]
+
+    def reset(self) -> None:
+        """Drop every per-target state and the contact filter."""
+        self._keys: list[str] = []
+        self._h = torch.zeros(0, self.hidden)
+        self._c = torch.zeros(0, self.hidden)
+        self._rules: dict[str, RuleState] = {}
+        self._probs: dict[str, npt.NDArray[np.float64]] = {}
+        self._scores: dict[str, float] = {}
+        self._time: float | None = None
+        self._force = 0.0
+        self._contact = False
+
+    # --- queries -------------------------------------------------------------------
+
+    @property
+    def in_contact(self) -> bool:
+        """Whether the contact gate is open (module docstring, step 1)."""
+        return self._contact
+
+    def classes(self) -> dict[str, str | None]:
+        """Current Δ/λ class name (or ``None``) per tracked candidate."""
+        return {k: r.current_name for k, r in self._rules.items()}
+
+    def probabilities(self) -> dict[str, npt.NDArray[np.float64]]:
+        """Last class probabilities ``(4,)`` (order C, DC, O, DO) per tracked candidate."""
+        return {k: v.copy() for k, v in self._probs.items()}
+
+    # --- IntentionSource -------------------------------------------------------------
+
+    def scores(self, obs: ObservationLike, candidates: Sequence[str]) -> dict[str, float]:
+        """``s_h(i) = P_i(C) + P_i(DC)`` in [0, 1] per candidate target key."""
+        t = float(obs.time)
+        if (
+            self._time is not None and math.isfinite(t)
+            and t - self._time < 0.5 * self.period
+            and all(c in self._scores for c in candidates)
+        ):
+            return {c: self._scores[c] for c in candidates}
+        dt = self.period if self._time is None or not math.isfinite(t) else max(0.0, t - self._time)
+        if math.isfinite(t):
+            self._time = t
+        force = np.asarray(obs.human_force, dtype=np.float64).reshape(-1)
+        fn = float(np.linalg.norm(force)) if force.shape == (3,) and np.all(np.isfinite(force)) else 0.0
+        alpha = 1.0 - math.exp(-dt / self.force_tau)
+        self._force += alpha * (fn - self._force)
+        if self._contact and self._force < self.contact_off:
+            self._contact = False
+        elif not self._contact and self._force > self.contact_on:
+            self._contact = True
+        if not self._contact:
+            if self._keys or self._rules:
+                self.reset_states()
+            self._scores = {c: 0.0 for c in candidates}
+            return dict(self._scores)
+
+        keys = [c for c in candidates if obs.paths.get(c) is not None]
+        paths = [obs.paths[c] for c in keys]
+        try:
+            packed = pack_paths(paths)
+        except (ValueError, TypeError):  # drop the malformed ones, keep the rest
+            ok = [i for i, p in enumerate(paths) if _valid_path(p)]
+            keys = [keys[i] for i in ok]
+            packed = pack_paths([paths[i] for i in ok])
+        self._sync(keys)
+        out = {c: 0.0 for c in candidates}
+        if keys:
+            h = normalise(snapshots(obs.ee_position, force, packed))
+            probs = self._step(h)
+            for i, k in enumerate(keys):
+                y = probs[i]
+                self._probs[k] = y
+                self._rules[k].update(y)
+                s = float(y[SCORE_CLASSES[0]] + y[SCORE_CLASSES[1]])
+                out[k] = min(1.0, max(0.0, s)) if math.isfinite(s) else 0.0
+        self._scores = out
+        return dict(out)
+
+    def reset_states(self) -> None:
+        """Reset every per-target network state and rule (keeps the contact filter)."""
+        self._keys = []
+        self._h = torch.zeros(0, self.hidden)
+        self._c = torch.zeros(0, self.hidden)
+        self._rules.clear()
+        self._probs.clear()
+
+    # --- internals -------------------------------------------------------------------
+
+    def _sync(self, keys: list[str]) -> None:
+        """Create zero states for new candidates, drop those that disappeared."""
+        if keys == self._keys:
+            return
+        old = {k: i for i, k in enumerate(self._keys)}
+        h = torch.zeros(len(keys), self.hidden)
+        c = torch.zeros(len(keys), self.hidden)
+        for i, k in enumerate(keys):
+            j = old.get(k)
+            if j is not None:
+                h[i] = self._h[j]
+                c[i] = self._c[j]
+        self._keys, self._h, self._c = list(keys), h, c
+        self._rules = {k: self._rules.get(k) or RuleState(self.delta, self.lam) for k in keys}
+        self._probs = {k: v for k, v in self._probs.items() if k in self._rules}
+
+    def _step(self, h_norm: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Advance all states with normalised snapshots ``(n, 3)``; class probabilities ``(n, 4)``."""
+        with torch.inference_mode():
+            x = torch.from_numpy(h_norm.astype(np.float32))
+            self._h, self._c = self._cell(x, (self._h, self._c))
+            p = torch.softmax(self._head(self._h), dim=-1)
+        return np.nan_to_num(p.numpy().astype(np.float64), nan=0.0)
+
+
+def _valid_path(p: object) -> bool:
+    try:
+        pack_paths([np.asarray(p, dtype=np.float64)])
+    except (ValueError, TypeError):
+        return False
+    return True
+
+
+def batched_vs_single(
+    model: LstmNet, x_seq: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Probabilities from the batched cell and from one ``nn.LSTM`` per target (for tests).
+
+    ``x_seq`` is ``(T, n, 3)`` normalised; returns two ``(T, n, 4)`` arrays.
+    """
+    src = LstmIntention(model)
+    t_len, n, _ = x_seq.shape
+    src._sync([f"t{i}" for i in range(n)])
+    batched = np.stack([src._step(x_seq[t]) for t in range(t_len)])
+    with torch.inference_mode():
+        single = np.stack([
+            model.probabilities(torch.from_numpy(x_seq[:, i:i + 1].transpose(1, 0, 2).astype(np.float32)))[0]
+            .numpy() for i in range(n)
+        ], axis=1)
+    return batched, single.astype(np.float64)
+
+
+def scores_mapping(probs: Mapping[str, npt.NDArray[np.float64]]) -> dict[str, float]:
+    """``s_h = P(C) + P(DC)`` for given class-probability vectors (documentation helper)."""
+    return {k: float(v[SCORE_CLASSES[0]] + v[SCORE_CLASSES[1]]) for k, v in probs.items()}

@@ -1,0 +1,1220 @@
+"""Static checks: declarations, names, arity, types, termination, ranges, robot workspace.
+
+The checker walks the modules of a program (root file and includes, in
+include order) and
+
+1. collects the declarations into :class:`Tables` (folding parameters and
+   target geometry to numbers, expanding ``var x(1..5)`` into keys),
+   reporting duplicates and bad values;
+2. checks every expression against the declarations: each lower-case name
+   must resolve (variable, derived predicate, parameter, built-in, target,
+   atom), arities must match, upper-case variables must be bound, types must
+   agree (``bool``, ``number``, ``atom``; upper-case variables are ``any``);
+3. rejects recursive schemas (any cycle in the schema-reference graph, see
+   :func:`cyclic_components`) and recursive derived predicates;
+4. determines the root task;
+5. checks the robot's workspace (:mod:`hrcdsl.lang.robots`).
+
+The ground checks (every key that the expansion from the root produces
+exists; ``E202``/``E503`` on ground terms) and the usage warnings run in
+:mod:`hrcdsl.lang.compiler` after these succeed.
+
+Every finding is a :class:`~hrcdsl.diagnostics.Diagnostic`; nothing raises.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+from collections.abc import Callable, Hashable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.lang import ast
+from hrcdsl.lang.printer import print_expr
+from hrcdsl.lang.robots import Workspace, known_robots, robot_info
+from hrcdsl.ltm import (
+    DEFAULT_BALANCE,
+    DEFAULT_LAMBDA,
+    MOVING_PRIMITIVES,
+    Mode,
+    ResourceDef,
+    TargetDef,
+    Term,
+    Value,
+    VariableDef,
+    VarType,
+)
+
+BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance": "number"}
+"""Robot facts over a target: ``reached(T)`` within its radius, ``inside(T)`` within its
+area, ``distance(T)`` straight-line end-effector distance (m)."""
+KNOWN_PARAMS = frozenset({"lambda", "d_max"})
+"""Parameters the executive reads (others are user constants for expressions)."""
+MODES: tuple[Mode, ...] = ("passive", "guided", "proactive")
+TARGET_PRIMITIVES = frozenset({"reach", "tap", "hold"})
+MAX_RANGE = 100_000
+"""Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
+MAX_KEYS = 1_000_000
+"""Most world-variable keys one ``var`` declaration may create."""
+
+Key = tuple[str, int]
+"""A name and an arity, e.g. ``("tappingTask", 1)``."""
+TaskDecl = ast.SchemaDecl | ast.BehaviorDecl
+GVal = int | str | Term
+"""A ground argument: integer, atom or target term."""
+Type = str
+"""``bool``, ``number``, ``atom``, ``any`` (an upper-case variable) or ``term``."""
+
+
+def show_key(k: Key) -> str:
+    """``tappingTask/1``."""
+    return f"{k[0]}/{k[1]}"
+
+
+@dataclass(frozen=True)
+class RefRecord:
+    """A resolved name use, for the symbol index."""
+
+    kind: str
+    name: str
+    arity: int
+    span: Span
+    ground: str | None = None
+    """The ground key when the use has constant arguments (``hole(1)``)."""
+
+
+@dataclass
+class Tables:
+    """The declarations of one program, collected from all its files."""
+
+    params: dict[str, float] = field(default_factory=dict)
+    param_decls: dict[str, ast.ParamDecl] = field(default_factory=dict)
+    targets: dict[str, TargetDef] = field(default_factory=dict)
+    target_decls: dict[str, ast.TargetDecl] = field(default_factory=dict)
+    target_families: dict[Key, list[ast.TargetDecl]] = field(default_factory=dict)
+    var_decls: dict[Key, ast.VarDecl] = field(default_factory=dict)
+    var_types: dict[Key, VarType] = field(default_factory=dict)
+    variables: dict[str, VariableDef] = field(default_factory=dict)
+    var_keys: dict[Key, list[str]] = field(default_factory=dict)
+    resources: dict[str, ResourceDef] = field(default_factory=dict)
+    resource_idents: dict[str, ast.Ident] = field(default_factory=dict)
+    defines: dict[Key, ast.DefineDecl] = field(default_factory=dict)
+    define_types: dict[Key, Type] = field(default_factory=dict)
+    tasks: dict[Key, list[TaskDecl]] = field(default_factory=dict)
+    robot: ast.RobotDecl | None = None
+    balance: ast.BalanceDecl | None = None
+    mode: ast.ModeDecl | None = None
+    root: ast.RootDecl | None = None
+    balance_value: float = DEFAULT_BALANCE
+    mode_value: Mode = "proactive"
+    workspace: Workspace | None = None
+
+
+_T = TypeVar("_T", bound=Hashable)
+
+
+def cyclic_components(nodes: Iterable[_T], edges: Callable[[_T], Iterable[_T]]) -> list[list[_T]]:
+    """Strongly connected components that contain a cycle (Tarjan, iterative).
+
+    A component is cyclic when it has more than one node or a self-loop.
+    Components come in a deterministic order (first node in ``nodes`` order).
+    """
+    index: dict[_T, int] = {}
+    low: dict[_T, int] = {}
+    on_stack: set[_T] = set()
+    stack: list[_T] = []
+    out: list[list[_T]] = []
+    counter = 0
+    for start in nodes:
+        if start in index:
+            continue
+        work: list[tuple[_T, Iterable[_T]]] = [(start, iter(list(edges(start))))]
+        index[start] = low[start] = counter
+        counter += 1
+        stack.append(start)
+        on_stack.add(start)
+        while work:
+            v, it = work[-1]
+            advanced = False
+            for w in it:  # type: ignore[attr-defined]
+                if w not in index:
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(list(edges(w)))))
+                    advanced = True
+                    break
+                if w in on_stack:
+                    low[v] = min(low[v], index[w])
+            if advanced:
+                continue
+            work.pop()
+            if work:
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+            if low[v] == index[v]:
+                comp: list[_T] = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1 or v in set(edges(v)):
+                    out.append(list(reversed(comp)))
+    return out
+
+
+class Checker:
+    """Runs the static checks over a program's modules; see the module docstring."""
+
+    def __init__(self, modules: Sequence[ast.Module]) -> None:
+        self.modules = modules
+        self.diags: list[Diagnostic] = []
+        self.t = Tables()
+        self.refs: list[RefRecord] = []
+        self.used_params: set[str] = set()
+        self.root_term: Term | None = None
+        self._used_vars: set[str] = set()
+        self._task_edges: dict[Key, list[tuple[Key, Span]]] = {}
+        self._first_decl: dict[tuple[str, str], Span] = {}
+
+    # --- reporting -----------------------------------------------------------------
+
+    def error(self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()) -> None:
+        """Record an error."""
+        self.diags.append(Diagnostic(code, Severity.ERROR, msg, span, tuple(notes)))
+
+    def warn(self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()) -> None:
+        """Record a warning."""
+        self.diags.append(Diagnostic(code, Severity.WARNING, msg, span, tuple(notes)))
+
+    @property
+    def has_errors(self) -> bool:
+        """True when an error was recorded."""
+        return any(d.is_error for d in self.diags)
+
+    def _dup(self, kind: str, name: str, span: Span) -> bool:
+        first = self._first_decl.get((kind, name))
+        if first is not None:
+            self.error(
+                "E206",
+                f"duplicate {kind} '{name}' (first declared at {first.file}:{first.line}:{first.column}); "
+                "rename or remove one",
+                span,
+                [("first declared here", first)],
+            )
+            return True
+        self._first_decl[(kind, name)] = span
+        return False
+
+    # --- entry point ---------------------------------------------------------------
+
+    def run(self) -> None:
+        """All static checks, in order."""
+        decls = [d for m in self.modules for d in m.items]
+        for d in decls:
+            self._collect(d)
+        self._define_cycles_and_types()
+        for d in decls:
+            self._check_decl(d)
+        self._termination()
+        has_schema = any(isinstance(d, ast.SchemaDecl) for d in decls)
+        if not has_schema:
+            span = self.modules[0].span if self.modules else Span("<input>", 1, 1, 1, 1)
+            self.error(
+                "E104",
+                "the program has no schema; write at least one 'schema(name, [(task, releaser)], postcondition).'",
+                Span(span.file, 1, 1, 1, 2),
+            )
+        else:
+            self._find_root(decls)
+        self._robot()
+        self._param_ranges()
+
+    # --- constant folding ----------------------------------------------------------
+
+    def fold_number(self, e: ast.Expr, what: str) -> float | None:
+        """Evaluate a constant numeric expression (numbers, parameters, + - * /)."""
+        if isinstance(e, ast.Num):
+            return float(e.value)
+        if isinstance(e, ast.Neg):
+            v = self.fold_number(e.operand, what)
+            return None if v is None else -v
+        if isinstance(e, ast.Arith):
+            a = self.fold_number(e.left, what)
+            b = self.fold_number(e.right, what)
+            if a is None or b is None:
+                return None
+            if e.op == "+":
+                return a + b
+            if e.op == "-":
+                return a - b
+            if e.op == "*":
+                return a * b
+            if b == 0:
+                self.error("E302", f"division by zero in {what}", e.span)
+                return None
+            return a / b
+        if isinstance(e, ast.Call) and not e.args:
+            if e.name in self.t.params:
+                self.used_params.add(e.name)
+                self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+                return self.t.params[e.name]
+            self.error(
+                "E203",
+                f"'{e.name}' is not a parameter; {what} must be a number or a 'param' declared before it"
+                + _suggest(e.name, self.t.params),
+                e.span,
+            )
+            return None
+        if isinstance(e, ast.Var):
+            self.error("E205", f"unbound variable '{e.name}' in {what}; use a number", e.span)
+            return None
+        self.error("E302", f"{what} must be a number, not {_describe(e)}", e.span)
+        return None
+
+    def fold_int(self, e: ast.Expr, what: str, scope: frozenset[str] = frozenset()) -> int | None:
+        """A constant integer (``None`` after reporting when it is not one)."""
+        if scope and _mentions_var(e, scope):
+            return None
+        v = self.fold_number(e, what)
+        if v is None:
+            return None
+        if not math.isfinite(v) or v != int(v):
+            self.error("E503", f"{what} must be an integer, got {v:g}", e.span)
+            return None
+        return int(v)
+
+    def fold_value(self, e: ast.Expr, what: str) -> Value | None:
+        """A constant initial value: ``true``/``false``, a number or an atom."""
+        if isinstance(e, ast.Bool):
+            return e.value
+        if isinstance(e, ast.Call) and not e.args and e.name not in self.t.params:
+            return e.name
+        v = self.fold_number(e, what)
+        if v is None:
+            return None
+        if isinstance(e, ast.Num) and isinstance(e.value, int):
+            return e.value
+        return v
+
+    def ground_args(self, args: Sequence[ast.Expr], what: str) -> tuple[GVal, ...] | None:
+        """Constant arguments of a declared term (``hole(1)``, ``grid(2, a)``)."""
+        out: list[GVal] = []
+        ok = True
+        for a in args:
+            if isinstance(a, ast.Call) and not a.args and a.name not in self.t.params:
+                out.append(a.name)
+            elif isinstance(a, ast.Call) and a.args:
+                inner = self.ground_args(a.args, what)
+                if inner is None:
+                    ok = False
+                else:
+                    out.append(Term(a.name, inner))
+            else:
+                v = self.fold_int(a, f"an argument of {what}")
+                if v is None:
+                    ok = False
+                else:
+                    out.append(v)
+        return tuple(out) if ok else None
+
+    # --- 1. collection -------------------------------------------------------------
+
+    def _collect(self, d: ast.Decl) -> None:
+        t = self.t
+        if isinstance(d, ast.RobotDecl):
+            if not self._dup("robot declaration", "robot", d.span):
+                t.robot = d
+        elif isinstance(d, ast.BalanceDecl):
+            if not self._dup("balance declaration", "balance", d.span):
+                t.balance = d
+                v = self.fold_number(d.value, "balance")
+                if v is not None:
+                    t.balance_value = v
+        elif isinstance(d, ast.ModeDecl):
+            if not self._dup("mode declaration", "mode", d.span):
+                t.mode = d
+                if d.mode.name in MODES:
+                    t.mode_value = d.mode.name  # type: ignore[assignment]
+                else:
+                    self.error(
+                        "E506",
+                        f"unknown mode '{d.mode.name}'; use passive, guided or proactive",
+                        d.mode.span,
+                    )
+        elif isinstance(d, ast.RootDecl):
+            if not self._dup("root declaration", "root", d.span):
+                t.root = d
+        elif isinstance(d, ast.ParamDecl):
+            name = d.name.name
+            if not self._dup("parameter", name, d.name.span):
+                v = self.fold_number(d.value, f"parameter '{name}'")
+                if v is not None:
+                    if not math.isfinite(v):
+                        self.error("E501", f"parameter '{name}' must be finite", d.value.span)
+                    t.params[name] = v
+                    t.param_decls[name] = d
+        elif isinstance(d, ast.TargetDecl):
+            self._collect_target(d)
+        elif isinstance(d, ast.ResourceDecl):
+            for n in d.names:
+                if not self._dup("resource", n.name, n.span):
+                    t.resources[n.name] = ResourceDef(n.name, n.span)
+                    t.resource_idents[n.name] = n
+        elif isinstance(d, ast.VarDecl):
+            self._collect_var(d)
+        elif isinstance(d, ast.DefineDecl):
+            key = (d.name.name, len(d.params))
+            if key in t.var_decls:
+                self._dup("predicate", show_key(key), d.name.span)
+            elif not self._dup("predicate", show_key(key), d.name.span):
+                t.defines[key] = d
+        elif isinstance(d, ast.SchemaDecl | ast.BehaviorDecl):
+            key = (d.head.name, d.head.arity)
+            clauses = t.tasks.setdefault(key, [])
+            for other in clauses:
+                if _heads_overlap(other.head, d.head):
+                    first = other.head.span
+                    what = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
+                    self.error(
+                        "E206",
+                        f"duplicate task '{print_expr(d.head)}': {what} '{print_expr(other.head)}' "
+                        f"(at {first.file}:{first.line}:{first.column}) already defines it; "
+                        "rename or remove one",
+                        d.head.name_span,
+                        [("first defined here", first)],
+                    )
+                    break
+            else:
+                clauses.append(d)
+
+    def _collect_target(self, d: ast.TargetDecl) -> None:
+        t = self.t
+        args = self.ground_args(d.term.args, f"target '{d.term.name}'")
+        if args is None:
+            return
+        term = Term(d.term.name, args)
+        key = str(term)
+        if self._dup("target", key, d.term.span):
+            return
+        pos = [self.fold_number(p, f"the position of target {key}") for p in d.position]
+        radius = self.fold_number(d.radius, f"the radius of target {key}")
+        area = None if d.area is None else self.fold_number(d.area, f"the area of target {key}")
+        fam = (term.name, len(args))
+        t.target_families.setdefault(fam, []).append(d)
+        t.target_decls[key] = d
+        if any(p is None for p in pos) or radius is None or (d.area is not None and area is None):
+            return
+        xyz = [float(p) for p in pos if p is not None]
+        if not all(math.isfinite(p) for p in xyz):
+            self.error("E502", f"target {key} has a non-finite position", d.span)
+            return
+        if not (math.isfinite(radius) and radius > 0):
+            self.error(
+                "E502",
+                f"target {key} has radius {radius:g} m; the radius must be a positive number of metres",
+                d.radius.span,
+            )
+            return
+        if area is None:
+            area = 2.0 * radius
+        elif not (math.isfinite(area) and area > 0):
+            self.error(
+                "E502",
+                f"target {key} has area {area:g} m; the area radius must be a positive number of metres",
+                d.area.span if d.area is not None else d.span,
+            )
+            return
+        t.targets[key] = TargetDef(
+            term, np.array(xyz, dtype=np.float64), float(radius), float(area), d.term.span
+        )
+
+    def _collect_var(self, d: ast.VarDecl) -> None:
+        t = self.t
+        key = (d.name.name, len(d.indices))
+        if self._dup("variable", show_key(key) if d.indices else d.name.name, d.name.span):
+            return
+        init = self.fold_value(d.initial, f"the initial value of '{d.name.name}'")
+        if init is None:
+            return
+        vtype: VarType = (
+            "bool" if isinstance(init, bool) else "atom" if isinstance(init, str) else "number"
+        )
+        axes: list[list[GVal]] = []
+        for idx in d.indices:
+            if isinstance(idx, ast.Range):
+                lo = self.fold_int(idx.lo, "a range bound")
+                hi = self.fold_int(idx.hi, "a range bound")
+                if lo is None or hi is None:
+                    return
+                if hi < lo:
+                    self.warn("W603", f"empty range {lo}..{hi}: '{d.name.name}' declares no keys", idx.span)
+                if hi - lo + 1 > MAX_RANGE:
+                    self.error("E503", f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)", idx.span)
+                    return
+                axes.append(list(range(lo, hi + 1)))
+            else:
+                a = self.ground_args([idx], f"variable '{d.name.name}'")
+                if a is None:
+                    return
+                axes.append([a[0]])
+        total = math.prod(len(a) for a in axes) if axes else 1
+        if total > MAX_KEYS:
+            self.error("E503", f"'{d.name.name}' would declare {total} keys (at most {MAX_KEYS})", d.span)
+            return
+        t.var_decls[key] = d
+        t.var_types[key] = vtype
+        keys: list[str] = []
+        for combo in itertools.product(*axes):
+            k = str(Term(d.name.name, tuple(combo)))
+            keys.append(k)
+            t.variables[k] = VariableDef(k, vtype, init, d.name.span)
+        t.var_keys[key] = keys
+
+    # --- 2. derived predicates -----------------------------------------------------
+
+    def _define_cycles_and_types(self) -> None:
+        t = self.t
+        deps: dict[Key, list[Key]] = {}
+        for k, d in t.defines.items():
+            deps[k] = [c for c in _calls(d.body) if c in t.defines]
+        for comp in cyclic_components(list(t.defines), lambda k: deps.get(k, [])):
+            names = " -> ".join(show_key(k) for k in [*comp, comp[0]])
+            first = t.defines[comp[0]]
+            self.error(
+                "E307",
+                f"derived predicates define each other in a cycle ({names}); "
+                "a derived predicate may use only predicates that do not use it",
+                first.name.span,
+            )
+            for k in comp:
+                t.define_types[k] = "any"
+        # types in dependency order (definitions may come in any order)
+        for k in _topo(list(t.defines), lambda k: deps.get(k, [])):
+            if k in t.define_types:
+                continue
+            d = t.defines[k]
+            scope = frozenset(p.name for p in d.params)
+            ty = self._infer(d.body, scope, record=False, quiet=True)
+            t.define_types[k] = ty if ty is not None else "any"
+
+    # --- 3. expressions ------------------------------------------------------------
+
+    def _infer(self, e: ast.Expr, scope: frozenset[str], *, record: bool = True, quiet: bool = False) -> Type | None:
+        """The static type of ``e`` (``None`` after an error). ``quiet``: report nothing."""
+        saved = len(self.diags), len(self.refs)
+        ty = self._type(e, scope)
+        if quiet:
+            del self.diags[saved[0] :]
+        if quiet or not record:
+            del self.refs[saved[1] :]
+        return ty
+
+    def expect(self, e: ast.Expr, scope: frozenset[str], want: Type, what: str) -> None:
+        """Check that ``e`` has type ``want``."""
+        ty = self._type(e, scope)
+        if ty is not None and ty not in ("any", want):
+            self.error("E302", f"{what} must be {_article(want)}, but {_describe(e)} is {_article(ty)}", e.span)
+
+    def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
+        if isinstance(e, ast.Num):
+            return "number"
+        if isinstance(e, ast.Bool):
+            return "bool"
+        if isinstance(e, ast.Var):
+            if e.name not in scope:
+                self._unbound(e)
+                return None
+            self._used_vars.add(e.name)
+            return "any"
+        if isinstance(e, ast.Call):
+            return self._call_type(e, scope)
+        if isinstance(e, ast.Not):
+            self.expect(e.operand, scope, "bool", "the operand of 'not'")
+            return "bool"
+        if isinstance(e, ast.BoolOp):
+            for o in e.operands:
+                self.expect(o, scope, "bool", f"an operand of '{e.op}'")
+            return "bool"
+        if isinstance(e, ast.Compare):
+            lt = self._type(e.left, scope)
+            rt = self._type(e.right, scope)
+            if e.op in ("==", "!="):
+                if lt and rt and "any" not in (lt, rt) and lt != rt:
+                    self.error(
+                        "E302",
+                        f"cannot compare {_article(lt)} with {_article(rt)} "
+                        f"('{print_expr(e.left)}' {e.op} '{print_expr(e.right)}')",
+                        e.span,
+                    )
+            else:
+                for side, ty in ((e.left, lt), (e.right, rt)):
+                    if ty and ty not in ("number", "any"):
+                        self.error(
+                            "E302",
+                            f"'{e.op}' compares numbers, but {_describe(side)} is {_article(ty)}",
+                            side.span,
+                        )
+            return "bool"
+        if isinstance(e, ast.Arith | ast.Neg):
+            operands = (e.left, e.right) if isinstance(e, ast.Arith) else (e.operand,)
+            for o in operands:
+                ty = self._type(o, scope)
+                if ty and ty not in ("number", "any"):
+                    op = e.op if isinstance(e, ast.Arith) else "-"
+                    self.error("E302", f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}", o.span)
+            return "number"
+        if isinstance(e, ast.Quant):
+            self._range(e.range, scope, "quantifier")
+            if e.var in scope:
+                self.error("E206", f"variable '{e.var}' is already bound here; use another name", e.var_span)
+            self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
+            return "bool"
+        return None  # pragma: no cover
+
+    def _range(self, r: ast.Range, scope: frozenset[str], what: str) -> None:
+        for b in (r.lo, r.hi):
+            ty = self._type(b, scope)
+            if ty and ty not in ("number", "any"):
+                self.error("E503", f"a {what} range bound must be an integer, not {_article(ty)}", b.span)
+            if isinstance(b, ast.Num) and isinstance(b.value, float):
+                self.error("E503", f"a {what} range bound must be an integer, got {b.value:g}", b.span)
+        if isinstance(r.lo, ast.Num) and isinstance(r.hi, ast.Num):
+            lo, hi = r.lo.value, r.hi.value
+            if hi < lo:
+                self.warn("W603", f"empty range {lo}..{hi}: the {what} ranges over nothing", r.span)
+            elif hi - lo + 1 > MAX_RANGE:
+                self.error("E503", f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)", r.span)
+
+    def _unbound(self, e: ast.Var) -> None:
+        bound = "; ".join([])
+        self.error(
+            "E205",
+            f"unbound variable '{e.name}': upper-case names are variables and must appear in the "
+            "head (schema(name(X), ...)), a 'define' parameter list or a quantifier"
+            + (f" ({bound})" if bound else ""),
+            e.span,
+        )
+
+    def _call_type(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
+        t = self.t
+        key = (e.name, e.arity)
+        if not e.args and e.name in t.params:
+            self.used_params.add(e.name)
+            self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+            return "number"
+        if key in t.var_types:
+            g = self._args(e, scope)
+            self.refs.append(RefRecord("variable", e.name, e.arity, e.name_span, g))
+            return t.var_types[key]
+        if key in t.defines:
+            g = self._args(e, scope)
+            self.refs.append(RefRecord("derived", e.name, e.arity, e.name_span, g))
+            return t.define_types.get(key, "any")
+        if e.name in BUILTINS:
+            if e.arity != 1:
+                self.error(
+                    "E301",
+                    f"'{e.name}' takes 1 argument (a target), got {e.arity}",
+                    e.span,
+                )
+                for a in e.args:
+                    self._arg(a, scope)
+                return BUILTINS[e.name]
+            self._target_arg(e.args[0], scope, e.name)
+            return BUILTINS[e.name]
+        if not e.args:
+            if (e.name, 0) in t.target_families:
+                self.error(
+                    "E302",
+                    f"target '{e.name}' is not a value; use reached({e.name}), inside({e.name}) "
+                    f"or distance({e.name})",
+                    e.span,
+                )
+                return None
+            return "atom"
+        # an unknown name with arguments
+        others = sorted(
+            a for (n, a) in [*t.var_types, *t.defines] if n == e.name and a != e.arity
+        )
+        if others:
+            kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
+            self.error(
+                "E301",
+                f"{kind} '{e.name}' takes {_nargs(others[0])}, got {e.arity}",
+                e.span,
+            )
+            return None
+        if key in t.target_families:
+            self.error(
+                "E302",
+                f"target '{print_expr(e)}' is not a value; use reached({print_expr(e)}), "
+                f"inside(...) or distance(...)",
+                e.span,
+            )
+            return None
+        if key in t.tasks:
+            self.error(
+                "E302",
+                f"task '{print_expr(e)}' is not a value; tasks are listed in a schema's "
+                "subtask list, conditions test variables",
+                e.span,
+            )
+            return None
+        names = [n for (n, _a) in [*t.var_types, *t.defines]] + list(BUILTINS)
+        self.error(
+            "E203",
+            f"undefined predicate or variable '{show_key(key)}'; declare it with "
+            f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'" + _suggest(e.name, names),
+            e.name_span,
+        )
+        for a in e.args:
+            self._arg(a, scope)
+        return None
+
+    def _args(self, e: ast.Call, scope: frozenset[str]) -> str | None:
+        ok = True
+        for a in e.args:
+            if not self._arg(a, scope):
+                ok = False
+        if ok and not any(_mentions_var(a, None) for a in e.args):
+            g = self._quiet_ground(e)
+            return g
+        return None
+
+    def _quiet_ground(self, e: ast.Call) -> str | None:
+        n = len(self.diags)
+        args = self.ground_args(e.args, "x")
+        del self.diags[n:]
+        return None if args is None else str(Term(e.name, args))
+
+    def _arg(self, a: ast.Expr, scope: frozenset[str]) -> bool:
+        """Check one argument of a variable, predicate, task or target term."""
+        t = self.t
+        if isinstance(a, ast.Var):
+            if a.name not in scope:
+                self._unbound(a)
+                return False
+            self._used_vars.add(a.name)
+            return True
+        if isinstance(a, ast.Num):
+            if isinstance(a.value, float):
+                self.error("E302", f"an argument must be an integer or an atom, got {a.value:g}", a.span)
+                return False
+            return True
+        if isinstance(a, ast.Call) and not a.args:
+            if a.name in t.params:
+                self.used_params.add(a.name)
+                self.refs.append(RefRecord("param", a.name, 0, a.name_span))
+                return True
+            if (a.name, 0) in t.var_types:
+                self.error(
+                    "E302",
+                    f"variable '{a.name}' cannot be an argument (arguments are integers, atoms, "
+                    "targets or upper-case variables)",
+                    a.span,
+                )
+                return False
+            if (a.name, 0) in t.target_families:
+                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+            return True
+        if isinstance(a, ast.Call):
+            return self._target_term(a, scope)
+        if isinstance(a, ast.Arith | ast.Neg):
+            ok = True
+            for sub in (a.left, a.right) if isinstance(a, ast.Arith) else (a.operand,):
+                ty = self._type(sub, scope)
+                if ty and ty not in ("number", "any"):
+                    self.error("E302", f"arithmetic needs numbers, but {_describe(sub)} is {_article(ty)}", sub.span)
+                    ok = False
+            return ok
+        self.error(
+            "E302",
+            f"an argument must be an integer, an atom, a target or an upper-case variable, not {_describe(a)}",
+            a.span,
+        )
+        return False
+
+    def _target_term(self, a: ast.Call, scope: frozenset[str]) -> bool:
+        t = self.t
+        key = (a.name, a.arity)
+        if key in t.target_families:
+            ok = all(self._arg(x, scope) for x in a.args)
+            g = self._quiet_ground(a) if ok and not any(_mentions_var(x, None) for x in a.args) else None
+            self.refs.append(RefRecord("target", a.name, a.arity, a.name_span, g))
+            return ok
+        others = sorted(ar for (n, ar) in t.target_families if n == a.name)
+        if others:
+            self.error("E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span)
+            return False
+        names = [n for (n, _a) in t.target_families]
+        self.error(
+            "E202",
+            f"undefined target '{print_expr(a)}'; declare it with "
+            f"'target {a.name}(...) at (x, y, z) radius r'" + _suggest(a.name, names),
+            a.name_span,
+        )
+        return False
+
+    def _target_arg(self, a: ast.Expr, scope: frozenset[str], builtin: str) -> None:
+        if isinstance(a, ast.Var):
+            if a.name not in scope:
+                self._unbound(a)
+            else:
+                self._used_vars.add(a.name)
+            return
+        if isinstance(a, ast.Call):
+            if not a.args and (a.name, 0) not in self.t.target_families:
+                names = [n for (n, _a) in self.t.target_families]
+                self.error(
+                    "E202",
+                    f"undefined target '{a.name}' in {builtin}(...); declare it with "
+                    f"'target {a.name} at (x, y, z) radius r'" + _suggest(a.name, names),
+                    a.name_span,
+                )
+                return
+            if not a.args:
+                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+                return
+            self._target_term(a, scope)
+            return
+        self.error("E302", f"{builtin}(...) takes a target, not {_describe(a)}", a.span)
+
+    # --- declarations --------------------------------------------------------------
+
+    def _head(self, head: ast.Call, what: str) -> frozenset[str]:
+        names: list[str] = []
+        for a in head.args:
+            if isinstance(a, ast.Var):
+                if a.name in names:
+                    self.error("E206", f"variable '{a.name}' appears twice in the head of {what}", a.span)
+                names.append(a.name)
+            elif isinstance(a, ast.Num) and isinstance(a.value, int):
+                continue
+            elif isinstance(a, ast.Call) and not a.args:
+                continue
+            else:
+                self.error(
+                    "E302",
+                    f"a head argument must be an upper-case variable, an integer or an atom, not {_describe(a)}",
+                    a.span,
+                )
+        return frozenset(names)
+
+    def _unused_head_vars(self, head: ast.Call, scope: frozenset[str]) -> None:
+        for a in head.args:
+            if (
+                isinstance(a, ast.Var)
+                and a.name in scope
+                and a.name not in self._used_vars
+                and not a.name.startswith("_")
+            ):
+                self.warn(
+                    "W604",
+                    f"variable '{a.name}' is never used in '{print_expr(head)}'; use it or "
+                    "write an atom or '_'-prefixed name",
+                    a.span,
+                )
+
+    def _task_ref(self, call: ast.Call, scope: frozenset[str], src: Key | None) -> None:
+        t = self.t
+        key = (call.name, call.arity)
+        for a in call.args:
+            self._arg(a, scope)
+        if key in t.tasks:
+            kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
+            self.refs.append(RefRecord(kind, call.name, call.arity, call.name_span))
+            if src is not None:
+                self._task_edges.setdefault(src, []).append((key, call.span))
+            return
+        others = sorted(a for (n, a) in t.tasks if n == call.name)
+        if others:
+            self.error("E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span)
+            return
+        names = [n for (n, _a) in t.tasks]
+        self.error(
+            "E201",
+            f"undefined task '{print_expr(call)}': no schema or behavior is named '{call.name}'"
+            + _suggest(call.name, names),
+            call.name_span,
+        )
+
+    def _check_decl(self, d: ast.Decl) -> None:
+        t = self.t
+        if isinstance(d, ast.DefineDecl):
+            scope = frozenset(p.name for p in d.params)
+            self._used_vars = set()
+            self._type(d.body, scope)
+            for p in d.params:
+                if p.name not in self._used_vars and not p.name.startswith("_"):
+                    self.warn("W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span)
+        elif isinstance(d, ast.SchemaDecl):
+            key = (d.head.name, d.head.arity)
+            if d not in t.tasks.get(key, []):
+                return
+            scope = self._head(d.head, f"schema '{d.head.name}'")
+            self._used_vars = set()
+            self._task_edges.setdefault(key, [])
+            for en in d.entries:
+                sub_scope = scope
+                sub = en
+                if isinstance(en, ast.ForEach):
+                    self._range(en.range, scope, "'for'")
+                    if en.var.name in scope:
+                        self.error("E206", f"variable '{en.var.name}' is already bound here", en.var.span)
+                    sub_scope = scope | {en.var.name}
+                    sub = en.subtask
+                assert isinstance(sub, ast.Subtask)
+                self._task_ref(sub.task, sub_scope, key)
+                self.expect(sub.releaser, sub_scope, "bool", "a releaser")
+                if sub.weight is not None:
+                    self.expect(sub.weight, sub_scope, "number", "an edge weight")
+                    if not _mentions_var(sub.weight, None):
+                        n = len(self.diags)
+                        w = self.fold_number(sub.weight, "an edge weight")
+                        del self.diags[n:]  # type errors were reported by expect()
+                        if w is not None and not (math.isfinite(w) and w >= 0):
+                            self.error(
+                                "E505",
+                                f"edge weight {w:g} must be a finite number >= 0 (default 1)",
+                                sub.weight.span,
+                            )
+            self.expect(d.postcondition, scope, "bool", "a postcondition")
+            self._unused_head_vars(d.head, scope)
+        elif isinstance(d, ast.BehaviorDecl):
+            key = (d.head.name, d.head.arity)
+            if d not in t.tasks.get(key, []):
+                return
+            scope = self._head(d.head, f"behavior '{d.head.name}'")
+            self._used_vars = set()
+            if d.target is not None:
+                self._target_arg(d.target, scope, d.primitive)
+            elif d.primitive in TARGET_PRIMITIVES:
+                self.error(
+                    "E303",
+                    f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
+                    f"{d.primitive} TARGET on RESOURCE'",
+                    d.primitive_span,
+                )
+            for r in d.resources:
+                if r.name in t.resources:
+                    self.refs.append(RefRecord("resource", r.name, 0, r.span))
+                else:
+                    self.error(
+                        "E204",
+                        f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
+                        + _suggest(r.name, t.resources),
+                        r.span,
+                    )
+            if d.primitive in MOVING_PRIMITIVES and not d.resources:
+                self.error(
+                    "E304",
+                    f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "
+                    "resource, so nothing arbitrates it (Eq. 2); add 'on arm' (and 'resource arm')",
+                    d.head.span,
+                )
+            if d.until is not None:
+                self.expect(d.until, scope, "bool", "a completion condition ('until')")
+            for ef in d.effects:
+                self._effect(ef, scope)
+            # a behavior's arguments name its instances (monitorTapping(3)), so an
+            # argument it does not use is fine: no W604 here
+        elif isinstance(d, ast.RootDecl):
+            self._task_ref(d.term, frozenset(), None)
+            for a in d.term.args:
+                if _mentions_var(a, None):
+                    pass  # reported as unbound by _task_ref
+        elif isinstance(d, ast.TargetDecl | ast.VarDecl):
+            # constant arguments were checked while collecting; record target symbols' args
+            pass
+
+    def _effect(self, ef: ast.Effect, scope: frozenset[str]) -> None:
+        t = self.t
+        key = (ef.target.name, ef.target.arity)
+        if key not in t.var_types:
+            others = sorted(a for (n, a) in t.var_types if n == ef.target.name)
+            if others:
+                self.error(
+                    "E301",
+                    f"variable '{ef.target.name}' takes {_nargs(others[0])}, got {ef.target.arity}",
+                    ef.target.span,
+                )
+            else:
+                self.error(
+                    "E203",
+                    f"effect on undeclared variable '{print_expr(ef.target)}'; declare it with "
+                    f"'var {ef.target.name}{'(...)' if ef.target.args else ''} = ...'"
+                    + _suggest(ef.target.name, [n for (n, _a) in t.var_types]),
+                    ef.target.name_span,
+                )
+            return
+        g = self._args(ef.target, scope)
+        self.refs.append(RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g))
+        want = t.var_types[key]
+        if not _is_constant(ef.value):
+            self.error(
+                "E305",
+                f"the value of an effect must be a constant (true/false, a number, an atom, a "
+                f"parameter or a head variable), not {_describe(ef.value)}",
+                ef.value.span,
+            )
+            return
+        ty = self._type(ef.value, scope)
+        if ty is not None and ty not in ("any", want):
+            self.error(
+                "E302",
+                f"'{print_expr(ef.target)}' is {_article(want)} variable, but the effect assigns "
+                f"{_article(ty)} ({print_expr(ef.value)})",
+                ef.value.span,
+            )
+
+    # --- 4. termination ------------------------------------------------------------
+
+    def _termination(self) -> None:
+        edges = self._task_edges
+        for comp in cyclic_components(list(edges), lambda k: [e for e, _ in edges.get(k, [])]):
+            cycle = [*comp, comp[0]]
+            path = " -> ".join(show_key(k) for k in cycle)
+            nxt = comp[1] if len(comp) > 1 else comp[0]
+            span = next((s for e, s in edges[comp[0]] if e == nxt), None)
+            if span is None:  # pragma: no cover - the edge exists by construction
+                span = self.t.tasks[comp[0]][0].head.span
+            self.error(
+                "E306",
+                f"expansion never terminates: the schemas are recursive ({path}); the working "
+                "memory allocates every subtask down to behaviors, so a task may not list itself, "
+                "directly or indirectly",
+                span,
+            )
+
+    # --- 5. root -------------------------------------------------------------------
+
+    def _find_root(self, decls: Sequence[ast.Decl]) -> None:
+        t = self.t
+        if t.root is not None:
+            call = t.root.term
+            key = (call.name, call.arity)
+            if key not in t.tasks:
+                return  # reported by _check_decl
+            args = self.ground_args(call.args, f"root '{call.name}'")
+            if args is not None:
+                self.root_term = Term(call.name, args)
+            return
+        listed = {k for edges in self._task_edges.values() for k, _ in edges}
+        candidates: list[ast.SchemaDecl] = []
+        for d in decls:
+            if isinstance(d, ast.SchemaDecl):
+                key = (d.head.name, d.head.arity)
+                if key not in listed and d in t.tasks.get(key, []):
+                    candidates.append(d)
+        if not candidates:
+            first = next(d for d in decls if isinstance(d, ast.SchemaDecl))
+            self.error(
+                "E208",
+                "no root task: every schema is listed as a subtask of another; "
+                "add 'root NAME' to say where the working memory starts",
+                first.head.span,
+            )
+            return
+        if len(candidates) > 1:
+            names = ", ".join(print_expr(c.head) for c in candidates)
+            self.error(
+                "E209",
+                f"several schemas could be the root ({names}): none lists the others; "
+                f"add 'root {candidates[0].head.name}' (or list them under one schema)",
+                candidates[1].head.span,
+                [(f"candidate '{print_expr(c.head)}'", c.head.span) for c in candidates],
+            )
+            return
+        head = candidates[0].head
+        if any(isinstance(a, ast.Var) for a in head.args):
+            self.error(
+                "E208",
+                f"the top schema '{print_expr(head)}' has parameters, so it cannot be the root by "
+                f"itself; add 'root {head.name}(...)' with constant arguments",
+                head.span,
+            )
+            return
+        args = self.ground_args(head.args, "the root")
+        if args is not None:
+            self.root_term = Term(head.name, args)
+
+    # --- 6. robot and parameters ---------------------------------------------------
+
+    def _robot(self) -> None:
+        t = self.t
+        if t.robot is None:
+            return
+        name = t.robot.name.name
+        info = robot_info(name)
+        if info is None:
+            known = known_robots()
+            listing = (
+                f"known robots: {', '.join(known)}"
+                if known
+                else "no robot configurations are installed (hrcdsl/robots/*.toml)"
+            )
+            self.error("E207", f"unknown robot '{name}'; {listing}" + _suggest(name, known), t.robot.name.span)
+            return
+        if info.problem is not None:
+            self.error("E207", f"robot '{name}': {info.problem}", t.robot.name.span)
+            return
+        if info.workspace is None:
+            self.warn(
+                "W605",
+                f"robot '{name}' has no [workspace] table in robots/{name}.toml, so target "
+                "reachability is not checked",
+                t.robot.name.span,
+            )
+            return
+        t.workspace = info.workspace
+        for key, td in t.targets.items():
+            p = (float(td.position[0]), float(td.position[1]), float(td.position[2]))
+            why = info.workspace.violation(p)
+            if why is not None:
+                decl = t.target_decls[key]
+                self.error(
+                    "E504",
+                    f"target {key} at ({p[0]:g}, {p[1]:g}, {p[2]:g}) {why} ({name}); "
+                    "move the target or choose another robot",
+                    decl.span,
+                )
+
+    def _param_ranges(self) -> None:
+        t = self.t
+        if t.balance is not None and not (0.0 <= t.balance_value <= 1.0):
+            self.error(
+                "E501",
+                f"balance (m_h of Eq. 3) is {t.balance_value:g} but must lie in [0, 1] "
+                "(0: accessibility only, 1: human guidance only)",
+                t.balance.value.span,
+            )
+        lam = t.params.get("lambda")
+        if lam is not None and not (0.0 <= lam < 1.0):
+            self.error(
+                "E501",
+                f"param lambda (λ of Eq. 5) is {lam:g} but must lie in [0, 1)",
+                t.param_decls["lambda"].value.span,
+            )
+        dmax = t.params.get("d_max")
+        if dmax is not None and not (dmax > 0):
+            self.error(
+                "E501",
+                f"param d_max (d_MAX of Eq. 4, m) is {dmax:g} but must be positive",
+                t.param_decls["d_max"].value.span,
+            )
+
+    def final_params(self) -> dict[str, float]:
+        """Parameters for the :class:`~hrcdsl.ltm.Program`: the file's plus defaults."""
+        out = dict(self.t.params)
+        out.setdefault("lambda", DEFAULT_LAMBDA)
+        if "d_max" not in out:
+            ws = self.t.workspace
+            out["d_max"] = ws.d_max if ws is not None and ws.d_max is not None else 1.0
+        return out
+
+
+# --- helpers --------------------------------------------------------------------------
+
+
+def _heads_overlap(a: ast.Call, b: ast.Call) -> bool:
+    for x, y in zip(a.args, b.args, strict=True):
+        if isinstance(x, ast.Var) or isinstance(y, ast.Var):
+            continue
+        if _const_key(x) != _const_key(y):
+            return False
+    return True
+
+
+def _const_key(e: ast.Expr) -> object:
+    if isinstance(e, ast.Num):
+        return ("n", e.value)
+    if isinstance(e, ast.Call) and not e.args:
+        return ("a", e.name)
+    return ("?", id(e))
+
+
+def _calls(e: ast.Expr) -> list[Key]:
+    out: list[Key] = []
+    stack: list[object] = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, ast.Call):
+            out.append((x.name, x.arity))
+        stack.extend(ast.children(x))
+    return out
+
+
+def _mentions_var(e: ast.Expr, names: frozenset[str] | None) -> bool:
+    stack: list[object] = [e]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, ast.Var) and (names is None or x.name in names):
+            return True
+        if isinstance(x, ast.Quant) and names is None:
+            return True
+        stack.extend(ast.children(x))
+    return False
+
+
+def _is_constant(e: ast.Expr) -> bool:
+    if isinstance(e, ast.Num | ast.Bool | ast.Var):
+        return True
+    if isinstance(e, ast.Call):
+        return not e.args
+    if isinstance(e, ast.Neg):
+        return _is_constant(e.operand)
+    if isinstance(e, ast.Arith):
+        return _is_constant(e.left) and _is_constant(e.right)
+    return False
+
+
+def _topo(nodes: list[Key], deps: Callable[[Key], list[Key]]) -> list[Key]:
+    seen: set[Key] = set()
+    order: list[Key] = []
+    for n in nodes:
+        if n in seen:
+            continue
+        stack: list[tuple[Key, int]] = [(n, 0)]
+        seen.add(n)
+        while stack:
+            v, i = stack[-1]
+            ds = deps(v)
+            if i < len(ds):
+                stack[-1] = (v, i + 1)
+                w = ds[i]
+                if w not in seen:
+                    seen.add(w)
+                    stack.append((w, 0))
+            else:
+                stack.pop()
+                order.append(v)
+    return order
+
+
+def _suggest(name: str, candidates: Iterable[str]) -> str:
+    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.75)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _article(ty: str) -> str:
+    return {"bool": "a bool", "number": "a number", "atom": "an atom", "term": "a term"}.get(ty, ty)
+
+
+def _nargs(n: int) -> str:
+    return f"{n} argument" + ("" if n == 1 else "s")
+
+
+def _describe(e: ast.Expr) -> str:
+    text = print_expr(e)
+    if len(text) > 40:
+        text = text[:37] + "..."
+    return f"'{text}'"

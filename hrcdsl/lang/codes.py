@@ -1,0 +1,48 @@
+"""The stable diagnostic codes of the checker (documented in ``docs/language.md``).
+
+``E1xx`` input and syntax, ``E2xx`` names, ``E3xx`` types, arity and
+structure (including non-termination), ``E4xx`` includes, ``E5xx`` values,
+ranges, parameters and the robot's workspace, ``W6xx`` warnings. A code never
+changes meaning once released; new checks get new codes.
+"""
+
+from __future__ import annotations
+
+CODES: dict[str, str] = {
+    "E100": "syntax error",
+    "E101": "file is not valid UTF-8 text",
+    "E102": "expression nested too deeply",
+    "E103": "file too large",
+    "E104": "no schema in the program",
+    "E201": "undefined task (schema or behavior)",
+    "E202": "undefined target",
+    "E203": "undefined variable, predicate or parameter",
+    "E204": "undefined resource",
+    "E205": "unbound variable",
+    "E206": "duplicate declaration",
+    "E207": "unknown robot",
+    "E208": "no root task",
+    "E209": "several candidate root tasks",
+    "E301": "wrong number of arguments",
+    "E302": "type mismatch",
+    "E303": "primitive needs a target",
+    "E304": "moving behavior without a resource",
+    "E305": "effect value is not a constant",
+    "E306": "expansion never terminates (recursive schemas)",
+    "E307": "derived predicates define each other in a cycle",
+    "E308": "expansion too large or too deep",
+    "E401": "included file not found or unreadable",
+    "E402": "include cycle",
+    "E501": "parameter out of range",
+    "E502": "invalid target geometry",
+    "E503": "bad range or index",
+    "E504": "target outside the robot's workspace",
+    "E505": "invalid edge weight",
+    "E506": "unknown interaction mode",
+    "W601": "unused declaration",
+    "W602": "task unreachable from the root",
+    "W603": "empty range",
+    "W604": "unused variable in a head",
+    "W605": "robot has no workspace description",
+}
+"""Every code and its one-line title."""

@@ -1,0 +1,614 @@
+"""The compiler: checked declarations -> a :class:`~hrcdsl.ltm.SchemaLibrary`.
+
+:class:`CompiledLibrary` instantiates a schema or behavior for a ground term
+on demand (matching the term against the clause heads and substituting the
+arguments), caching every instance. Grounding an expression
+
+* expands quantifiers ``all/any I in a..b`` into ``And``/``Or``;
+* folds parameters to ``Const``;
+* turns declared variables into ``Ref("tapped(3)", "bool")``;
+* turns derived predicates into ``Ref("near(hole(2))", ...)`` whose defining
+  condition :meth:`CompiledLibrary.derived` returns;
+* turns the built-ins into robot-fact refs: ``reached(T)`` and ``inside(T)``
+  (bool), ``distance(T)`` (number, m).
+
+Each ground expression becomes a :class:`~hrcdsl.ltm.Condition`, i.e. one
+compiled Python function (not a tree walked every tick).
+
+At check time :func:`expand` instantiates the whole tree from the root, so
+every ground problem (an undeclared ``hole(6)``, an index outside
+``tapped(1..5)``) is a diagnostic before anything runs, and computes the
+usage warnings. At run time the instantiation depth is capped
+(:data:`MAX_EXPANSION_DEPTH`) as a second line of defence against
+non-terminating expansion.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.errors import ProgramError
+from hrcdsl.lang import ast
+from hrcdsl.lang.checker import BUILTINS, KNOWN_PARAMS, GVal, Key, Tables, TaskDecl, show_key
+from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.ltm import (
+    And,
+    Arith,
+    BehaviorSpec,
+    Compare,
+    Condition,
+    Const,
+    Effect,
+    Expr,
+    Not,
+    Or,
+    Ref,
+    Subtask,
+    TaskInstance,
+    Term,
+    Value,
+    VarType,
+)
+
+MAX_EXPANSION_DEPTH = 256
+"""Deepest task nesting the library instantiates (root = 0)."""
+MAX_INSTANCES = 1_000_000
+"""Most task instances one check expands."""
+MAX_CONDITION_SIZE = 200_000
+"""Most nodes in one ground condition (quantifier expansion)."""
+
+
+class GroundError(ProgramError):
+    """A problem found while grounding (carries one diagnostic)."""
+
+    def __init__(self, diag: Diagnostic) -> None:
+        super().__init__(f"{diag.span.file}:{diag.span.line}:{diag.span.column}: {diag.message}", (diag,))
+        self.diag = diag
+
+
+def _fail(code: str, msg: str, span: Span) -> GroundError:
+    return GroundError(Diagnostic(code, Severity.ERROR, msg, span))
+
+
+_KEY_TOKEN = re.compile(r"\s*(?:(-?\d+)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
+
+
+def parse_key(key: str) -> Term | int | str | None:
+    """Parse a canonical key such as ``near(hole(2))`` back into a term (``None`` if malformed)."""
+    toks: list[tuple[str, str]] = []
+    for m in _KEY_TOKEN.finditer(key):
+        if m.group(1) is not None:
+            toks.append(("int", m.group(1)))
+        elif m.group(2) is not None:
+            toks.append(("name", m.group(2)))
+        elif m.group(3) is not None and m.group(3).strip():
+            toks.append(("p", m.group(3)))
+    pos = 0
+
+    def value() -> Term | int | str | None:
+        nonlocal pos
+        if pos >= len(toks):
+            return None
+        kind, text = toks[pos]
+        pos += 1
+        if kind == "int":
+            return int(text)
+        if kind != "name":
+            return None
+        if pos < len(toks) and toks[pos] == ("p", "("):
+            pos += 1
+            args: list[GVal] = []
+            while True:
+                v = value()
+                if v is None:
+                    return None
+                args.append(v)
+                if pos < len(toks) and toks[pos] == ("p", ","):
+                    pos += 1
+                    continue
+                if pos < len(toks) and toks[pos] == ("p", ")"):
+                    pos += 1
+                    return Term(text, tuple(args))
+                return None
+        return text
+
+    if len(key) > 10_000:
+        return None
+    out = value()
+    return out if pos == len(toks) else None
+
+
+@dataclass
+class CompiledLibrary:
+    """The schema library of a checked program (implements :class:`~hrcdsl.ltm.SchemaLibrary`)."""
+
+    tables: Tables
+    _instances: dict[Term, TaskInstance] = field(default_factory=dict)
+    _depth: dict[Term, int] = field(default_factory=dict)
+    _derived: dict[str, Condition] = field(default_factory=dict)
+    _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(default_factory=dict)
+
+    # --- SchemaLibrary ----------------------------------------------------------------
+
+    def instantiate(self, term: Term) -> TaskInstance:
+        """The instance of ``term``; ``KeyError`` when no schema or behavior matches it.
+
+        Raises :class:`GroundError` (a :class:`~hrcdsl.errors.ProgramError`) when the
+        expansion is deeper than :data:`MAX_EXPANSION_DEPTH`.
+        """
+        inst = self._instances.get(term)
+        if inst is not None:
+            return inst
+        clause, env = self._match(term)
+        depth = self._depth.setdefault(term, 0)
+        if depth > MAX_EXPANSION_DEPTH:
+            raise _fail(
+                "E308",
+                f"expansion deeper than {MAX_EXPANSION_DEPTH} levels at '{term}'",
+                clause.head.span,
+            )
+        inst = self._build(term, clause, env)
+        for st in inst.subtasks:
+            d = self._depth.get(st.term)
+            if d is None or d > depth + 1:
+                self._depth[st.term] = depth + 1
+        self._instances[term] = inst
+        return inst
+
+    def derived(self, key: str) -> Condition | None:
+        """The ground condition defining derived-predicate key ``key`` (``None`` if not derived)."""
+        cond = self._derived.get(key)
+        if cond is not None:
+            return cond
+        parsed = parse_key(key)
+        if isinstance(parsed, str):
+            parsed = Term(parsed)
+        if not isinstance(parsed, Term):
+            return None
+        d = self.tables.defines.get((parsed.name, len(parsed.args)))
+        if d is None:
+            return None
+        env: dict[str, GVal] = {p.name: a for p, a in zip(d.params, parsed.args, strict=True)}
+        expr = self.ground(d.body, env)
+        cond = self._condition(expr, print_expr(d.body, env), d.body.span)
+        self._derived[key] = cond
+        return cond
+
+    # --- matching -------------------------------------------------------------------
+
+    def _match(self, term: Term) -> tuple[TaskDecl, dict[str, GVal]]:
+        clauses = self.tables.tasks.get((term.name, len(term.args)))
+        if not clauses:
+            raise KeyError(str(term))
+        for c in clauses:
+            env: dict[str, GVal] = {}
+            for pat, val in zip(c.head.args, term.args, strict=True):
+                if isinstance(pat, ast.Var):
+                    env[pat.name] = val
+                elif isinstance(pat, ast.Num):
+                    if not (isinstance(val, int) and val == pat.value):
+                        break
+                elif isinstance(pat, ast.Call):
+                    if val != pat.name:
+                        break
+                else:  # pragma: no cover - rejected by the checker
+                    break
+            else:
+                return c, env
+        raise KeyError(str(term))
+
+    # --- building instances --------------------------------------------------------
+
+    def _build(self, term: Term, clause: TaskDecl, env: dict[str, GVal]) -> TaskInstance:
+        if isinstance(clause, ast.SchemaDecl):
+            subtasks: list[Subtask] = []
+            for en in clause.entries:
+                if isinstance(en, ast.ForEach):
+                    lo, hi = self._range(en.range, env)
+                    for i in range(lo, hi + 1):
+                        subtasks.append(self._subtask(en.subtask, {**env, en.var.name: i}))
+                else:
+                    subtasks.append(self._subtask(en, env))
+            post = self._cond(clause.postcondition, env)
+            return TaskInstance(term, tuple(subtasks), post, None, clause.head.span)
+        return TaskInstance(term, (), None, self._behavior(clause, env), clause.head.span)
+
+    def _subtask(self, st: ast.Subtask, env: dict[str, GVal]) -> Subtask:
+        t = self.term(st.task, env)
+        weight = 1.0
+        if st.weight is not None:
+            w = self._number(self.ground(st.weight, env), st.weight.span, "an edge weight")
+            if not (math.isfinite(w) and w >= 0):
+                raise _fail("E505", f"edge weight {w:g} must be a finite number >= 0", st.weight.span)
+            weight = float(w)
+        return Subtask(t, self._cond(st.releaser, env), weight, st.span)
+
+    def _behavior(self, b: ast.BehaviorDecl, env: dict[str, GVal]) -> BehaviorSpec:
+        target: Term | None = None
+        if b.target is not None:
+            target = self._target(b.target, env)
+        if b.until is not None:
+            completion: Condition | None = self._cond(b.until, env)
+        elif b.primitive == "reach" and target is not None:
+            key = f"reached({target})"
+            completion = self._condition(Ref(key, "bool"), key, b.target.span if b.target else b.span)
+        else:
+            completion = None
+        effects: list[Effect] = []
+        for ef in b.effects:
+            key = self._var_key(ef.target, env)
+            want = self.tables.variables[key].type
+            v = self._constant(self.ground(ef.value, env), ef.value.span)
+            if _vtype(v) != want:
+                raise _fail(
+                    "E302",
+                    f"'{key}' is {_art(want)} variable, but the effect assigns {format_value(v)}",
+                    ef.value.span,
+                )
+            effects.append(Effect(key, v))
+        return BehaviorSpec(
+            b.primitive, target, tuple(r.name for r in b.resources), completion, tuple(effects)
+        )
+
+    # --- grounding -------------------------------------------------------------------
+
+    def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> Condition:
+        return self._condition(self.ground(e, env), print_expr(e, env), e.span)
+
+    def _condition(self, expr: Expr, text: str, span: Span | None) -> Condition:
+        key = (expr, text, span)
+        c = self._conditions.get(key)
+        if c is None:
+            if _size(expr) > MAX_CONDITION_SIZE:
+                raise _fail(
+                    "E308",
+                    f"condition too large after expanding quantifiers (more than {MAX_CONDITION_SIZE} terms)",
+                    span or Span("<input>", 1, 1, 1, 2),
+                )
+            c = Condition(expr, text, span)
+            self._conditions[key] = c
+        return c
+
+    def _range(self, r: ast.Range, env: Mapping[str, GVal]) -> tuple[int, int]:
+        lo = self._int(self.ground(r.lo, env), r.lo.span)
+        hi = self._int(self.ground(r.hi, env), r.hi.span)
+        if hi - lo + 1 > MAX_CONDITION_SIZE:
+            raise _fail("E503", f"range {lo}..{hi} is too large", r.span)
+        return lo, hi
+
+    def _int(self, e: Expr, span: Span) -> int:
+        if isinstance(e, Const) and isinstance(e.value, int | float) and not isinstance(e.value, bool):
+            v = e.value
+            if math.isfinite(v) and v == int(v):
+                return int(v)
+        raise _fail("E503", "a range bound must be a constant integer", span)
+
+    def _number(self, e: Expr, span: Span, what: str) -> float:
+        if isinstance(e, Const) and isinstance(e.value, int | float) and not isinstance(e.value, bool):
+            return float(e.value)
+        raise _fail("E302", f"{what} must be a constant number", span)
+
+    def _constant(self, e: Expr, span: Span) -> Value:
+        if isinstance(e, Const):
+            return e.value
+        raise _fail("E305", "the value of an effect must be a constant", span)
+
+    def ground(self, e: ast.Expr, env: Mapping[str, GVal]) -> Expr:
+        """The ground :mod:`hrcdsl.ltm` expression of ``e`` under ``env``."""
+        if isinstance(e, ast.Num | ast.Bool):
+            return Const(e.value)
+        if isinstance(e, ast.Var):
+            v = env.get(e.name)
+            if v is None:
+                raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+            if isinstance(v, Term):
+                raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
+            return Const(v)
+        if isinstance(e, ast.Call):
+            return self._call(e, env)
+        if isinstance(e, ast.Not):
+            x = self.ground(e.operand, env)
+            if isinstance(x, Const) and isinstance(x.value, bool):
+                return Const(not x.value)
+            return Not(x)
+        if isinstance(e, ast.BoolOp):
+            ops = tuple(self.ground(o, env) for o in e.operands)
+            return And(ops) if e.op == "and" else Or(ops)
+        if isinstance(e, ast.Compare):
+            return Compare(e.op, self._checked(e.left, env, e.op), self._checked(e.right, env, e.op))
+        if isinstance(e, ast.Arith):
+            a = self._numeric(e.left, env, e.op)
+            b = self._numeric(e.right, env, e.op)
+            if isinstance(a, Const) and isinstance(b, Const):
+                return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+            return Arith(e.op, a, b)
+        if isinstance(e, ast.Neg):
+            x = self._numeric(e.operand, env, "-")
+            if isinstance(x, Const):
+                return Const(-x.value)  # type: ignore[operator]
+            return Arith("-", Const(0), x)
+        if isinstance(e, ast.Quant):
+            lo, hi = self._range(e.range, env)
+            body = tuple(self.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
+            return And(body) if e.kind == "all" else Or(body)
+        raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+
+    def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
+        x = self.ground(e, env)
+        if op not in ("==", "!=") and isinstance(x, Const) and not _is_num(x.value):
+            raise _fail("E302", f"'{op}' compares numbers, but this is {format_value(x.value)}", e.span)
+        return x
+
+    def _numeric(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
+        x = self.ground(e, env)
+        if isinstance(x, Const) and not _is_num(x.value):
+            raise _fail("E302", f"'{op}' needs numbers, but this is {format_value(x.value)}", e.span)
+        if isinstance(x, Ref) and x.type != "number":
+            raise _fail("E302", f"'{op}' needs numbers, but '{x.key}' is {_art(x.type)}", e.span)
+        return x
+
+    def _call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
+        t = self.tables
+        if not e.args and e.name in t.params:
+            return Const(t.params[e.name])
+        key: Key = (e.name, e.arity)
+        if key in t.var_types:
+            return Ref(self._var_key(e, env), t.var_types[key])
+        if key in t.defines:
+            k = str(self.term(e, env))
+            ty = t.define_types.get(key, "any")
+            if self.derived(k) is None:  # pragma: no cover - the define exists
+                raise _fail("E203", f"undefined predicate '{k}'", e.span)
+            dty = _expr_type(self._derived[k].expr)
+            vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
+            return Ref(k, vt)
+        if e.name in BUILTINS and e.arity == 1:
+            target = self._target(e.args[0], env)
+            return Ref(f"{e.name}({target})", BUILTINS[e.name])
+        if not e.args:
+            return Const(e.name)
+        raise _fail("E203", f"undefined predicate or variable '{show_key(key)}'", e.name_span)
+
+    def arg(self, e: ast.Expr, env: Mapping[str, GVal]) -> GVal:
+        """A ground argument: an integer, an atom or a term."""
+        if isinstance(e, ast.Var):
+            v = env.get(e.name)
+            if v is None:
+                raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+            return v
+        if isinstance(e, ast.Num):
+            if isinstance(e.value, int):
+                return e.value
+            raise _fail("E302", f"an argument must be an integer or an atom, got {e.value:g}", e.span)
+        if isinstance(e, ast.Call):
+            if not e.args:
+                if e.name in self.tables.params:
+                    v = self.tables.params[e.name]
+                    if math.isfinite(v) and v == int(v):
+                        return int(v)
+                    raise _fail("E302", f"parameter '{e.name}' = {v:g} is not an integer argument", e.span)
+                return e.name
+            return self.term(e, env)
+        x = self.ground(e, env)
+        if isinstance(x, Const) and _is_num(x.value):
+            v2 = x.value
+            if isinstance(v2, int | float) and math.isfinite(v2) and v2 == int(v2):
+                return int(v2)
+        raise _fail("E302", "an argument must evaluate to an integer or an atom", e.span)
+
+    def term(self, e: ast.Call, env: Mapping[str, GVal]) -> Term:
+        """The ground term of a call (``tappingTask(3)``, ``hole(1)``)."""
+        return Term(e.name, tuple(self.arg(a, env) for a in e.args))
+
+    def _target(self, e: ast.Expr, env: Mapping[str, GVal]) -> Term:
+        v = self.arg(e, env)
+        term = v if isinstance(v, Term) else Term(str(v))
+        if str(term) not in self.tables.targets:
+            fam = [k for k, td in self.tables.targets.items() if td.term.name == term.name]
+            listing = f"; declared: {', '.join(sorted(fam)[:8])}" if fam else ""
+            raise _fail("E202", f"undefined target '{term}'{listing}", e.span)
+        return term
+
+    def _var_key(self, e: ast.Call, env: Mapping[str, GVal]) -> str:
+        key = str(self.term(e, env))
+        if key not in self.tables.variables:
+            decl = self.tables.var_decls[(e.name, e.arity)]
+            idx = ", ".join(print_expr(i) if not isinstance(i, ast.Range) else f"{print_expr(i.lo)}..{print_expr(i.hi)}" for i in decl.indices)
+            raise _fail(
+                "E503",
+                f"'{key}' is outside the declared range of '{e.name}({idx})'",
+                e.span,
+            )
+        return key
+
+
+# --- check-time expansion ---------------------------------------------------------------
+
+
+@dataclass
+class Expansion:
+    """What the whole tree from the root uses (for the usage warnings)."""
+
+    instances: int = 0
+    reads: set[str] = field(default_factory=set)
+    writes: set[str] = field(default_factory=set)
+    targets: set[str] = field(default_factory=set)
+    resources: set[str] = field(default_factory=set)
+    tasks: set[Key] = field(default_factory=set)
+
+
+def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic]]:
+    """Instantiate every task reachable from ``root`` (breadth first) and its derived predicates."""
+    diags: list[Diagnostic] = []
+    seen_diag: set[tuple[str, Span, str]] = set()
+    usage = Expansion()
+    queue: deque[tuple[Term, Span | None]] = deque([(root, None)])
+    queued: set[Term] = {root}
+    derived_done: set[str] = set()
+
+    def note(d: Diagnostic) -> None:
+        k = (d.code, d.span, d.message)
+        if k not in seen_diag:
+            seen_diag.add(k)
+            diags.append(d)
+
+    def deps(c: Condition | None) -> None:
+        if c is None:
+            return
+        pending = list(c.deps)
+        while pending:
+            k = pending.pop()
+            usage.reads.add(k)
+            if k.startswith(("reached(", "inside(", "distance(")):
+                usage.targets.add(k[k.index("(") + 1 : -1])
+            if k in derived_done:
+                continue
+            try:
+                dc = lib.derived(k)
+            except GroundError as exc:
+                note(exc.diag)
+                derived_done.add(k)
+                continue
+            derived_done.add(k)
+            if dc is not None:
+                pending.extend(dc.deps)
+
+    while queue:
+        term, span = queue.popleft()
+        usage.instances += 1
+        if usage.instances > MAX_INSTANCES:
+            note(
+                Diagnostic(
+                    "E308",
+                    Severity.ERROR,
+                    f"the expansion from the root has more than {MAX_INSTANCES} tasks",
+                    span or Span("<input>", 1, 1, 1, 2),
+                )
+            )
+            break
+        try:
+            inst = lib.instantiate(term)
+        except KeyError:
+            clauses = lib.tables.tasks.get((term.name, len(term.args)), [])
+            heads = ", ".join(print_expr(c.head) for c in clauses)
+            note(
+                Diagnostic(
+                    "E201",
+                    Severity.ERROR,
+                    f"no schema or behavior matches '{term}' (defined: {heads})",
+                    span or Span("<input>", 1, 1, 1, 2),
+                )
+            )
+            continue
+        except GroundError as exc:
+            note(exc.diag)
+            continue
+        usage.tasks.add((term.name, len(term.args)))
+        deps(inst.postcondition)
+        if inst.behavior is not None:
+            b = inst.behavior
+            deps(b.completion)
+            if b.target is not None:
+                usage.targets.add(str(b.target))
+            usage.resources.update(b.resources)
+            usage.writes.update(e.key for e in b.effects)
+        for st in inst.subtasks:
+            deps(st.releaser)
+            if st.term not in queued:
+                queued.add(st.term)
+                queue.append((st.term, st.span))
+    return usage, diags
+
+
+def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> list[Diagnostic]:
+    """W601 (unused declarations) and W602 (tasks unreachable from the root)."""
+    out: list[Diagnostic] = []
+
+    def w(code: str, msg: str, span: Span) -> None:
+        out.append(Diagnostic(code, Severity.WARNING, msg, span))
+
+    for key, td in tables.target_decls.items():
+        if key in tables.targets and key not in usage.targets:
+            w("W601", f"target {key} is never used by the tasks reachable from the root", td.term.span)
+    for fam, vd in tables.var_decls.items():
+        keys = tables.var_keys.get(fam, [])
+        if keys and not any(k in usage.reads or k in usage.writes for k in keys):
+            w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
+    for name, ident in tables.resource_idents.items():
+        if name not in usage.resources:
+            w("W601", f"resource '{name}' is not used by any behavior reachable from the root", ident.span)
+    for fam, dd in tables.defines.items():
+        used = any(
+            k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads
+        )
+        if not used:
+            w("W601", f"derived predicate '{show_key(fam) if fam[1] else fam[0]}' is never used", dd.name.span)
+    for name, pd in tables.param_decls.items():
+        if name not in KNOWN_PARAMS and name not in used_params:
+            w("W601", f"parameter '{name}' is never used (the executive reads only lambda and d_max)", pd.name.span)
+    for key, clauses in tables.tasks.items():
+        if key not in usage.tasks:
+            for c in clauses:
+                kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
+                w("W602", f"{kind} '{print_expr(c.head)}' is unreachable from the root", c.head.span)
+    return out
+
+
+# --- small helpers ----------------------------------------------------------------------
+
+
+def _is_num(v: object) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _vtype(v: Value) -> VarType:
+    if isinstance(v, bool):
+        return "bool"
+    if isinstance(v, str):
+        return "atom"
+    return "number"
+
+
+def _art(t: str) -> str:
+    return "an atom" if t == "atom" else f"a {t}"
+
+
+def _arith(op: str, a: float, b: float) -> float:
+    if op == "+":
+        return a + b
+    if op == "-":
+        return a - b
+    if op == "*":
+        return a * b
+    return a / b if b != 0 else (math.inf if a > 0 else -math.inf if a < 0 else 0.0)
+
+
+def _expr_type(e: Expr) -> VarType:
+    if isinstance(e, Const):
+        return _vtype(e.value)
+    if isinstance(e, Ref):
+        return e.type
+    if isinstance(e, Arith):
+        return "number"
+    return "bool"
+
+
+def _size(e: Expr) -> int:
+    n = 0
+    stack: list[Expr] = [e]
+    while stack:
+        x = stack.pop()
+        n += 1
+        if isinstance(x, Not):
+            stack.append(x.operand)
+        elif isinstance(x, And | Or):
+            stack.extend(x.operands)
+        elif isinstance(x, Compare | Arith):
+            stack.append(x.left)
+            stack.append(x.right)
+    return n

@@ -1,0 +1,497 @@
+"""Parsing: text -> :class:`~hrcdsl.lang.ast.Module` plus syntax diagnostics.
+
+The grammar (``grammar/hrc.lark``, shipped as package data) is compiled once
+into an LALR(1) parser with lark's contextual lexer. The AST is built *while*
+parsing (lark's tree-less mode with an inline transformer), so no parse tree
+is materialised and no recursion happens on deep input; each node's span is
+computed from its first and last token.
+
+Errors never escape as exceptions. A syntax error becomes an ``E100``
+diagnostic whose message names what was expected in words; the parser then
+resumes at the next line that starts a declaration (``schema``,
+``behavior``, ``target``, ...), so one file reports several independent
+errors (at most :data:`MAX_SYNTAX_ERRORS`). Expressions nested deeper than
+:data:`MAX_DEPTH` are rejected (``E102``) so that later, recursive phases
+can never overflow the stack; files over :data:`MAX_FILE_CHARS` characters
+are rejected (``E103``).
+"""
+
+from __future__ import annotations
+
+import contextvars
+import functools
+import importlib.resources
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, cast
+
+from lark import Lark, Token, Transformer
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.lang import ast
+
+MAX_DEPTH = 64
+"""Deepest expression nesting accepted (also bounds Python's own parser in :mod:`hrcdsl.ltm`)."""
+MAX_SYNTAX_ERRORS = 20
+"""Syntax errors reported per file before giving up."""
+MAX_FILE_CHARS = 20_000_000
+"""Largest accepted file (characters)."""
+
+DECL_KEYWORDS = (
+    "robot",
+    "balance",
+    "mode",
+    "param",
+    "target",
+    "resource",
+    "var",
+    "define",
+    "schema",
+    "behavior",
+    "include",
+    "root",
+)
+_ITEM_START = re.compile(r"^[ \t]*(?:" + "|".join(DECL_KEYWORDS) + r")\b", re.MULTILINE)
+
+_READABLE: dict[str, str] = {
+    "NAME": "a name",
+    "VAR": "a variable",
+    "NUMBER": "a number",
+    "STRING": 'a quoted file name ("file.hrc")',
+    "$END": "end of file",
+    "PRIMITIVE": "a motion primitive (reach, tap, hold, follow, monitor)",
+}
+_EXPR_START = frozenset({"NUMBER", "NAME", "VAR", "TRUE", "FALSE", "NOT", "LPAR", "MINUS"})
+_DECL_TOKENS = frozenset({kw.upper() if kw != "var" else "VARKW" for kw in DECL_KEYWORDS})
+_PRIMITIVES = frozenset({"REACH", "TAP", "HOLD", "FOLLOW", "MONITOR"})
+_BINOPS = frozenset(
+    {"AND", "OR", "EQ", "NE", "LE", "GE", "LT", "GT", "PLUS", "MINUS", "STAR", "SLASH"}
+)
+
+
+@functools.cache
+def _parser() -> tuple[Lark, dict[str, str]]:
+    text = (importlib.resources.files("hrcdsl") / "grammar" / "hrc.lark").read_text("utf-8")
+    lark = Lark(
+        text,
+        parser="lalr",
+        lexer="contextual",
+        transformer=_Builder(),
+        maybe_placeholders=True,
+    )
+    names: dict[str, str] = {}
+    for term in lark.terminals:
+        pat = term.pattern
+        if pat.type == "str":
+            names[term.name] = f"'{pat.value}'"
+    names.update(_READABLE)
+    return lark, names
+
+
+# --- AST construction -------------------------------------------------------------
+
+
+@dataclass
+class _State:
+    file: str
+    depth: dict[int, int] = field(default_factory=dict)
+
+
+_STATE: contextvars.ContextVar[_State] = contextvars.ContextVar("hrcdsl_parse_state")
+
+
+class _TooDeep(Exception):
+    def __init__(self, span: Span) -> None:
+        super().__init__("too deep")
+        self.span = span
+
+
+_PUNCT = frozenset({"LPAR", "RPAR", "COMMA", "DOT", "LSQB", "RSQB", "EQUAL", "COLON"})
+
+
+def _tok_span(file: str, t: Token) -> Span:
+    line = t.line or 1
+    col = t.column or 1
+    end_line = t.end_line or line
+    end_col = t.end_column or col + max(1, len(t))
+    return Span(file, line, col, end_line, end_col)
+
+
+def _span_of(file: str, items: Sequence[object]) -> Span:
+    first = last = None
+    for it in items:
+        if it is not None and not isinstance(it, list):
+            first = it
+            break
+    for it in reversed(items):
+        if it is not None and not isinstance(it, list):
+            last = it
+            break
+    if first is None or last is None:
+        return Span(file, 1, 1, 1, 1)
+    a = _tok_span(file, first) if isinstance(first, Token) else first.span  # type: ignore[attr-defined]
+    b = _tok_span(file, last) if isinstance(last, Token) else last.span  # type: ignore[attr-defined]
+    return Span(file, a.line, a.column, b.end_line, b.end_column)
+
+
+def _sem(children: Sequence[object]) -> list[Any]:
+    return [
+        c
+        for c in children
+        if c is not None and not (isinstance(c, Token) and (c.type in _PUNCT or "ANON" in c.type))
+    ]
+
+
+class _Builder(Transformer[Token, Any]):
+    """Inline transformer: builds AST nodes bottom-up during the LALR parse."""
+
+    # helpers
+    def _st(self) -> _State:
+        return _STATE.get()
+
+    def _node(self, node: Any, kids: Sequence[object]) -> Any:
+        st = self._st()
+        d = 1
+        for k in kids:
+            if k is not None and not isinstance(k, Token):
+                d = max(d, st.depth.get(id(k), 1) + 1)
+        if d > MAX_DEPTH:
+            raise _TooDeep(node.span)
+        st.depth[id(node)] = d
+        return node
+
+    def _ident(self, t: Token) -> ast.Ident:
+        return ast.Ident(str(t), _tok_span(self._st().file, t))
+
+    # expressions
+    def number(self, c: list[Any]) -> ast.Num:
+        t: Token = c[0]
+        s = str(t)
+        value: int | float = float(s) if ("." in s or "e" in s or "E" in s) else int(s)
+        return ast.Num(value, _tok_span(self._st().file, t))
+
+    def true(self, c: list[Any]) -> ast.Bool:
+        return ast.Bool(True, _tok_span(self._st().file, c[0]))
+
+    def false(self, c: list[Any]) -> ast.Bool:
+        return ast.Bool(False, _tok_span(self._st().file, c[0]))
+
+    def var(self, c: list[Any]) -> ast.Var:
+        return ast.Var(str(c[0]), _tok_span(self._st().file, c[0]))
+
+    def term(self, c: list[Any]) -> ast.Call:
+        f = self._st().file
+        name: Token = c[0]
+        args = tuple(x for x in _sem(c[1:]) if not isinstance(x, Token))
+        node = ast.Call(str(name), args, _span_of(f, c), _tok_span(f, name))
+        return cast(ast.Call, self._node(node, args))
+
+    def not_(self, c: list[Any]) -> ast.Not:
+        return cast(ast.Not, self._node(ast.Not(c[1], _span_of(self._st().file, c)), c))
+
+    def neg(self, c: list[Any]) -> ast.Neg:
+        return cast(ast.Neg, self._node(ast.Neg(c[1], _span_of(self._st().file, c)), c))
+
+    def _boolop(self, op: str, c: list[Any]) -> ast.BoolOp:
+        operands = tuple(x for x in c if not isinstance(x, Token))
+        node = ast.BoolOp(op, operands, _span_of(self._st().file, c))  # type: ignore[arg-type]
+        return cast(ast.BoolOp, self._node(node, operands))
+
+    def or_expr(self, c: list[Any]) -> ast.BoolOp:
+        return self._boolop("or", c)
+
+    def and_expr(self, c: list[Any]) -> ast.BoolOp:
+        return self._boolop("and", c)
+
+    def compare(self, c: list[Any]) -> ast.Compare:
+        node = ast.Compare(str(c[1]), c[0], c[2], _span_of(self._st().file, c))  # type: ignore[arg-type]
+        return cast(ast.Compare, self._node(node, c))
+
+    def arith(self, c: list[Any]) -> ast.Arith:
+        node = ast.Arith(str(c[1]), c[0], c[2], _span_of(self._st().file, c))  # type: ignore[arg-type]
+        return cast(ast.Arith, self._node(node, c))
+
+    def range(self, c: list[Any]) -> ast.Range:
+        s = _sem(c)
+        return cast(ast.Range, self._node(ast.Range(s[0], s[-1], _span_of(self._st().file, c)), s))
+
+    def quantifier(self, c: list[Any]) -> ast.Quant:
+        f = self._st().file
+        kind, var = c[0], c[1]
+        rng = next(x for x in c if isinstance(x, ast.Range))
+        body = c[-1]
+        node = ast.Quant(str(kind), str(var), rng, body, _span_of(f, c), _tok_span(f, var))  # type: ignore[arg-type]
+        return cast(ast.Quant, self._node(node, [rng, body]))
+
+    # declarations
+    def start(self, c: list[Any]) -> list[Any]:
+        return [x for x in c if x is not None]
+
+    def primitive(self, c: list[Any]) -> Token:
+        return cast(Token, c[0])
+
+    def robot_decl(self, c: list[Any]) -> ast.RobotDecl:
+        return ast.RobotDecl(self._ident(c[1]), _span_of(self._st().file, c))
+
+    def balance_decl(self, c: list[Any]) -> ast.BalanceDecl:
+        return ast.BalanceDecl(c[1], _span_of(self._st().file, c))
+
+    def mode_decl(self, c: list[Any]) -> ast.ModeDecl:
+        return ast.ModeDecl(self._ident(c[1]), _span_of(self._st().file, c))
+
+    def param_decl(self, c: list[Any]) -> ast.ParamDecl:
+        s = _sem(c)
+        return ast.ParamDecl(self._ident(s[1]), s[-1], _span_of(self._st().file, c))
+
+    def target_decl(self, c: list[Any]) -> ast.TargetDecl:
+        s = [x for x in _sem(c) if not isinstance(x, Token)]
+        area = s[5] if len(s) > 5 else None
+        return ast.TargetDecl(s[0], (s[1], s[2], s[3]), s[4], area, _span_of(self._st().file, c))
+
+    def resource_decl(self, c: list[Any]) -> ast.ResourceDecl:
+        names = tuple(self._ident(t) for t in _sem(c[1:]))
+        return ast.ResourceDecl(names, _span_of(self._st().file, c))
+
+    def var_decl(self, c: list[Any]) -> ast.VarDecl:
+        s = _sem(c)
+        name = self._ident(s[1])
+        indices = tuple(x for x in s[2:-1] if not isinstance(x, Token))
+        return ast.VarDecl(name, indices, s[-1], _span_of(self._st().file, c))
+
+    def define_decl(self, c: list[Any]) -> ast.DefineDecl:
+        s = _sem(c)
+        name = self._ident(s[1])
+        params = tuple(self._ident(t) for t in s[2:-1] if isinstance(t, Token) and t.type == "VAR")
+        return ast.DefineDecl(name, params, s[-1], _span_of(self._st().file, c))
+
+    def include_decl(self, c: list[Any]) -> ast.IncludeDecl:
+        return ast.IncludeDecl(str(c[1])[1:-1], _span_of(self._st().file, c))
+
+    def root_decl(self, c: list[Any]) -> ast.RootDecl:
+        return ast.RootDecl(c[1], _span_of(self._st().file, c))
+
+    def subtask(self, c: list[Any]) -> ast.Subtask:
+        s = [x for x in _sem(c) if not isinstance(x, Token)]
+        weight = s[2] if len(s) > 2 else None
+        return ast.Subtask(s[0], s[1], weight, _span_of(self._st().file, c))
+
+    def foreach(self, c: list[Any]) -> ast.ForEach:
+        s = _sem(c)
+        var = next(t for t in s if isinstance(t, Token) and t.type == "VAR")
+        rng = next(x for x in s if isinstance(x, ast.Range))
+        return ast.ForEach(self._ident(var), rng, s[-1], _span_of(self._st().file, c))
+
+    def schema_decl(self, c: list[Any]) -> ast.SchemaDecl:
+        s = [x for x in _sem(c) if not isinstance(x, Token)]
+        entries = tuple(s[1:-1])
+        return ast.SchemaDecl(s[0], entries, s[-1], _span_of(self._st().file, c))
+
+    def effect(self, c: list[Any]) -> ast.Effect:
+        s = [x for x in _sem(c) if not isinstance(x, Token)]
+        return ast.Effect(s[0], s[-1], _span_of(self._st().file, c))
+
+    def behavior_decl(self, c: list[Any]) -> ast.BehaviorDecl:
+        f = self._st().file
+        s = _sem(c)
+        head: ast.Call = s[1]
+        prim: Token = s[2]
+        target: ast.Call | None = None
+        resources: list[ast.Ident] = []
+        until: ast.Expr | None = None
+        effects: list[ast.Effect] = []
+        section = "target"
+        for x in s[3:]:
+            if isinstance(x, Token) and x.type in ("ON", "UNTIL", "THEN"):
+                section = x.type
+            elif section == "target" and isinstance(x, ast.Call):
+                target = x
+            elif section == "ON" and isinstance(x, Token):
+                resources.append(self._ident(x))
+            elif section == "UNTIL":
+                until = x
+            elif section == "THEN" and isinstance(x, ast.Effect):
+                effects.append(x)
+        return ast.BehaviorDecl(
+            head,
+            str(prim),  # type: ignore[arg-type]
+            target,
+            tuple(resources),
+            until,
+            tuple(effects),
+            _span_of(f, c),
+            _tok_span(f, prim),
+        )
+
+
+# --- the driver with error recovery -----------------------------------------------
+
+
+def _found(tok: Token, names: dict[str, str]) -> str:
+    if tok.type == "$END":
+        return "end of file"
+    text = _printable(str(tok))
+    if tok.type in ("NAME", "VAR", "NUMBER", "STRING"):
+        return f"{_READABLE[tok.type].removeprefix('a ').removeprefix('an ')} '{text}'"
+    if tok.type.isupper() and str(tok).isalpha():
+        return f"keyword '{text}'"
+    return f"'{text}'"
+
+
+def _printable(s: str) -> str:
+    out = []
+    for ch in s[:40]:
+        out.append(ch if ch.isprintable() else f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
+    return "".join(out)
+
+
+def describe_expected(expected: set[str] | frozenset[str], names: dict[str, str]) -> str:
+    """Readable 'expected' list: ``')' or ','``, ``an expression``, ``a declaration``."""
+    exp = set(expected)
+    words: list[str] = []
+    if _DECL_TOKENS <= exp:
+        exp -= _DECL_TOKENS
+        exp.discard("$END")
+        words.append("a declaration (schema, behavior, target, var, ...)")
+    if _EXPR_START <= exp:
+        exp -= _EXPR_START
+        exp -= {"ALL", "ANY"}
+        words.append("an expression")
+    if _PRIMITIVES <= exp:
+        exp -= _PRIMITIVES
+        words.append(_READABLE["PRIMITIVE"])
+    if _BINOPS & exp and len(exp) > 4:
+        exp -= _BINOPS
+        words.append("an operator")
+    words.extend(sorted(names.get(e, e.lower()) for e in exp))
+    if not words:
+        return "something else"
+    if len(words) == 1:
+        return words[0]
+    if len(words) > 8:
+        words = [*words[:7], "..."]
+    return ", ".join(words[:-1]) + " or " + words[-1]
+
+
+def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple[Diagnostic, int]:
+    line = err.line if isinstance(err.line, int) and err.line > 0 else 1
+    col = err.column if isinstance(err.column, int) and err.column > 0 else 1
+    pos = err.pos_in_stream if isinstance(err.pos_in_stream, int) else 0
+    if isinstance(err, UnexpectedToken):
+        tok = err.token
+        expected = describe_expected(err.expected, names)
+        if tok.type == "$END":
+            msg = f"unexpected end of file; expected {expected}"
+            span = Span(file, line, col, line, col + 1)
+        else:
+            msg = f"unexpected {_found(tok, names)}; expected {expected}"
+            span = _tok_span(file, tok)
+            pos = tok.start_pos if tok.start_pos is not None else pos
+        if err.expected == {"DOT"}:
+            msg += " (a schema ends with ').')"
+    elif isinstance(err, UnexpectedCharacters):
+        ch = err.char if isinstance(err.char, str) else "?"
+        expected = describe_expected(set(err.allowed or ()), names)
+        msg = f"unexpected character '{_printable(ch)}'; expected {expected}"
+        span = Span(file, line, col, line, col + 1)
+    elif isinstance(err, UnexpectedEOF):
+        msg = f"unexpected end of file; expected {describe_expected(set(err.expected), names)}"
+        span = Span(file, line, col, line, col + 1)
+    else:  # pragma: no cover - lark has no other subclasses
+        msg = "syntax error"
+        span = Span(file, line, col, line, col + 1)
+    return Diagnostic("E100", Severity.ERROR, msg, span), pos
+
+
+def _blank(text: str, start: int, end: int) -> str:
+    """``text`` with everything outside ``[start, end)`` replaced by spaces (newlines kept)."""
+    head = re.sub(r"[^\n]", " ", text[:start])
+    tail = re.sub(r"[^\n]", " ", text[end:]) if end < len(text) else ""
+    return head + text[start:end] + tail
+
+
+def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
+    lark, _ = _parser()
+    region = text if (start == 0 and end >= len(text)) else _blank(text, start, end)
+    token = _STATE.set(_State(file))
+    try:
+        return cast(list[ast.Decl], lark.parse(region))
+    finally:
+        _STATE.reset(token)
+
+
+def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Diagnostic]]:
+    """Parse ``text``; returns the module (``None`` if nothing could be parsed) and diagnostics.
+
+    Never raises for any input string.
+    """
+    diags: list[Diagnostic] = []
+    if len(text) > MAX_FILE_CHARS:
+        diags.append(
+            Diagnostic(
+                "E103",
+                Severity.ERROR,
+                f"file too large ({len(text)} characters; the limit is {MAX_FILE_CHARS})",
+                Span(file, 1, 1, 1, 2),
+            )
+        )
+        return None, diags
+    _, names = _parser()
+    starts = [m.start() + len(m.group(0)) - len(m.group(0).lstrip()) for m in _ITEM_START.finditer(text)]
+    items: list[ast.Decl] = []
+    pos = 0
+    failed = False
+    while True:
+        try:
+            items.extend(_parse_region(text, file, pos, len(text)))
+            break
+        except (UnexpectedInput, _TooDeep, RecursionError) as err:
+            failed = True
+            if isinstance(err, _TooDeep):
+                d = Diagnostic(
+                    "E102",
+                    Severity.ERROR,
+                    f"expression nested too deeply (more than {MAX_DEPTH} levels); "
+                    "split it with 'define'",
+                    err.span,
+                )
+                epos = _offset(text, err.span.line, err.span.column)
+            elif isinstance(err, RecursionError):
+                d = Diagnostic("E102", Severity.ERROR, "input nested too deeply", Span(file, 1, 1, 1, 2))
+                diags.append(d)
+                break
+            else:
+                d, epos = _error_diag(file, err, names)
+            diags.append(d)
+            if len(diags) >= MAX_SYNTAX_ERRORS:
+                break
+            # the broken item: the last declaration start before the error (or at it,
+            # when the unexpected token is itself a declaration keyword: then the
+            # previous item was left unterminated)
+            before = [s for s in starts if pos <= s < epos]
+            at_error = epos in starts
+            item_start = before[-1] if before else pos
+            if item_start > pos:
+                try:
+                    items.extend(_parse_region(text, file, pos, item_start))
+                except (UnexpectedInput, _TooDeep, RecursionError):
+                    pass
+            nxt = [s for s in starts if (s >= epos if at_error else s > epos)]
+            nxt = [s for s in nxt if s > item_start]
+            if not nxt:
+                break
+            pos = nxt[0]
+    if failed and not items:
+        return ast.Module(file, (), Span(file, 1, 1, 1, 1)), diags
+    return ast.Module(file, tuple(items), Span(file, 1, 1, 1, 1)), diags
+
+
+def _offset(text: str, line: int, column: int) -> int:
+    off = 0
+    for _ in range(line - 1):
+        nl = text.find("\n", off)
+        if nl < 0:
+            return len(text)
+        off = nl + 1
+    return off + column - 1

@@ -1,0 +1,1 @@
+"""The hrcdsl language server (pygls) over the checker of :mod:`hrcdsl.lang`."""

@@ -1,0 +1,420 @@
+"""The pure core of the language server: one checked snapshot and its queries.
+
+:func:`analyze` runs the same checker as ``hrcdsl check``
+(:func:`hrcdsl.lang.check_source`) on an editor buffer, reading included
+files from other open buffers first and from disk otherwise, and keeps
+every file's text so spans in any of them can be converted. The query
+functions (diagnostics, hover, definition, references, completion,
+document symbols) take an :class:`Analysis` and LSP positions and return
+lsprotocol values; they know nothing of pygls, so they are tested
+in-process, and :mod:`hrcdsl.lsp.server` only wires them to messages.
+
+All span conversions go through :class:`~hrcdsl.lsp.positions.LineIndex`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lsprotocol import types as lsp
+
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.lsp.documents import path_key
+from hrcdsl.lsp.positions import Encoding, LineIndex
+
+SOURCE = "hrcdsl"
+"""The ``source`` of every published diagnostic."""
+
+KEYWORDS: tuple[str, ...] = (
+    "robot",
+    "balance",
+    "mode",
+    "param",
+    "target",
+    "at",
+    "radius",
+    "area",
+    "resource",
+    "var",
+    "define",
+    "include",
+    "root",
+    "schema",
+    "behavior",
+    "for",
+    "in",
+    "on",
+    "until",
+    "then",
+    "all",
+    "any",
+    "or",
+    "and",
+    "not",
+    "true",
+    "false",
+)
+"""The reserved words of ``grammar/hrc.lark`` (a test keeps them in sync)."""
+
+PRIMITIVES: tuple[str, ...] = ("reach", "tap", "hold", "follow", "monitor")
+"""Motion primitives of a behavior (:data:`hrcdsl.ltm.Primitive`)."""
+
+BUILTINS: dict[str, str] = {
+    "reached": "reached(T): the end effector is within target T's radius (bool)",
+    "inside": "inside(T): the end effector is within target T's area (bool)",
+    "distance": "distance(T): straight-line distance from the end effector to T (m)",
+}
+"""Built-in robot predicates (see :mod:`hrcdsl.ltm`)."""
+
+MODES: tuple[str, ...] = ("passive", "guided", "proactive")
+"""Values of ``mode``."""
+
+_SEVERITY = {
+    Severity.ERROR: lsp.DiagnosticSeverity.Error,
+    Severity.WARNING: lsp.DiagnosticSeverity.Warning,
+    Severity.NOTE: lsp.DiagnosticSeverity.Information,
+}
+
+_SYMBOL_KIND = {
+    "schema": lsp.SymbolKind.Module,
+    "behavior": lsp.SymbolKind.Function,
+    "target": lsp.SymbolKind.Constant,
+    "variable": lsp.SymbolKind.Variable,
+    "resource": lsp.SymbolKind.Object,
+    "derived": lsp.SymbolKind.Boolean,
+    "param": lsp.SymbolKind.Constant,
+}
+
+_COMPLETION_KIND = {
+    "schema": lsp.CompletionItemKind.Module,
+    "behavior": lsp.CompletionItemKind.Function,
+    "target": lsp.CompletionItemKind.Constant,
+    "variable": lsp.CompletionItemKind.Variable,
+    "resource": lsp.CompletionItemKind.Struct,
+    "derived": lsp.CompletionItemKind.Function,
+    "param": lsp.CompletionItemKind.Constant,
+}
+
+
+def read_disk(path: str) -> str:
+    """Read an included file from disk exactly as ``hrcdsl check`` does."""
+    from hrcdsl.lang.loader import read_disk as lang_read_disk
+
+    return lang_read_disk(path)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """One checked snapshot of an open document.
+
+    ``texts`` maps the path key of every file the checker read (the document
+    itself included) to its text, so a span in any of them can be converted.
+    """
+
+    uri: str
+    path: str
+    version: int | None
+    encoding: Encoding
+    result: object  # hrcdsl.lang.CheckResult (typed loosely: lang may evolve)
+    texts: Mapping[str, str]
+    uris: Mapping[str, str]
+    internal_error: str | None = None
+    _indexes: dict[str, LineIndex] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def deps(self) -> frozenset[str]:
+        """Path keys of the files this snapshot depends on (excluding itself)."""
+        return frozenset(self.texts) - {path_key(self.path)}
+
+    def index(self, file: str) -> LineIndex:
+        """The line index of ``file``'s text as the checker saw it (empty if unknown)."""
+        key = path_key(file) if file not in self._indexes else file
+        idx = self._indexes.get(key)
+        if idx is None:
+            idx = LineIndex(self.texts.get(key, ""), self.encoding)
+            self._indexes[key] = idx
+        return idx
+
+    def is_self(self, file: str) -> bool:
+        """Whether a span's file is this document."""
+        return file == self.path or path_key(file) == path_key(self.path)
+
+    def uri_of(self, file: str) -> str:
+        """The URI of a span's file: the open buffer's URI, else a ``file://`` URI."""
+        if self.is_self(file):
+            return self.uri
+        key = path_key(file)
+        return self.uris.get(key) or Path(os.path.abspath(file)).as_uri()
+
+    def location(self, span: Span) -> lsp.Location:
+        """The LSP location of a span in any file of the snapshot."""
+        return lsp.Location(uri=self.uri_of(span.file), range=self.index(span.file).span_to_range(span))
+
+
+def analyze(
+    uri: str,
+    path: str,
+    version: int | None,
+    text: str,
+    open_buffers: Mapping[str, tuple[str, str]],
+    encoding: Encoding = "utf-16",
+    *,
+    read_file: Callable[[str], str] = read_disk,
+) -> Analysis:
+    """Check ``text`` (the buffer of ``uri``, standing for file ``path``).
+
+    ``open_buffers`` maps path keys of other open documents to ``(uri, text)``;
+    an include of one of them reads the buffer, not the disk. Never raises:
+    a checker crash becomes :attr:`Analysis.internal_error`.
+    """
+    texts: dict[str, str] = {path_key(path): text}
+    uris: dict[str, str] = {k: u for k, (u, _) in open_buffers.items()}
+
+    def read(p: str) -> str:
+        key = path_key(p)
+        if key in open_buffers:
+            t = open_buffers[key][1]
+        else:
+            t = read_file(p)
+        texts[key] = t
+        return t
+
+    try:
+        from hrcdsl.lang import check_source
+
+        result: object = check_source(text, path, read=read)
+        error = None
+    except Exception as exc:  # a checker bug must not take the editor down
+        import traceback
+
+        result = None
+        error = "".join(traceback.format_exception(exc))
+    return Analysis(uri, path, version, encoding, result, texts, uris, error)
+
+
+# --- diagnostics -----------------------------------------------------------------
+
+
+def _includes_of(module: object) -> list[tuple[str, Span]]:
+    from hrcdsl.lang import ast
+
+    out = []
+    for item in getattr(module, "items", ()):
+        if isinstance(item, ast.IncludeDecl):
+            out.append((item.path, item.span))
+    return out
+
+
+def _resolve(including: str, inc: str) -> str:
+    from hrcdsl.lang.loader import resolve
+
+    return resolve(including, inc)
+
+
+def _include_line_for(an: Analysis, file: str) -> Span | None:
+    """The span of the include in this document through which ``file`` was included."""
+    modules: Mapping[str, object] = getattr(an.result, "modules", {}) or {}
+    by_key = {path_key(k): m for k, m in modules.items()}
+    target = path_key(file)
+    root = by_key.get(path_key(an.path))
+    if root is None:
+        return None
+    for inc, span in _includes_of(root):
+        # breadth-first from each top-level include, so the nearest include wins
+        start = path_key(_resolve(an.path, inc))
+        seen = {start}
+        frontier = [(start, _resolve(an.path, inc))]
+        while frontier:
+            key, real = frontier.pop(0)
+            if key == target:
+                return span
+            mod = by_key.get(key)
+            for sub, _ in _includes_of(mod):
+                nxt_real = _resolve(real, sub)
+                nxt = path_key(nxt_real)
+                if nxt not in seen:
+                    seen.add(nxt)
+                    frontier.append((nxt, nxt_real))
+    return None
+
+
+def _display(an: Analysis, file: str) -> str:
+    try:
+        return os.path.relpath(file, os.path.dirname(an.path) or ".")
+    except ValueError:  # another drive on Windows
+        return file
+
+
+def to_lsp_diagnostic(an: Analysis, d: Diagnostic) -> lsp.Diagnostic:
+    """One checker diagnostic as published for this document.
+
+    A diagnostic in an included file is reported on the include line of this
+    document, its message prefixed by the file and position, with the real
+    location as related information.
+    """
+    related = [
+        lsp.DiagnosticRelatedInformation(location=an.location(s), message=msg)
+        for msg, s in d.notes
+        if s is not None
+    ]
+    if an.is_self(d.span.file):
+        rng = an.index(d.span.file).span_to_range(d.span)
+        message = d.message
+    else:
+        inc = _include_line_for(an, d.span.file)
+        rng = (
+            an.index(an.path).span_to_range(inc)
+            if inc is not None
+            else lsp.Range(lsp.Position(0, 0), lsp.Position(0, 0))
+        )
+        message = (
+            f"in included file {_display(an, d.span.file)}:{d.span.line}:{d.span.column}: "
+            f"{d.message}"
+        )
+        related.insert(0, lsp.DiagnosticRelatedInformation(location=an.location(d.span), message=d.message))
+    notes = [msg for msg, s in d.notes if s is None]
+    if notes:
+        message = message + "\n" + "\n".join(notes)
+    return lsp.Diagnostic(
+        range=rng,
+        message=message,
+        severity=_SEVERITY.get(d.severity, lsp.DiagnosticSeverity.Error),
+        code=d.code,
+        source=SOURCE,
+        related_information=related or None,
+    )
+
+
+def diagnostics(an: Analysis) -> list[lsp.Diagnostic]:
+    """Every diagnostic of the snapshot, converted, in the checker's order."""
+    if an.internal_error is not None:
+        last = an.internal_error.strip().splitlines()[-1]
+        return [
+            lsp.Diagnostic(
+                range=lsp.Range(lsp.Position(0, 0), lsp.Position(0, 0)),
+                message=f"internal error in the hrcdsl checker (please report it): {last}",
+                severity=lsp.DiagnosticSeverity.Error,
+                code="internal",
+                source=SOURCE,
+            )
+        ]
+    diags: tuple[Diagnostic, ...] = getattr(an.result, "diagnostics", ())
+    return [to_lsp_diagnostic(an, d) for d in diags]
+
+
+# --- symbol queries --------------------------------------------------------------
+
+
+def _lookup(an: Analysis, position: lsp.Position) -> object | None:
+    symbols = getattr(an.result, "symbols", None)
+    if symbols is None:
+        return None
+    line, column = an.index(an.path).from_lsp(position)
+    found = symbols.at(an.path, line, column)
+    if found is None and column > 1:
+        # the cursor just past the end of a name (where editors put it) still counts
+        found = symbols.at(an.path, line, column - 1)
+    return found
+
+
+def _definition_of(found: object) -> object | None:
+    if found is None:
+        return None
+    if hasattr(found, "definition"):
+        return found.definition
+    return found
+
+
+def hover(an: Analysis, position: lsp.Position) -> lsp.Hover | None:
+    """The hover of the name under the cursor: its declaration's detail."""
+    found = _lookup(an, position)
+    if found is None:
+        return None
+    sym = _definition_of(found)
+    span: Span = found.span  # type: ignore[attr-defined]
+    if sym is None:
+        text = f"`{found.name}`: not declared"  # type: ignore[attr-defined]
+    else:
+        text = f"```hrc\n{sym.detail}\n```\n*{sym.kind}* declared at {_display(an, sym.span.file)}:{sym.span.line}"  # type: ignore[attr-defined]
+    return lsp.Hover(
+        contents=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=text),
+        range=an.index(an.path).span_to_range(span),
+    )
+
+
+def definition(an: Analysis, position: lsp.Position) -> list[lsp.Location]:
+    """Where the name under the cursor is declared (empty if nowhere)."""
+    sym = _definition_of(_lookup(an, position))
+    if sym is None:
+        return []
+    return [an.location(sym.span)]  # type: ignore[attr-defined]
+
+
+def references(an: Analysis, position: lsp.Position, include_declaration: bool) -> list[lsp.Location]:
+    """Every use of the name under the cursor, and its declaration if asked."""
+    sym = _definition_of(_lookup(an, position))
+    if sym is None:
+        return []
+    symbols = an.result.symbols  # type: ignore[attr-defined]
+    out = [an.location(sym.span)] if include_declaration else []  # type: ignore[attr-defined]
+    out.extend(an.location(r.span) for r in symbols.references_to(sym))
+    return out
+
+
+def document_symbols(an: Analysis) -> list[lsp.DocumentSymbol]:
+    """The outline: this document's own declarations, in source order."""
+    symbols = getattr(an.result, "symbols", None)
+    if symbols is None:
+        return []
+    idx = an.index(an.path)
+    out = []
+    for sym in symbols.definitions:
+        if not an.is_self(sym.span.file):
+            continue
+        decl = sym.decl_span if an.is_self(sym.decl_span.file) else sym.span
+        name = f"{sym.name}/{sym.arity}" if sym.arity else sym.name
+        rng = idx.span_to_range(decl)
+        sel = idx.span_to_range(sym.span)
+        out.append(
+            lsp.DocumentSymbol(
+                name=name,
+                kind=_SYMBOL_KIND.get(sym.kind, lsp.SymbolKind.Variable),
+                range=rng,
+                selection_range=sel,
+                detail=sym.detail.splitlines()[0] if sym.detail else None,
+            )
+        )
+    return out
+
+
+def completion(an: Analysis | None) -> lsp.CompletionList:
+    """Declared names of the snapshot (all files) plus keywords, primitives and built-ins."""
+    items: list[lsp.CompletionItem] = []
+    seen: set[str] = set()
+    symbols = getattr(an.result, "symbols", None) if an is not None else None
+    for sym in getattr(symbols, "definitions", ()):
+        if sym.name in seen:
+            continue
+        seen.add(sym.name)
+        items.append(
+            lsp.CompletionItem(
+                label=sym.name,
+                kind=_COMPLETION_KIND.get(sym.kind, lsp.CompletionItemKind.Text),
+                detail=sym.kind,
+                documentation=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=f"```hrc\n{sym.detail}\n```"),
+            )
+        )
+    for word in (*KEYWORDS, *PRIMITIVES, *MODES):
+        if word not in seen:
+            seen.add(word)
+            items.append(lsp.CompletionItem(label=word, kind=lsp.CompletionItemKind.Keyword))
+    for name, doc in BUILTINS.items():
+        if name not in seen:
+            seen.add(name)
+            items.append(
+                lsp.CompletionItem(label=name, kind=lsp.CompletionItemKind.Function, detail=doc)
+            )
+    return lsp.CompletionList(is_incomplete=False, items=items)

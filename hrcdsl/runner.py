@@ -1,0 +1,562 @@
+"""The closed loop: executive + intention at 100 Hz, control + physics at 1 kHz.
+
+:func:`run` executes a compiled :class:`~hrcdsl.ltm.Program` on a robot back
+end (pybullet by default) with the simulated operator
+(:mod:`hrcdsl.sim.operator`) pushing the end effector. Each control period
+``dt = 1/control_rate`` (default 1 ms):
+
+1. read the joint state and the F/T wrench from the back end;
+2. every ``control_rate/executive_rate`` periods (default every 10th) run an
+   executive tick (below);
+3. sample the running primitive's reference ``(x_d, ẋ_d)`` (``None`` when no
+   target wins: fully compliant) and step the
+   :class:`~hrcdsl.control.controller.CartesianController` (force filter →
+   Eq. 7 → admittance → limits → IK) and command the joints;
+4. ask the operator for its hand force at the commanded end-effector motion,
+   apply it to the end-effector link, add ``‖F_h‖·dt`` to the effort, step
+   physics.
+
+**Executive tick.** The :class:`~hrcdsl.executive.Observation` holds the
+end-effector position and velocity from the Pinocchio kinematics of the
+measured joints (``ẋ = J_v(q) q̇``), the controller's filtered human force
+(N), and for every target a planned path with its length. Paths are
+:class:`~hrcdsl.control.trajectory.MinJerkPath` straight lines planned from
+the end-effector position when a target first needs one and again after
+each accomplishment; they are kept between ticks, so the intention features
+see how far the hand pulls the end effector off them (``d_h``). A target's
+``d(i)`` for Eq. 4 is the length still to go along its kept path: the
+distance from the end effector to the path's closest point plus the rest of
+the path from there. When the robot starts driving to a target, that
+target's path becomes the robot's own planned path. The decision's
+``drive`` becomes a primitive (:class:`~hrcdsl.control.primitives.PrimitiveRunner`)
+started from the commanded end-effector position whenever the driven node,
+primitive or target changes; a finished ``tap`` (or ``reach``) is reported
+back in ``primitive_done``.
+
+**Protective stop.** When the controller latches a protective stop (human
+force above the robot's ``force_limit`` for ``force_limit_time``) the
+primitive is dropped and the robot holds still; the stop clears by itself
+once the measured force has stayed below ``stop_clear_force`` (N) for
+``stop_clear_time`` (s) — the operator has let go — after which the
+controller re-synchronises with the measured joints and the executive's
+current drive is started afresh. A non-finite operator force is treated as
+a sensor failure: nothing is applied, the sensor reads NaN, the controller
+holds the last safe command and reports a ``fault``.
+
+Everything is seeded (operator, sensor noise), so a run is deterministic per
+:attr:`RunConfig.seed`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from hrcdsl.errors import HrcError, UsageError
+from hrcdsl.ltm import Mode, Program
+from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, resolve_order
+
+if TYPE_CHECKING:
+    from hrcdsl.control.trajectory import MinJerkPath
+    from hrcdsl.sim.backend import Backend
+
+Vec = npt.NDArray[np.float64]
+IntentionChoice = Literal["lstm", "geometric", "none"]
+MODES: tuple[str, ...] = ("passive", "guided", "proactive")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How to run a program (SI units).
+
+    ``mode``/``balance`` (``m_h`` ∈ [0, 1]) override the program's when set;
+    ``robot`` a packaged name, robot TOML or URDF (default: the program's
+    ``robot``, else ``iiwa``) with ``ee_frame`` for a bare URDF;
+    ``operator`` the operator's target order (``"1,3,5,2,4"`` or keys; default
+    a permutation drawn from ``seed``) and ``operator_params`` the person;
+    ``duration`` simulated seconds before giving up; ``control_rate`` and
+    ``executive_rate`` in Hz; ``intention`` ``lstm``, ``geometric``, ``none``
+    or ``None`` (LSTM when the shipped model exists, else geometric);
+    ``sensor_noise`` std of the simulated F/T force noise (N); ``gui`` opens
+    pybullet's window and paces the run to real time; ``trace`` a JSONL path;
+    ``stop_clear_force`` (N) and ``stop_clear_time`` (s) clear a protective
+    stop; ``path_points`` the polyline size of each planned path;
+    ``reach_speed`` mean speed (m/s) of the robot's planned paths.
+    """
+
+    mode: Mode | None = None
+    balance: float | None = None
+    robot: str | None = None
+    ee_frame: str | None = None
+    operator: str | tuple[str, ...] | None = None
+    operator_params: OperatorParams = field(default_factory=OperatorParams)
+    seed: int = 0
+    duration: float = 150.0
+    control_rate: float = 1000.0
+    executive_rate: float = 100.0
+    intention: IntentionChoice | None = None
+    sensor_noise: float = 0.2
+    gui: bool = False
+    trace: str | None = None
+    stop_clear_force: float = 2.0
+    stop_clear_time: float = 1.0
+    path_points: int = 20
+    reach_speed: float = 0.12
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise UsageError(f"--duration must be > 0 s, got {self.duration:g}")
+        if self.mode is not None and self.mode not in MODES:
+            raise UsageError(f"--mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if self.balance is not None and not (0.0 <= self.balance <= 1.0):
+            raise UsageError(f"--balance is m_h and must lie in [0, 1], got {self.balance:g}")
+        for name, rate in (("control_rate", self.control_rate),
+                           ("executive_rate", self.executive_rate)):
+            if not (math.isfinite(rate) and rate > 0):
+                raise UsageError(f"{name} must be > 0 Hz, got {rate:g}")
+        ratio = self.control_rate / self.executive_rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise UsageError("control_rate must be a whole multiple of executive_rate")
+        if self.intention not in (None, "lstm", "geometric", "none"):
+            raise UsageError(f"--intention must be lstm, geometric or none, got {self.intention!r}")
+        if not (self.sensor_noise >= 0):
+            raise UsageError("sensor_noise must be >= 0 N")
+        if self.path_points < 2:
+            raise UsageError("path_points must be >= 2")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What a run achieved.
+
+    ``accomplished`` the root task was accomplished; ``order`` targets in the
+    order their behaviors were accomplished; ``operator_order`` the order the
+    operator wanted; ``execution_time`` s until the root was accomplished
+    (else the simulated time run); ``effort`` the operator's ∫‖F_h‖dt in N·s;
+    ``protective_stops`` and ``faults`` (non-finite inputs held) counts;
+    ``wrong_approaches`` drives started toward a target other than the
+    operator's current one; ``ticks`` executive ticks; ``mode``, ``balance``,
+    ``intention`` what actually ran; ``wall_time`` s of real time;
+    ``events`` the safety events as text.
+    """
+
+    accomplished: bool
+    order: tuple[str, ...]
+    operator_order: tuple[str, ...]
+    execution_time: float
+    effort: float
+    protective_stops: int
+    faults: int
+    wrong_approaches: int
+    ticks: int
+    sim_time: float
+    wall_time: float
+    mode: str
+    balance: float
+    intention: str
+    robot: str
+    events: tuple[str, ...] = ()
+
+    @property
+    def in_operator_order(self) -> bool:
+        """True when the targets were accomplished exactly in the operator's order."""
+        return self.order == self.operator_order
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+class OperatorLike(Protocol):
+    """What the runner needs from an operator model (see :class:`SimulatedOperator`)."""
+
+    @property
+    def target(self) -> str | None:
+        """The target the person wants next."""
+        ...
+
+    def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False) -> Vec:
+        """Hand force (3,) in N."""
+        ...
+
+    def notify_accomplished(self, key: str, t: float) -> None:
+        """A target was accomplished at ``t`` s."""
+        ...
+
+
+Progress = Callable[[float, int], None]
+"""Progress callback: ``(simulated time s, targets accomplished)``."""
+
+
+def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
+    """The intention source for ``choice`` and its name (``None``: LSTM if shipped, else geometric)."""
+    from hrcdsl.intention import GeometricIntention
+
+    if choice == "none":
+        return None, "none"
+    if choice == "geometric":
+        return GeometricIntention(), "geometric"
+    from hrcdsl.intention import default_model_path
+
+    if choice is None and not Path(default_model_path()).is_file():
+        return GeometricIntention(), "geometric"
+    from hrcdsl.intention import load_default_source
+
+    return load_default_source(), "lstm"
+
+
+class _Paths:
+    """The kept planned path per target and Eq. 4's remaining length ``d(i)``."""
+
+    def __init__(self, targets: Mapping[str, Vec], n_points: int) -> None:
+        self.targets = targets
+        self.n = n_points
+        self.paths: dict[str, MinJerkPath] = {}
+        self.polylines: dict[str, Vec] = {}
+
+    def clear(self) -> None:
+        self.paths.clear()
+        self.polylines.clear()
+
+    def set(self, key: str, path: MinJerkPath) -> None:
+        self.paths[key] = path
+        self.polylines[key] = path.points(self.n)
+
+    def update(self, x: Vec) -> dict[str, float]:
+        from hrcdsl.control.trajectory import MinJerkPath
+
+        lengths: dict[str, float] = {}
+        for key, goal in self.targets.items():
+            p = self.paths.get(key)
+            if p is None:
+                p = MinJerkPath(x, goal)
+                self.set(key, p)
+            closest, s = p.closest(x)
+            off = x - closest
+            lengths[key] = math.sqrt(float(off @ off)) + (p.length - s)
+        return lengths
+
+
+def run(
+    program: Program,
+    config: RunConfig | None = None,
+    *,
+    backend: Backend | None = None,
+    operator: OperatorLike | None = None,
+    intention: Any = None,
+    progress: Progress | None = None,
+) -> RunResult:
+    """Run ``program`` to accomplishment or ``config.duration``; see the module docstring.
+
+    ``backend`` defaults to a :class:`~hrcdsl.sim.pybullet_backend.PybulletBackend`
+    with the program's scene; ``operator`` to a :class:`SimulatedOperator`
+    following ``config.operator``; ``intention`` overrides ``config.intention``
+    with a ready ``IntentionSource``. Raises :class:`HrcError` for bad input.
+    """
+    cfg = config or RunConfig()
+    from hrcdsl.control.controller import CartesianController
+    from hrcdsl.control.kinematics import Kinematics
+    from hrcdsl.control.primitives import PrimitiveRunner
+    from hrcdsl.control.robot import load_robot
+    from hrcdsl.control.trajectory import MinJerkPath
+    from hrcdsl.executive import Executive, Observation
+
+    robot_name = cfg.robot or program.robot or "iiwa"
+    rcfg = load_robot(robot_name, cfg.ee_frame)
+    kin = Kinematics(rcfg)
+    dt = 1.0 / cfg.control_rate
+    every = round(cfg.control_rate / cfg.executive_rate)
+    targets = {k: np.asarray(t.position, dtype=float) for k, t in program.targets.items()}
+    if not targets:
+        raise HrcError("the program declares no targets: nothing for the robot to do")
+    for key, pos in targets.items():
+        if not kin.reachable(pos):
+            raise HrcError(
+                f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m is outside the "
+                f"{rcfg.name} workspace; move it within reach"
+            )
+    order = resolve_order(cfg.operator, list(targets), seed=cfg.seed)
+    if intention is not None:
+        source, intention_name = intention, type(intention).__name__
+    else:
+        source, intention_name = make_intention(cfg.intention)
+    mode: str = cfg.mode or program.mode
+    balance = cfg.balance if cfg.balance is not None else program.balance
+    executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
+                          d_max=rcfg.workspace.d_max)
+    if operator is None:
+        operator = SimulatedOperator(
+            targets, order, cfg.operator_params, seed=cfg.seed,
+            radii={k: t.radius for k, t in program.targets.items()},
+        )
+
+    own_backend = backend is None
+    if backend is None:
+        from hrcdsl.sim.pybullet_backend import PybulletBackend, SensorModel
+        from hrcdsl.sim.scene import build_scene
+
+        pb = PybulletBackend(
+            rcfg.urdf_path, rcfg.ee_frame, tau_max=rcfg.tau_max, q0=rcfg.home_q, dt=dt,
+            gui=cfg.gui, sensor=SensorModel(noise_force=cfg.sensor_noise), seed=cfg.seed,
+        )
+        build_scene(pb.client_id, program.targets)
+        backend = pb
+    if abs(backend.dt - dt) > 1e-12:
+        raise HrcError(f"the back end steps at {backend.dt} s but the control period is {dt} s")
+    injector = backend if hasattr(backend, "apply_external_force") else None
+
+    trace_fh: IO[str] | None = None
+    try:
+        if cfg.trace:
+            try:
+                trace_fh = open(cfg.trace, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as exc:
+                raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
+        return _loop(program, cfg, rcfg.name, mode, balance, intention_name, order, backend,
+                     injector, operator, executive, Observation, kin, rcfg,
+                     CartesianController, PrimitiveRunner, MinJerkPath, targets, dt, every,
+                     trace_fh, progress)
+    finally:
+        if trace_fh is not None:
+            trace_fh.close()
+        if own_backend:
+            backend.close()
+
+
+def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance: float,
+          intention_name: str, order: tuple[str, ...], backend: Backend, injector: Any,
+          operator: OperatorLike, executive: Any, observation: Any, kin: Any, rcfg: Any,
+          controller_cls: Any, primitives_cls: Any, path_cls: Any,
+          targets: Mapping[str, Vec], dt: float, every: int, trace_fh: IO[str] | None,
+          progress: Progress | None) -> RunResult:
+    wall0 = _time.perf_counter()
+    controller = controller_cls(rcfg, kin, dt)
+    prim = primitives_cls(speed=cfg.reach_speed)
+    js = backend.joint_state()
+    controller.reset(js.q)
+    paths = _Paths(targets, cfg.path_points)
+    n_steps = round(cfg.duration / dt)
+    nan3 = np.full(3, np.nan)
+    zero3 = np.zeros(3)
+
+    effort = 0.0
+    accomplished_order: list[str] = []
+    events: list[str] = []
+    drive_key: tuple[str, str, str | None] | None = None
+    drive_target: str | None = None
+    drive_primitive: str | None = None
+    done_nodes: frozenset[str] = frozenset()
+    wrong = 0
+    ticks = 0
+    faults = 0
+    stops = 0
+    quiet_since: float | None = None
+    finished_at: float | None = None
+    x_cmd = kin.fk(js.q)
+    v_cmd = np.zeros(3)
+    f_h_filt = np.zeros(3)
+    last_progress = -1.0
+    pace = cfg.gui
+    sensor_bad = False
+
+    for k in range(n_steps):
+        t = k * dt
+        js = backend.joint_state()
+        wrench = backend.wrench()
+        f_meas = nan3 if sensor_bad else wrench[:3]
+
+        if k % every == 0:
+            x_ee, _, J = kin.fk_jacobian(js.q)
+            x_ee = np.array(x_ee)
+            v_ee = np.asarray(J[:3] @ js.dq, dtype=float)
+            lengths = paths.update(x_ee)
+            obs = observation(
+                time=t, ee_position=x_ee, ee_velocity=v_ee, human_force=f_h_filt.copy(),
+                path_lengths=lengths, paths=dict(paths.polylines), primitive_done=done_nodes,
+            )
+            decision = executive.tick(obs)
+            ticks += 1
+            newly = _newly_targets(program, decision)
+            for key in newly:
+                accomplished_order.append(key)
+                operator.notify_accomplished(key, t)
+            if newly:
+                paths.clear()
+            if trace_fh is not None:
+                rec = dict(executive.record())
+                rec["ee_position"] = [round(float(c), 6) for c in x_ee]
+                rec["human_force"] = [round(float(c), 4) for c in f_h_filt]
+                trace_fh.write(json.dumps(rec, default=_json_default) + "\n")
+            if _root_accomplished(decision):
+                finished_at = t
+                break
+            drive = decision.drive
+            if controller.stopped:
+                drive = None
+            new_key = None if drive is None else (str(drive.node), str(drive.primitive),
+                                                   None if drive.target is None
+                                                   else str(drive.target))
+            if new_key != drive_key:
+                drive_key = new_key
+                done_nodes = frozenset()
+                if drive is None or drive.primitive not in ("reach", "tap", "hold", "follow"):
+                    prim.stop()
+                    drive_target = drive_primitive = None
+                else:
+                    drive_primitive = str(drive.primitive)
+                    drive_target = None if drive.target is None else str(drive.target)
+                    if drive_primitive == "follow" or drive.position is None:
+                        prim.stop()
+                    else:
+                        start = controller.admittance.x.copy()
+                        prim.start(drive_primitive, np.asarray(drive.position, dtype=float),
+                                   start, t)
+                        if drive_target is not None and drive_target in targets:
+                            paths.set(drive_target, path_cls(start, targets[drive_target],
+                                                             speed=cfg.reach_speed))
+                        if (drive_target is not None and operator.target is not None
+                                and drive_target != operator.target
+                                and drive_primitive in ("reach", "tap")):
+                            wrong += 1
+            elif drive is not None and drive_primitive in ("reach", "tap") and prim.done(t):
+                done_nodes = frozenset({str(drive.node)})
+            if progress is not None and t - last_progress >= 0.5:
+                last_progress = t
+                progress(t, len(accomplished_order))
+
+        ref = prim.reference(t) if drive_key is not None else None
+        out = controller.step(t, js.q, js.dq, f_meas, ref)
+        for ev in out.events:
+            events.append(str(ev))
+            if ev.kind == "fault":
+                faults += 1
+            elif ev.kind == "protective_stop":
+                stops += 1
+                prim.stop()
+                drive_key = None
+        if not out.held:
+            x_cmd, v_cmd = out.x_cmd, out.v_cmd
+            f_h_filt = out.f_h
+        else:
+            f_h_filt = zero3
+        backend.command(out.q_cmd, out.dq_cmd)
+
+        if controller.stopped:
+            mag = float(np.linalg.norm(f_meas)) if np.all(np.isfinite(f_meas)) else math.inf
+            if mag < cfg.stop_clear_force:
+                quiet_since = t if quiet_since is None else quiet_since
+                if t - quiet_since >= cfg.stop_clear_time:
+                    ev = controller.reset_stop(t, backend.joint_state().q)
+                    events.append(str(ev))
+                    quiet_since = None
+                    drive_key = None  # the next tick restarts the executive's drive
+            else:
+                quiet_since = None
+
+        tapping = (drive_primitive == "tap" and drive_target is not None
+                   and drive_target == operator.target)
+        f_h = operator.force(t, x_cmd, v_cmd, tapping)
+        if injector is not None:
+            if np.all(np.isfinite(f_h)):
+                injector.apply_external_force(f_h)
+                effort += math.sqrt(float(f_h @ f_h)) * dt
+                sensor_bad = False
+            else:
+                injector.apply_external_force(zero3)
+                sensor_bad = True
+        backend.step()
+        if pace:
+            lag = (k + 1) * dt - (_time.perf_counter() - wall0)
+            if lag > 0:
+                _time.sleep(lag)
+
+    sim_time = finished_at if finished_at is not None else n_steps * dt
+    if progress is not None:
+        progress(sim_time, len(accomplished_order))
+    return RunResult(
+        accomplished=finished_at is not None,
+        order=tuple(accomplished_order),
+        operator_order=order,
+        execution_time=sim_time,
+        effort=effort,
+        protective_stops=stops,
+        faults=faults,
+        wrong_approaches=wrong,
+        ticks=ticks,
+        sim_time=sim_time,
+        wall_time=_time.perf_counter() - wall0,
+        mode=mode,
+        balance=float(balance),
+        intention=intention_name,
+        robot=robot_name,
+        events=tuple(events),
+    )
+
+
+def _newly_targets(program: Program, decision: Any) -> list[str]:
+    """Targets of behaviors accomplished this tick whose primitive acts on a target (tap/reach)."""
+    out: list[str] = []
+    for node in getattr(decision, "newly_accomplished", ()) or ():
+        key = _node_target(program, node)
+        if key is not None and key not in out:
+            out.append(key)
+    return out
+
+
+def _node_target(program: Program, node: object) -> str | None:
+    from hrcdsl.ltm import Term
+
+    term = node if isinstance(node, Term) else getattr(node, "term", None)
+    if term is None:
+        return None
+    try:
+        inst = program.instantiate(term)
+    except KeyError:
+        return None
+    b = inst.behavior
+    if b is None or b.primitive != "tap" or b.target is None:
+        return None
+    return str(b.target)
+
+
+def _root_accomplished(decision: Any) -> bool:
+    acc = getattr(decision, "accomplished", False)
+    return bool(acc) if isinstance(acc, bool) else False
+
+
+def _json_default(o: object) -> object:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.floating | np.integer):
+        return o.item()
+    if isinstance(o, frozenset | set | tuple):
+        return list(o)
+    return str(o)
+
+
+def summary_lines(result: RunResult) -> list[str]:
+    """The human-readable summary of ``result`` (one item per line)."""
+    status = "accomplished" if result.accomplished else "NOT accomplished"
+    ok = "in the operator's order" if result.in_operator_order else "NOT in the operator's order"
+    lines = [
+        f"task {status} in {result.execution_time:.2f} s simulated "
+        f"({result.mode} mode, m_h = {result.balance:g}, intention: {result.intention}, "
+        f"robot: {result.robot})",
+        f"targets accomplished: {', '.join(result.order) or '(none)'} ({ok})",
+        f"operator's order:     {', '.join(result.operator_order)}",
+        f"operator effort:      {result.effort:.2f} N·s",
+        f"protective stops:     {result.protective_stops}",
+        f"wrong-target approaches: {result.wrong_approaches}",
+        f"faults held:          {result.faults}",
+        f"real-time factor:     {result.realtime_factor:.1f}x ({result.ticks} executive ticks)",
+    ]
+    return lines

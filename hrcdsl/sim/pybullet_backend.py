@@ -1,0 +1,299 @@
+"""The pybullet implementation of :class:`hrcdsl.sim.backend.Backend`.
+
+One instance owns one pybullet physics client (``DIRECT`` by default, the GUI
+on request when a display exists); nothing is global, so several back ends
+can live in one process. The robot is loaded with a fixed base and
+``URDF_USE_INERTIA_FROM_FILE`` (without it pybullet recomputes inertias and
+its mass matrix differs from Pinocchio's by about 4 %). Physics runs at a
+fixed step (``setTimeStep(dt)``, default 1 kHz, no sub-steps) under gravity
+−9.81 m/s² along z. Joints are driven in ``POSITION_CONTROL`` with explicit
+``targetVelocities`` and per-joint ``forces`` (the robot's ``tau_max``).
+
+**Simulated force/torque sensor.** The wrench the runner reads is the force
+that was applied to the end effector with :meth:`apply_external_force`, as
+an ideal wrist sensor would see it, plus a constant bias and seeded Gaussian
+noise, optionally delayed by a number of steps::
+
+    f_meas(k) = f_applied(k - latency) + bias_f + N(0, noise_force² I)   [N]
+    t_meas(k) = bias_t + N(0, noise_torque² I)                            [N·m]
+
+(The force is applied at the end-effector frame origin, so its torque about
+that point is zero.) This is deliberately *not* pybullet's joint
+force/torque sensor on the last joint: under position control that sensor
+reads the motor's reaction to gravity and link inertia, not the hand's push,
+and would need a gravity/inertia compensation a real F/T sensor does not.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hrcdsl.errors import HrcError
+from hrcdsl.sim.backend import JointState
+
+Vec = npt.NDArray[np.float64]
+
+
+class BackendError(HrcError):
+    """The simulation could not be started or was used after :meth:`PybulletBackend.close`."""
+
+
+@dataclass(frozen=True, slots=True)
+class SensorModel:
+    """The simulated F/T sensor (see the module docstring).
+
+    ``noise_force`` std of the force noise per axis in N, ``noise_torque`` in
+    N·m, ``bias_force`` (3,) in N, ``latency_steps`` delay in physics steps.
+    """
+
+    noise_force: float = 0.2
+    noise_torque: float = 0.01
+    bias_force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    latency_steps: int = 0
+
+    def __post_init__(self) -> None:
+        if not (self.noise_force >= 0 and self.noise_torque >= 0):
+            raise HrcError("sensor noise must be >= 0")
+        if self.latency_steps < 0:
+            raise HrcError("sensor latency_steps must be >= 0")
+
+
+IDEAL_SENSOR = SensorModel(noise_force=0.0, noise_torque=0.0)
+"""A noise-free, bias-free, latency-free sensor."""
+
+
+def _pybullet() -> Any:
+    import pybullet
+
+    return pybullet
+
+
+@dataclass
+class PybulletBackend:
+    """A fixed-base robot in its own pybullet client (implements ``Backend`` and ``ForceInjector``).
+
+    ``urdf_path`` the robot's URDF; ``ee_link`` the name of the end-effector
+    link (or of the fixed joint whose child it is); ``tau_max`` per-joint force
+    limits in N·m (one per actuated joint, or one value for all); ``q0``
+    initial joint positions in rad (default zeros); ``dt`` physics period in
+    s; ``gui`` opens pybullet's window (needs ``DISPLAY``); ``seed`` seeds
+    the sensor noise; ``position_gain``/``velocity_gain`` pybullet's motor
+    gains (dimensionless, its ``positionGains``/``velocityGains``).
+    """
+
+    urdf_path: str | Path
+    ee_link: str
+    tau_max: Sequence[float] | float = 300.0
+    q0: Sequence[float] | None = None
+    dt: float = 1e-3
+    gui: bool = False
+    sensor: SensorModel = field(default_factory=SensorModel)
+    seed: int = 0
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise BackendError(f"physics period dt must be > 0 s, got {self.dt}")
+        if self.gui and not os.environ.get("DISPLAY"):
+            raise BackendError(
+                "--gui needs a display, but DISPLAY is not set; run headless (without --gui) "
+                "or from a desktop session"
+            )
+        path = Path(self.urdf_path)
+        if not path.is_file():
+            raise BackendError(f"robot URDF not found: {path}")
+        pb = _pybullet()
+        self._pb = pb
+        self._cid: int = pb.connect(pb.GUI if self.gui else pb.DIRECT)
+        if self._cid < 0:
+            raise BackendError("could not start pybullet (is another GUI window open?)")
+        self._closed = False
+        try:
+            self._setup(pb, path)
+        except BaseException:
+            self.close()
+            raise
+
+    def _setup(self, pb: Any, path: Path) -> None:
+        cid = self._cid
+        pb.resetSimulation(physicsClientId=cid)
+        pb.setTimeStep(self.dt, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(numSubSteps=0, deterministicOverlappingPairs=1,
+                                     physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -9.81, physicsClientId=cid)
+        try:
+            self._robot: int = pb.loadURDF(
+                str(path),
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=cid,
+            )
+        except pb.error as exc:
+            raise BackendError(f"pybullet could not load {path}: {exc}") from exc
+        joints: list[int] = []
+        ee: int | None = None
+        names: list[str] = []
+        for j in range(pb.getNumJoints(self._robot, physicsClientId=cid)):
+            info = pb.getJointInfo(self._robot, j, physicsClientId=cid)
+            jname, jtype, link = info[1].decode(), info[2], info[12].decode()
+            names.append(link)
+            if jtype in (pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC):
+                joints.append(j)
+            if self.ee_link in (link, jname):
+                ee = j
+        if ee is None:
+            raise BackendError(
+                f"end-effector link {self.ee_link!r} not in {path.name}; links: {', '.join(names)}"
+            )
+        if not joints:
+            raise BackendError(f"{path.name} has no actuated joints")
+        self._joints = joints
+        self._ee = ee
+        n = len(joints)
+        tau = np.asarray(self.tau_max, dtype=float).reshape(-1)
+        if tau.size == 1:
+            tau = np.full(n, float(tau[0]))
+        if tau.shape != (n,) or not np.all(np.isfinite(tau) & (tau > 0)):
+            raise BackendError(f"tau_max must be one or {n} positive finite values (N·m)")
+        self._forces = tau.tolist()
+        self._kp = [self.position_gain] * n
+        self._kd = [self.velocity_gain] * n
+        q0 = np.zeros(n) if self.q0 is None else np.asarray(self.q0, dtype=float)
+        if q0.shape != (n,) or not np.all(np.isfinite(q0)):
+            raise BackendError(f"q0 must be {n} finite joint positions (rad)")
+        for j, qj in zip(joints, q0, strict=True):
+            pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=cid)
+        # Disable pybullet's default velocity motors; the first command() replaces them.
+        pb.setJointMotorControlArray(
+            self._robot, joints, pb.POSITION_CONTROL, targetPositions=q0.tolist(),
+            targetVelocities=[0.0] * n, forces=self._forces,
+            positionGains=self._kp, velocityGains=self._kd, physicsClientId=cid,
+        )
+        self._rng = np.random.default_rng(self.seed)
+        self._bias_f = np.asarray(self.sensor.bias_force, dtype=float)
+        self._force = np.zeros(3)
+        self._force_list = [0.0, 0.0, 0.0]
+        self._applied: deque[Vec] = deque(
+            [np.zeros(3)] * (self.sensor.latency_steps + 1), maxlen=self.sensor.latency_steps + 1
+        )
+        self._steps = 0
+
+    # --- Backend -------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time in s (``steps * dt``)."""
+        return self._steps * self.dt
+
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated (revolute or prismatic) joints."""
+        return len(self._joints)
+
+    @property
+    def client_id(self) -> int:
+        """This instance's pybullet physics client id (for scene building)."""
+        self._check()
+        return self._cid
+
+    def _check(self) -> None:
+        if self._closed:
+            raise BackendError("the pybullet back end is closed")
+
+    def joint_state(self) -> JointState:
+        """Joint positions (rad) and velocities (rad/s) from pybullet."""
+        self._check()
+        states = self._pb.getJointStates(self._robot, self._joints, physicsClientId=self._cid)
+        q = np.fromiter((s[0] for s in states), float, len(states))
+        dq = np.fromiter((s[1] for s in states), float, len(states))
+        return JointState(q, dq)
+
+    def wrench(self) -> Vec:
+        """The simulated F/T reading (6,) in N and N·m, world frame (module docstring)."""
+        self._check()
+        s = self.sensor
+        out = np.empty(6)
+        out[:3] = self._applied[0] + self._bias_f
+        out[3:] = 0.0
+        if s.noise_force > 0:
+            out[:3] += self._rng.normal(0.0, s.noise_force, 3)
+        if s.noise_torque > 0:
+            out[3:] += self._rng.normal(0.0, s.noise_torque, 3)
+        return out
+
+    def command(self, q: Vec, dq: Vec) -> None:
+        """Position targets ``q`` (rad) with velocity targets ``dq`` (rad/s), forces ≤ tau_max."""
+        self._check()
+        n = len(self._joints)
+        if len(q) != n or len(dq) != n:
+            raise BackendError(f"command needs {n} joint positions and velocities")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise BackendError("refusing a non-finite joint command")
+        self._pb.setJointMotorControlArray(
+            self._robot, self._joints, self._pb.POSITION_CONTROL,
+            targetPositions=list(q), targetVelocities=list(dq), forces=self._forces,
+            positionGains=self._kp, velocityGains=self._kd, physicsClientId=self._cid,
+        )
+
+    def step(self) -> None:
+        """Apply the external force (if any) and advance physics by ``dt``."""
+        self._check()
+        pb, cid = self._pb, self._cid
+        if self._force_list != [0.0, 0.0, 0.0]:
+            pos = pb.getLinkState(self._robot, self._ee, computeForwardKinematics=1,
+                                  physicsClientId=cid)[4]
+            pb.applyExternalForce(self._robot, self._ee, self._force_list, pos,
+                                  pb.WORLD_FRAME, physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+        self._applied.append(self._force)
+        self._steps += 1
+
+    def close(self) -> None:
+        """Disconnect this instance's pybullet client (idempotent)."""
+        if not getattr(self, "_closed", True):
+            self._closed = True
+            try:
+                self._pb.disconnect(physicsClientId=self._cid)
+            except self._pb.error:  # already gone
+                pass
+
+    # --- ForceInjector ----------------------------------------------------------------
+
+    def apply_external_force(self, force: Vec) -> None:
+        """Apply ``force`` (3,) N in the world frame at the end-effector origin from the next step."""
+        self._check()
+        f = np.asarray(force, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise BackendError("the external force must be 3 finite numbers (N)")
+        self._force = f.copy()
+        self._force_list = [float(f[0]), float(f[1]), float(f[2])]
+
+    # --- extras for tests and scenes ---------------------------------------------------
+
+    def ee_position(self) -> Vec:
+        """The end-effector link frame's world position in m, from pybullet's own kinematics."""
+        self._check()
+        st = self._pb.getLinkState(self._robot, self._ee, computeForwardKinematics=1,
+                                   physicsClientId=self._cid)
+        return np.asarray(st[4], dtype=float)
+
+    def reset_joints(self, q: Sequence[float]) -> None:
+        """Teleport the joints to ``q`` (rad) at rest (simulation only)."""
+        self._check()
+        for j, qj in zip(self._joints, q, strict=True):
+            self._pb.resetJointState(self._robot, j, float(qj), 0.0, physicsClientId=self._cid)
+
+    def __enter__(self) -> PybulletBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,150 @@
+"""End-to-end headless runs of examples/tapping.hrc and the `hrcdsl run` command."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrcdsl.cli import main
+from hrcdsl.errors import HrcError, UsageError
+from hrcdsl.lang import load
+from hrcdsl.runner import RunConfig, run
+from hrcdsl.sim.operator import SimulatedOperator
+
+ROOT = Path(__file__).resolve().parents[2]
+TAPPING = ROOT / "examples" / "tapping.hrc"
+ORDER = "1,3,5,2,4"
+ORDER_KEYS = ("hole(1)", "hole(3)", "hole(5)", "hole(2)", "hole(4)")
+
+
+@pytest.fixture(scope="module")
+def program():
+    return load(TAPPING)
+
+
+@pytest.fixture(scope="module")
+def results(program):
+    return {
+        mode: run(program, RunConfig(mode=mode, operator=ORDER, seed=0, intention="geometric",
+                                     duration=120.0))
+        for mode in ("passive", "guided", "proactive")
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["passive", "guided", "proactive"])
+def test_every_mode_taps_all_five_holes_in_the_operators_order(results, mode):
+    r = results[mode]
+    assert r.accomplished, r
+    assert r.order == ORDER_KEYS
+    assert r.protective_stops == 0 and r.faults == 0
+    assert 5.0 < r.execution_time < 120.0
+    assert r.effort > 0.0
+
+
+@pytest.mark.slow
+def test_assistance_lowers_the_operators_effort(results):
+    e = {m: r.effort for m, r in results.items()}
+    assert e["proactive"] < e["guided"] < e["passive"], e
+
+
+@pytest.mark.slow
+def test_same_seed_same_trace(program, tmp_path):
+    def traced(name, seed):
+        path = tmp_path / name
+        cfg = RunConfig(mode="proactive", operator="2,1", seed=seed, intention="geometric",
+                        duration=8.0, trace=str(path))
+        res = run(program, cfg)
+        return res, path.read_text(encoding="utf-8")
+
+    r1, t1 = traced("a.jsonl", 4)
+    r2, t2 = traced("b.jsonl", 4)
+    r3, t3 = traced("c.jsonl", 5)
+    assert t1 == t2 and r1.effort == r2.effort
+    assert t1 != t3  # other seed: other sensor and hand noise
+    lines = t1.splitlines()
+    assert len(lines) == r1.ticks
+    rec = json.loads(lines[-1])
+    assert len(rec["ee_position"]) == 3 and len(rec["human_force"]) == 3
+    assert all(math.isfinite(v) for v in rec["ee_position"])
+
+
+class NanOperator(SimulatedOperator):
+    """A person whose force reading turns to NaN for a while (a failed sensor)."""
+
+    def force(self, t, x, v, robot_tapping=False):
+        f = super().force(t, x, v, robot_tapping)
+        return np.full(3, np.nan) if 1.0 <= t < 1.5 else f
+
+
+def test_nan_operator_force_is_held_as_a_fault_and_the_run_goes_on(program):
+    targets = {k: t.position for k, t in program.targets.items()}
+    op = NanOperator(targets, ["hole(2)"], seed=0)
+    r = run(program, RunConfig(mode="proactive", operator="2", seed=0, intention="geometric",
+                               duration=3.0), operator=op)
+    assert r.faults >= 1
+    assert any("fault" in e for e in r.events)
+    assert math.isfinite(r.effort)
+
+
+def test_duration_must_be_positive():
+    with pytest.raises(UsageError, match="duration"):
+        RunConfig(duration=0.0)
+    with pytest.raises(UsageError, match="duration"):
+        RunConfig(duration=-3.0)
+
+
+def test_unknown_robot_is_a_clear_error(program):
+    with pytest.raises(HrcError, match="unknown robot"):
+        run(program, RunConfig(robot="r2d2", duration=1.0))
+
+
+def test_bad_operator_order_is_a_clear_error(program):
+    with pytest.raises(HrcError, match="out of range"):
+        run(program, RunConfig(operator="1,9", duration=1.0))
+
+
+def _cli(*args, capsys):
+    rc = main(["run", *args])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_cli_bad_inputs_exit_2(tmp_path, capsys):
+    rc, _, err = _cli(str(tmp_path / "missing.hrc"), capsys=capsys)
+    assert rc == 2 and "missing.hrc" in err
+    rc, _, err = _cli(str(TAPPING), "--robot", "r2d2", capsys=capsys)
+    assert rc == 2 and "unknown robot" in err
+    rc, _, err = _cli(str(TAPPING), "--duration", "0", capsys=capsys)
+    assert rc == 2 and "duration" in err
+    bad = tmp_path / "bad.hrc"
+    bad.write_text("schema(s, [(b, true)], nope).\nbehavior b monitor\n", encoding="utf-8")
+    rc, _, err = _cli(str(bad), capsys=capsys)
+    assert rc == 2
+    assert "bad.hrc:1:" in err  # the checker's diagnostics, file:line:col
+
+
+def test_cli_not_accomplished_within_duration_exits_1(capsys):
+    rc, out, _ = _cli(str(TAPPING), "--duration", "1", "--intention", "geometric", "--quiet",
+                      capsys=capsys)
+    assert rc == 1
+    assert "NOT accomplished" in out and "operator effort" in out
+
+
+@pytest.mark.slow
+def test_cli_main_command_runs_headless_and_prints_the_summary(tmp_path):
+    trace = tmp_path / "t.jsonl"
+    out = subprocess.run(
+        [sys.executable, "-m", "hrcdsl.cli", "run", str(TAPPING), "--operator", ORDER,
+         "--intention", "geometric", "--trace", str(trace)],
+        capture_output=True, text=True, check=False, cwd=ROOT,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "task accomplished" in out.stdout
+    assert "hole(1), hole(3), hole(5), hole(2), hole(4)" in out.stdout
+    assert "operator effort" in out.stdout and "protective stops" in out.stdout
+    assert trace.read_text(encoding="utf-8").count("\n") > 100
