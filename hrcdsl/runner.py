@@ -65,6 +65,8 @@ from hrcdsl.ltm import Mode, Program
 from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, resolve_order
 
 if TYPE_CHECKING:
+    from hrcdsl.control.kinematics import Kinematics
+    from hrcdsl.control.robot import RobotConfig
     from hrcdsl.control.trajectory import MinJerkPath
     from hrcdsl.sim.backend import Backend
 
@@ -87,6 +89,8 @@ class RunConfig:
     or ``None`` (LSTM when the shipped model exists, else geometric);
     ``sensor_noise`` std of the simulated F/T force noise (N); ``gui`` opens
     pybullet's window and paces the run to real time; ``trace`` a JSONL path;
+    ``hysteresis`` the executive's bonus for the current winner (keeps a
+    target once the operator lets go of a robot heading there);
     ``stop_clear_force`` (N) and ``stop_clear_time`` (s) clear a protective
     stop; ``path_points`` the polyline size of each planned path;
     ``reach_speed`` mean speed (m/s) of the robot's planned paths.
@@ -106,6 +110,7 @@ class RunConfig:
     sensor_noise: float = 0.2
     gui: bool = False
     trace: str | None = None
+    hysteresis: float = 0.1
     stop_clear_force: float = 2.0
     stop_clear_time: float = 1.0
     path_points: int = 20
@@ -184,7 +189,8 @@ class OperatorLike(Protocol):
         """The target the person wants next."""
         ...
 
-    def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False) -> Vec:
+    def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False,
+              robot_goal: Vec | None = None) -> Vec:
         """Hand force (3,) in N."""
         ...
 
@@ -246,6 +252,54 @@ class _Paths:
         return lengths
 
 
+class _Warp:
+    """Time scaling of a primitive's reach segment along the robot's planned path.
+
+    The reference ``x_d(t)`` of Eq. 7 is sampled at ``t + advance``. If the
+    operator pushes the end effector further along the path than the
+    reference has got, the reference skips ahead to the end effector's
+    projection; if the operator holds it back, the reference waits at most
+    ``lead`` (m) ahead of the projection (and its velocity ``ẋ_d`` is zeroed
+    while it waits). So Eq. 7 constrains the robot *to* the path without
+    pulling against the hand *along* it; sideways deviations are still pulled
+    back. The min-jerk time law is inverted on a grid.
+    """
+
+    _TAU = np.linspace(0.0, 1.0, 401)
+    _S = _TAU**3 * (10.0 - 15.0 * _TAU + 6.0 * _TAU**2)
+
+    def __init__(self, path: MinJerkPath | None = None, t0: float = 0.0,
+                 lead: float = 0.03) -> None:
+        self.path = path
+        self.t0 = t0
+        self.lead = lead
+        self.advance = 0.0
+        self.waiting = False
+
+    def update(self, t: float, x: Vec) -> None:
+        """Re-time the reference at time ``t`` (s) for the admittance position ``x`` (m)."""
+        p = self.path
+        self.waiting = False
+        if p is None or p.length <= 0.0 or p.duration <= 0.0:
+            return
+        local = t + self.advance - self.t0
+        if local >= p.duration:
+            return
+        _, s_proj = p.closest(x)
+        frac = s_proj / p.length
+        s_ref = p.profile(local)[0]
+        lead = self.lead / p.length
+        if frac > s_ref:
+            want = frac
+        elif s_ref > frac + lead:
+            want = frac + lead
+            self.waiting = True
+        else:
+            return
+        tau = float(np.interp(want, self._S, self._TAU))
+        self.advance = tau * p.duration - (t - self.t0)
+
+
 def run(
     program: Program,
     config: RunConfig | None = None,
@@ -263,12 +317,9 @@ def run(
     with a ready ``IntentionSource``. Raises :class:`HrcError` for bad input.
     """
     cfg = config or RunConfig()
-    from hrcdsl.control.controller import CartesianController
     from hrcdsl.control.kinematics import Kinematics
-    from hrcdsl.control.primitives import PrimitiveRunner
     from hrcdsl.control.robot import load_robot
-    from hrcdsl.control.trajectory import MinJerkPath
-    from hrcdsl.executive import Executive, Observation
+    from hrcdsl.executive import Executive
 
     robot_name = cfg.robot or program.robot or "iiwa"
     rcfg = load_robot(robot_name, cfg.ee_frame)
@@ -292,7 +343,7 @@ def run(
     mode: str = cfg.mode or program.mode
     balance = cfg.balance if cfg.balance is not None else program.balance
     executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
-                          d_max=rcfg.workspace.d_max)
+                          hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
     if operator is None:
         operator = SimulatedOperator(
             targets, order, cfg.operator_params, seed=cfg.seed,
@@ -322,8 +373,7 @@ def run(
             except OSError as exc:
                 raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
         return _loop(program, cfg, rcfg.name, mode, balance, intention_name, order, backend,
-                     injector, operator, executive, Observation, kin, rcfg,
-                     CartesianController, PrimitiveRunner, MinJerkPath, targets, dt, every,
+                     injector, operator, executive, kin, rcfg, targets, dt, every,
                      trace_fh, progress)
     finally:
         if trace_fh is not None:
@@ -334,13 +384,17 @@ def run(
 
 def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance: float,
           intention_name: str, order: tuple[str, ...], backend: Backend, injector: Any,
-          operator: OperatorLike, executive: Any, observation: Any, kin: Any, rcfg: Any,
-          controller_cls: Any, primitives_cls: Any, path_cls: Any,
+          operator: OperatorLike, executive: Any, kin: Kinematics, rcfg: RobotConfig,
           targets: Mapping[str, Vec], dt: float, every: int, trace_fh: IO[str] | None,
           progress: Progress | None) -> RunResult:
+    from hrcdsl.control.controller import CartesianController
+    from hrcdsl.control.primitives import PrimitiveRunner, TapSettings
+    from hrcdsl.control.trajectory import MinJerkPath
+    from hrcdsl.executive import Observation
+
     wall0 = _time.perf_counter()
-    controller = controller_cls(rcfg, kin, dt)
-    prim = primitives_cls(speed=cfg.reach_speed)
+    controller = CartesianController(rcfg, kin, dt)
+    prim = PrimitiveRunner(speed=cfg.reach_speed)
     js = backend.joint_state()
     controller.reset(js.q)
     paths = _Paths(targets, cfg.path_points)
@@ -355,6 +409,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     drive_target: str | None = None
     drive_primitive: str | None = None
     done_nodes: frozenset[str] = frozenset()
+    tap_nodes: dict[str, str] = {}
     wrong = 0
     ticks = 0
     faults = 0
@@ -367,6 +422,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     last_progress = -1.0
     pace = cfg.gui
     sensor_bad = False
+    warp = _Warp()
 
     for k in range(n_steps):
         t = k * dt
@@ -379,13 +435,13 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             x_ee = np.array(x_ee)
             v_ee = np.asarray(J[:3] @ js.dq, dtype=float)
             lengths = paths.update(x_ee)
-            obs = observation(
+            obs = Observation(
                 time=t, ee_position=x_ee, ee_velocity=v_ee, human_force=f_h_filt.copy(),
                 path_lengths=lengths, paths=dict(paths.polylines), primitive_done=done_nodes,
             )
             decision = executive.tick(obs)
             ticks += 1
-            newly = _newly_targets(program, decision)
+            newly = _newly_targets(decision, tap_nodes)
             for key in newly:
                 accomplished_order.append(key)
                 operator.notify_accomplished(key, t)
@@ -414,26 +470,36 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
                 else:
                     drive_primitive = str(drive.primitive)
                     drive_target = None if drive.target is None else str(drive.target)
+                    if drive_primitive == "tap" and drive_target is not None:
+                        tap_nodes[str(drive.node)] = drive_target
                     if drive_primitive == "follow" or drive.position is None:
                         prim.stop()
                     else:
                         start = controller.admittance.x.copy()
-                        prim.start(drive_primitive, np.asarray(drive.position, dtype=float),
-                                   start, t)
+                        goal = np.asarray(drive.position, dtype=float)
+                        if drive_primitive == "tap":
+                            prim.tap = TapSettings(depth=_tap_depth(program, drive_target))
+                        prim.start(drive_primitive, goal, start, t)
+                        reach = MinJerkPath(start, goal, speed=cfg.reach_speed)
+                        warp = _Warp(reach if drive_primitive in ("reach", "tap") else None, t)
                         if drive_target is not None and drive_target in targets:
-                            paths.set(drive_target, path_cls(start, targets[drive_target],
-                                                             speed=cfg.reach_speed))
+                            paths.set(drive_target, reach)
                         if (drive_target is not None and operator.target is not None
                                 and drive_target != operator.target
                                 and drive_primitive in ("reach", "tap")):
                             wrong += 1
-            elif drive is not None and drive_primitive in ("reach", "tap") and prim.done(t):
+            elif (drive is not None and drive_primitive in ("reach", "tap")
+                  and prim.done(t + warp.advance)):
                 done_nodes = frozenset({str(drive.node)})
+            if drive_key is not None:
+                warp.update(t, controller.admittance.x)
             if progress is not None and t - last_progress >= 0.5:
                 last_progress = t
                 progress(t, len(accomplished_order))
 
-        ref = prim.reference(t) if drive_key is not None else None
+        ref = prim.reference(t + warp.advance) if drive_key is not None else None
+        if ref is not None and warp.waiting:
+            ref = (ref[0], zero3)
         out = controller.step(t, js.q, js.dq, f_meas, ref)
         for ev in out.events:
             events.append(str(ev))
@@ -462,9 +528,10 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             else:
                 quiet_since = None
 
-        tapping = (drive_primitive == "tap" and drive_target is not None
+        driving = ref is not None and not out.held
+        tapping = (driving and drive_primitive == "tap" and drive_target is not None
                    and drive_target == operator.target)
-        f_h = operator.force(t, x_cmd, v_cmd, tapping)
+        f_h = operator.force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
         if injector is not None:
             if np.all(np.isfinite(f_h)):
                 injector.apply_external_force(f_h)
@@ -502,30 +569,24 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     )
 
 
-def _newly_targets(program: Program, decision: Any) -> list[str]:
-    """Targets of behaviors accomplished this tick whose primitive acts on a target (tap/reach)."""
+def _newly_targets(decision: Any, tap_nodes: Mapping[str, str]) -> list[str]:
+    """Targets whose ``tap`` behavior (a node the robot drove) was accomplished this tick."""
     out: list[str] = []
     for node in getattr(decision, "newly_accomplished", ()) or ():
-        key = _node_target(program, node)
+        key = tap_nodes.get(str(node))
         if key is not None and key not in out:
             out.append(key)
     return out
 
 
-def _node_target(program: Program, node: object) -> str | None:
-    from hrcdsl.ltm import Term
+def _tap_depth(program: Program, target: str | None) -> float:
+    """Tap depth (m): 3 cm, but at most 75 % of the target's radius.
 
-    term = node if isinstance(node, Term) else getattr(node, "term", None)
-    if term is None:
-        return None
-    try:
-        inst = program.instantiate(term)
-    except KeyError:
-        return None
-    b = inst.behavior
-    if b is None or b.primitive != "tap" or b.target is None:
-        return None
-    return str(b.target)
+    The tool then stays within ``reached(target)`` while it is in the hole, so
+    a tap behavior released by ``reached(...)`` is not cut off mid-tap.
+    """
+    t = program.targets.get(target) if target is not None else None
+    return 0.03 if t is None else min(0.03, 0.75 * float(t.radius))
 
 
 def _root_accomplished(decision: Any) -> bool:

@@ -6,7 +6,7 @@ person-to-person variation and a seed; ``info`` prints a dataset's counts,
 its 120-step windows and the seeded 80/20 split. The format is documented in
 docs/intention.md (samples.csv, paths.csv, meta.json).
 
-examples:
+Examples:
   hrcdsl dataset generate --out data/train --sequences 400 --seed 1
   hrcdsl dataset generate --out data/heldout --sequences 120 --seed 2 --operators heldout
   hrcdsl dataset info data/train
@@ -27,15 +27,28 @@ def configure(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--out", required=True, help="output directory (created)")
     g.add_argument("--sequences", type=int, default=400, help="number of sequences (default 400)")
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    g.add_argument("--operators", choices=("train", "heldout"), default="train",
-                   help="person parameter ranges (default train; heldout = disjoint ranges)")
-    g.add_argument("--people", type=int, default=None,
-                   help="number of simulated persons (default sequences/8)")
-    g.add_argument("--backend", choices=("pybullet", "kinematic"), default="pybullet",
-                   help="pybullet iiwa + Cartesian controller (default), or the controller's "
-                        "admittance point without IK/physics (faster)")
-    g.add_argument("--physics-hz", type=float, default=1000.0,
-                   help="control/physics rate in Hz (default 1000; recording is 100 Hz)")
+    g.add_argument(
+        "--operators",
+        choices=("train", "heldout"),
+        default="train",
+        help="person parameter ranges (default train; heldout = disjoint ranges)",
+    )
+    g.add_argument(
+        "--people", type=int, default=None, help="number of simulated persons (default sequences/8)"
+    )
+    g.add_argument(
+        "--backend",
+        choices=("pybullet", "kinematic"),
+        default="pybullet",
+        help="pybullet iiwa + Cartesian controller (default), or the controller's "
+        "admittance point without IK/physics (faster)",
+    )
+    g.add_argument(
+        "--physics-hz",
+        type=float,
+        default=1000.0,
+        help="control/physics rate in Hz (default 1000; recording is 100 Hz)",
+    )
     g.add_argument("--robot", default="iiwa", help="robot name (default iiwa)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     i = sub.add_parser("info", help="print counts, windows and the 80/20 split of a dataset")
@@ -65,8 +78,9 @@ def _generate(args: argparse.Namespace) -> int:
     from hrcdsl.intention.dataset import save_dataset, slice_windows, split
     from hrcdsl.intention.generate import generate
 
-    bar = tqdm(total=args.sequences, desc="recording", unit="seq", disable=args.quiet,
-               file=sys.stderr)
+    bar = tqdm(
+        total=args.sequences, desc="recording", unit="seq", disable=args.quiet, file=sys.stderr
+    )
     last = [0]
 
     def tick(k: int) -> None:
@@ -74,17 +88,28 @@ def _generate(args: argparse.Namespace) -> int:
         last[0] = k
 
     try:
-        data = generate(args.sequences, args.seed, preset=args.operators, backend=args.backend,
-                        physics_hz=args.physics_hz, robot=args.robot, people=args.people,
-                        progress=tick)
+        data = generate(
+            args.sequences,
+            args.seed,
+            preset=args.operators,
+            backend=args.backend,
+            physics_hz=args.physics_hz,
+            robot=args.robot,
+            people=args.people,
+            progress=tick,
+        )
     finally:
         bar.close()
-    data.meta["command"] = " ".join(["hrcdsl", "dataset", *sys.argv[2:]]) if len(sys.argv) > 2 else ""
+    data.meta["command"] = (
+        " ".join(["hrcdsl", "dataset", *sys.argv[2:]]) if len(sys.argv) > 2 else ""
+    )
     save_dataset(args.out, data)
     win = slice_windows(data.sequences)
     tr, te = split(win, seed=0)
-    print(f"wrote {len(data.sequences)} sequences ({args.backend}, {args.operators} operators) "
-          f"to {args.out}: {len(win)} windows of 120 steps, split {len(tr)} train / {len(te)} test")
+    print(
+        f"wrote {len(data.sequences)} sequences ({args.backend}, {args.operators} operators) "
+        f"to {args.out}: {len(win)} windows of 120 steps, split {len(tr)} train / {len(te)} test"
+    )
     return 0
 
 
@@ -101,17 +126,24 @@ def _info(args: argparse.Namespace) -> int:
     operators = sorted({s.operator for s in seqs})
     win = slice_windows(seqs, args.window)
     dropped = sum(1 for n in lengths if n < args.window)
-    print(f"{args.directory}: {len(seqs)} sequences by {len(operators)} operator(s), "
-          f"{sum(lengths)} samples, length min/median/max {min(lengths)}/"
-          f"{sorted(lengths)[len(lengths) // 2]}/{max(lengths)} steps")
+    print(
+        f"{args.directory}: {len(seqs)} sequences by {len(operators)} operator(s), "
+        f"{sum(lengths)} samples, length min/median/max {min(lengths)}/"
+        f"{sorted(lengths)[len(lengths) // 2]}/{max(lengths)} steps"
+    )
     print("  sequences per class: " + ", ".join(f"{c} {n}" for c, n in per_class.items()))
-    print(f"  {len(win)} windows of {args.window} steps ({dropped} sequence(s) too short, dropped): "
-          + ", ".join(f"{c} {n}" for c, n in win.class_counts().items()))
+    print(
+        f"  {len(win)} windows of {args.window} steps ({dropped} sequence(s) too short, dropped): "
+        + ", ".join(f"{c} {n}" for c, n in win.class_counts().items())
+    )
     if len(win) >= 2:
         tr, te = split(win, seed=args.seed)
         print(f"  80/20 split (seed {args.seed}): {len(tr)} train, {len(te)} test")
-    backend = data.meta.get("generator", {}).get("backend") if isinstance(
-        data.meta.get("generator"), dict) else None
+    backend = (
+        data.meta.get("generator", {}).get("backend")
+        if isinstance(data.meta.get("generator"), dict)
+        else None
+    )
     if backend:
         print(f"  recorded with the {backend} back end")
     return 0

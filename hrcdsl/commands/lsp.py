@@ -5,7 +5,7 @@ and answers hover, go to definition, find references, completion and the
 document outline for .hrc files. An editor starts it for you; see
 docs/editors.md for VS Code, Neovim, Helix and Emacs.
 
-example:
+Example:
   hrcdsl lsp                      # what an editor runs
   hrcdsl lsp --log-file /tmp/hrcdsl-lsp.log --log-level debug
 """

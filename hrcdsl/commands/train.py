@@ -9,7 +9,7 @@ confusion matrix. --grid runs a Table 1-like grid and writes it as Markdown;
 other operators (accuracy, macro-F1, angle-spike robustness, latency) and
 draws Figs. 5 and 6.
 
-examples:
+Examples:
   hrcdsl train --data data/train --out model.pt
   hrcdsl train --data data/train --kind ff --out ff.pt
   hrcdsl train --data data/train --grid --epochs 30 --grid-out grid.md
@@ -21,21 +21,36 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from hrcdsl.errors import UsageError
+
+if TYPE_CHECKING:
+    from hrcdsl.intention.dataset import Windows
+    from hrcdsl.intention.train import TrainConfig, TrainResult
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the training options."""
     parser.add_argument("--data", required=True, help="dataset directory (see hrcdsl dataset)")
     parser.add_argument("--out", help="where to save the best network (.pt)")
-    parser.add_argument("--kind", choices=("lstm", "ff"), default="lstm", help="network (default lstm)")
-    parser.add_argument("--hidden", type=int, default=None,
-                        help="LSTM cells (default 16) or FF sigmoid units (default 25)")
+    parser.add_argument(
+        "--kind", choices=("lstm", "ff"), default="lstm", help="network (default lstm)"
+    )
+    parser.add_argument(
+        "--hidden",
+        type=int,
+        default=None,
+        help="LSTM cells (default 16) or FF sigmoid units (default 25)",
+    )
     parser.add_argument("--steps", type=int, default=5, help="train_steps chunk length (default 5)")
     parser.add_argument("--epochs", type=int, default=40, help="epochs (default 40)")
-    parser.add_argument("--patience", type=int, default=None,
-                        help="early stopping: stop after this many epochs without improvement")
+    parser.add_argument(
+        "--patience",
+        type=int,
+        default=None,
+        help="early stopping: stop after this many epochs without improvement",
+    )
     parser.add_argument("--lr", type=float, default=1e-2, help="Adam learning rate (default 0.01)")
     parser.add_argument("--batch", type=int, default=64, help="windows per mini-batch (default 64)")
     parser.add_argument("--seed", type=int, default=0, help="seed for init, shuffling and split")
@@ -74,15 +89,28 @@ def run(args: argparse.Namespace) -> int:
     data = load_dataset(args.data)
     win = slice_windows(data.sequences, args.window)
     if len(win) < 5:
-        raise UsageError(f"{args.data} gives only {len(win)} windows of {args.window} steps; "
-                         "record more or longer sequences")
+        raise UsageError(
+            f"{args.data} gives only {len(win)} windows of {args.window} steps; "
+            "record more or longer sequences"
+        )
     tr, te = split(win, seed=args.seed)
-    print(f"{len(data.sequences)} sequences → {len(win)} windows of {args.window} steps: "
-          f"{len(tr)} train / {len(te)} test (seed {args.seed})")
+    print(
+        f"{len(data.sequences)} sequences → {len(win)} windows of {args.window} steps: "
+        f"{len(tr)} train / {len(te)} test (seed {args.seed})"
+    )
     hidden = args.hidden if args.hidden is not None else (25 if args.kind == "ff" else 16)
-    cfg = TrainConfig(kind=args.kind, hidden=hidden, train_steps=args.steps, epochs=args.epochs,
-                      patience=args.patience, lr=args.lr, batch_size=args.batch,
-                      delta=args.delta, lam=args.lam, seed=args.seed)
+    cfg = TrainConfig(
+        kind=args.kind,
+        hidden=hidden,
+        train_steps=args.steps,
+        epochs=args.epochs,
+        patience=args.patience,
+        lr=args.lr,
+        batch_size=args.batch,
+        delta=args.delta,
+        lam=args.lam,
+        seed=args.seed,
+    )
     if args.grid:
         from hrcdsl.intention.report import grid
 
@@ -96,47 +124,46 @@ def run(args: argparse.Namespace) -> int:
     return _train_one(args, cfg, tr, te)
 
 
-def _meta(args: argparse.Namespace, cfg: object, res: object) -> dict[str, object]:
+def _meta(args: argparse.Namespace, cfg: TrainConfig, res: TrainResult) -> dict[str, Any]:
     from dataclasses import asdict
 
-    best = res.best  # type: ignore[attr-defined]
+    best = res.best
     return {
         "command": "hrcdsl train " + " ".join(sys.argv[2:]),
-        "config": asdict(cfg),  # type: ignore[call-overload]
-        "best_epoch": res.best_epoch,  # type: ignore[attr-defined]
+        "config": asdict(cfg),
+        "best_epoch": res.best_epoch,
         "test_accuracy": best.accuracy,
         "test_macro_f1": best.macro_f1,
         "data": str(args.data),
     }
 
 
-def _train_one(args: argparse.Namespace, cfg: object, tr: object, te: object) -> int:
+def _train_one(args: argparse.Namespace, cfg: TrainConfig, tr: Windows, te: Windows) -> int:
     from hrcdsl.intention.models import save_model
     from hrcdsl.intention.train import train
 
-    res = train(cfg, tr, te, progress=not args.quiet)  # type: ignore[arg-type]
+    res = train(cfg, tr, te, progress=not args.quiet)
     print(f"best epoch {res.best_epoch} of {len(res.history)}: {res.best.summary()}")
     print(res.best.table())
     if args.out:
         save_model(res.model, args.out, _meta(args, cfg, res))
-        print(f"saved {cfg.kind} network to {args.out}")  # type: ignore[attr-defined]
+        print(f"saved {cfg.kind} network to {args.out}")
     return 0
 
 
-def _report(args: argparse.Namespace, cfg: object, tr: object, te: object) -> int:
+def _report(args: argparse.Namespace, cfg: TrainConfig, tr: Windows, te: Windows) -> int:
     from dataclasses import replace
 
     from hrcdsl.intention.dataset import load_dataset, slice_windows
     from hrcdsl.intention.models import LstmNet, load_model, save_model
     from hrcdsl.intention.report import compare, plot_fig5, plot_fig6
-    from hrcdsl.intention.train import TrainConfig, train
+    from hrcdsl.intention.train import train
 
-    assert isinstance(cfg, TrainConfig)
     held = load_dataset(args.heldout)
     hw = slice_windows(held.sequences, args.window)
     if len(hw) == 0:
         raise UsageError(f"{args.heldout} has no windows of {args.window} steps")
-    train_ops = {s for s in tr.operator}  # type: ignore[attr-defined]
+    train_ops = {s for s in tr.operator}
     overlap = train_ops & set(hw.operator)
     if overlap:
         raise UsageError(f"held-out operators also appear in --data: {sorted(overlap)[:3]}")
@@ -145,13 +172,13 @@ def _report(args: argparse.Namespace, cfg: object, tr: object, te: object) -> in
         if not isinstance(lstm, LstmNet):
             raise UsageError(f"{args.model} is not an LSTM model")
     else:
-        res_l = train(replace(cfg, kind="lstm"), tr, te, progress=not args.quiet)  # type: ignore[arg-type]
+        res_l = train(replace(cfg, kind="lstm"), tr, te, progress=not args.quiet)
         lstm = res_l.model
         print(f"LSTM: best epoch {res_l.best_epoch}, split-test {res_l.best.summary()}")
         if args.out:
             save_model(lstm, args.out, _meta(args, res_l.config, res_l))
     ff_cfg = replace(cfg, kind="ff", hidden=25)
-    res_f = train(ff_cfg, tr, te, progress=not args.quiet)  # type: ignore[arg-type]
+    res_f = train(ff_cfg, tr, te, progress=not args.quiet)
     print(f"FF: best epoch {res_f.best_epoch}, split-test {res_f.best.summary()}")
     comp = compare(lstm, res_f.model, hw, delta=cfg.delta, lam=cfg.lam, seed=cfg.seed)
     md = comp.markdown()

@@ -93,6 +93,7 @@ class CartesianController:
         self._zero3 = np.zeros(3)
         self._zero_q = np.zeros(kin.nq)
         self._x_prev = np.zeros(3)
+        self._q_shape = (kin.nq,)
         self._initialised = False
 
     # ------------------------------------------------------------------ state
@@ -126,6 +127,16 @@ class CartesianController:
 
     # ------------------------------------------------------------------ the tick
 
+    @staticmethod
+    def _force_of(f_ext: FloatArray) -> FloatArray:
+        """The force part of ``f_ext``: a (3,) force or a (6,) wrench (force first)."""
+        f = np.asarray(f_ext, dtype=np.float64)
+        if f.shape == (6,):
+            return f[:3]
+        if f.shape != (3,):
+            raise ControlConfigError(f"f_ext must be a (3,) force or (6,) wrench, got {f.shape}")
+        return f
+
     def _hold(self) -> ControlOutput:
         """Hold the last safe command with zero velocity."""
         adm = self.admittance
@@ -146,15 +157,28 @@ class CartesianController:
     ) -> ControlOutput:
         """One control tick at time ``t`` (s).
 
-        ``q`` (rad) and ``dq`` (rad/s): measured joint state; ``f_ext`` (N, (3,)):
-        measured human force on the end effector (world axes); ``reference``:
+        ``q`` (rad) and ``dq`` (rad/s): measured joint state, numpy (nq,) arrays;
+        ``f_ext`` (N): measured human force on the end effector (world axes), a
+        (3,) force or the (6,) wrench (force first); ``reference``:
         ``(x_d, ẋ_d)`` (m, m/s) from the shared controller/primitive, or None
         (no target wins: zero autonomous force, fully compliant).
         """
         safety = self.safety
+        if f_ext.shape != (3,):
+            f_ext = self._force_of(f_ext)
+        if q.shape != self._q_shape or dq.shape != self._q_shape:
+            raise ControlConfigError(
+                f"q and dq must have shape {self._q_shape}, got {q.shape} and {dq.shape}"
+            )
         x_d = v_d = None
         if reference is not None:
-            x_d, v_d = reference
+            x_d = np.asarray(reference[0], dtype=np.float64)
+            v_d = np.asarray(reference[1], dtype=np.float64)
+            if x_d.shape != (3,) or v_d.shape != (3,):
+                raise ControlConfigError(
+                    "reference must be ((3,) position, (3,) velocity), "
+                    f"got {x_d.shape}, {v_d.shape}"
+                )
         if not safety.inputs_ok(t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d):
             return self._hold()
         if not self._initialised:

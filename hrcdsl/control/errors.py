@@ -60,7 +60,9 @@ class FrameNotFound(ControlError):
 class Unreachable(ControlError):
     """A Cartesian target the arm cannot reach; ``distance`` (m) is the remaining error."""
 
-    def __init__(self, target: Sequence[float] | np.ndarray, distance: float, robot: str = "") -> None:
+    def __init__(
+        self, target: Sequence[float] | np.ndarray, distance: float, robot: str = ""
+    ) -> None:
         self.target = tuple(float(v) for v in target)
         self.distance = float(distance)
         who = f"{robot} " if robot else ""

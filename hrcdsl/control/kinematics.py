@@ -23,6 +23,7 @@ solve against ≈ 15 µs for this step.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,8 +33,11 @@ from hrcdsl.control.robot import RobotConfig, Workspace
 
 FloatArray = NDArray[np.float64]
 
+#: Largest orientation correction one IK step asks for, in rad/s.
+ROT_RATE = 1.0
 
-def _pin():  # type: ignore[no-untyped-def]
+
+def _pin() -> Any:
     import pinocchio
 
     return pinocchio
@@ -86,9 +90,19 @@ class Kinematics:
         self._post = np.array(cfg.home_q, dtype=np.float64)
         self._lam2 = float(cfg.ik_damping) ** 2
         self._w_rot = float(cfg.orientation_weight)
-        self._eye6 = np.eye(6)
-        self._eye3 = np.eye(3)
         self._e = np.zeros(6)
+        self._e_lin = self._e[:3]
+        self._e_rot = self._e[3:]
+        self._row_w = np.array([1.0, 1.0, 1.0] + [self._w_rot] * 3)[:, None]
+        self._Jw = np.zeros((6, self.nq))
+        self._tmp_q = np.zeros(self.nq)
+        self._q_lo_list = self._q_lo.tolist()
+        self._q_hi_list = self._q_hi.tolist()
+        self._lam2_eye6 = self._lam2 * np.eye(6)
+        self._lam2_eye3 = self._lam2 * np.eye(3)
+        from scipy.linalg import lapack
+
+        self._dposv = lapack.dposv
         self._cached_dt = -1.0
         self._cached_inv_vmax = np.zeros(self.nq)
         # Orientation the IK holds when asked for a position only: the home orientation.
@@ -171,34 +185,50 @@ class Kinematics:
         max_step: float | None = None,
     ) -> FloatArray:
         """The DLS step of :meth:`ik_step` given ``fk_jacobian(q)``'s ``x``, ``R``, ``J``."""
-        e = self._e
-        np.subtract(x_des, x, out=e[:3])
+        e_lin = self._e_lin
+        np.subtract(x_des, x, out=e_lin)
         if max_step is not None:
-            n = math.sqrt(float(e[:3] @ e[:3]))
+            n = math.sqrt(float(e_lin.dot(e_lin)))
             if n > max_step:
-                e[:3] *= max_step / n
+                e_lin *= max_step / n
         if self._w_rot > 0.0:
             Rd = self.home_rotation if R_des is None else R_des
-            e[3:] = self._pin.log3(Rd @ R.T)
-            e[3:] *= self._w_rot
-            Jt = J.copy()
-            Jt[3:] *= self._w_rot
-            task, eye = e, self._eye6
+            e_rot = self._e_rot
+            np.multiply(self._pin.log3(Rd.dot(R.T)), self._w_rot, out=e_rot)
+            # At most ROT_RATE rad/s of orientation correction, so a large orientation
+            # error never starves the position task.
+            cap = self._w_rot * ROT_RATE * dt
+            n = math.sqrt(float(e_rot.dot(e_rot)))
+            if n > cap:
+                e_rot *= cap / n
+            Jt = self._Jw
+            np.multiply(J, self._row_w, out=Jt)
+            task = self._e
         else:
             Jt = J[:3]
-            task, eye = e[:3], self._eye3
+            task = e_lin
         post = self._post if posture is None else posture
         z = (self.cfg.posture_gain * dt) * (post - q)
         inv_vmax = self._inv_vmax(dt)
-        A = Jt @ Jt.T
-        A += self._lam2 * eye
-        dq = z + Jt.T @ np.linalg.solve(A, task - Jt @ z)
-        dq = self._scale(dq, inv_vmax)
+        dq = self._solve_task(Jt, task - Jt.dot(z))
+        dq += z
+        self._scale(dq, inv_vmax)
         q_next = q + dq
-        if (q_next < self._q_lo).any() or (q_next > self._q_hi).any():
-            q_next = self._clamp_resolve(q, dq, Jt, task, z, eye, inv_vmax)
-        np.clip(q_next, self._q_lo, self._q_hi, out=q_next)
+        if not _within(q_next.tolist(), self._q_lo_list, self._q_hi_list):
+            q_next = self._clamp_resolve(q, dq, Jt, task, z, inv_vmax)
+            np.minimum(q_next, self._q_hi, out=q_next)
+            np.maximum(q_next, self._q_lo, out=q_next)
         return q_next
+
+    def _solve_task(self, Jt: FloatArray, rhs: FloatArray) -> FloatArray:
+        """``Jtᵀ (Jt Jtᵀ + λ² I)⁻¹ rhs`` by a Cholesky solve (LAPACK ``dposv``)."""
+        A = Jt.dot(Jt.T)
+        A += self._lam2_eye6 if A.shape[0] == 6 else self._lam2_eye3
+        _, y, info = self._dposv(A, rhs)
+        if info != 0:  # not positive definite (cannot happen with λ > 0 unless NaN)
+            y = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        out: FloatArray = Jt.T.dot(y)
+        return out
 
     def _inv_vmax(self, dt: float) -> FloatArray:
         """1 / (dq_max·dt), cached for the last ``dt`` (the control loop uses one)."""
@@ -209,10 +239,12 @@ class Kinematics:
             self._cached_inv_vmax = 1.0 / (self._dq_max * dt)
         return self._cached_inv_vmax
 
-    @staticmethod
-    def _scale(dq: FloatArray, inv_vmax: FloatArray) -> FloatArray:
-        """Scale ``dq`` uniformly so that no joint exceeds its velocity limit."""
-        ratio = float(np.max(np.abs(dq) * inv_vmax))
+    def _scale(self, dq: FloatArray, inv_vmax: FloatArray) -> FloatArray:
+        """Scale ``dq`` (in place) uniformly so that no joint exceeds its velocity limit."""
+        tmp = self._tmp_q
+        np.abs(dq, out=tmp)
+        tmp *= inv_vmax
+        ratio = float(tmp.max())
         if ratio > 1.0:
             dq /= ratio
         return dq
@@ -224,7 +256,6 @@ class Kinematics:
         Jt: FloatArray,
         task: FloatArray,
         z: FloatArray,
-        eye: FloatArray,
         inv_vmax: FloatArray,
     ) -> FloatArray:
         """Freeze joints that would leave their limits at the limit; re-solve for the rest."""
@@ -245,10 +276,8 @@ class Kinematics:
                 break
             zf = np.where(free, z, 0.0)
             rhs = task - Jt @ fixed - Jf @ zf
-            A = Jf @ Jf.T
-            A += self._lam2 * eye
-            dq = np.where(free, zf + Jf.T @ np.linalg.solve(A, rhs), fixed)
-            dq = self._scale(dq, inv_vmax)
+            dq = np.where(free, zf + self._solve_task(Jf, rhs), fixed)
+            self._scale(dq, inv_vmax)
         return q + dq
 
     def solve_ik(
@@ -275,7 +304,7 @@ class Kinematics:
         best = math.inf
         for weight in (self._w_rot, 0.0) if self._w_rot > 0 else (0.0,):
             saved = self._w_rot
-            self._w_rot = weight
+            self._set_orientation_weight(weight)
             try:
                 q = start.copy()
                 for it in range(max_iter):
@@ -287,12 +316,21 @@ class Kinematics:
                     if err <= tol:
                         return q
             finally:
-                self._w_rot = saved
+                self._set_orientation_weight(saved)
         raise Unreachable(target, best, self.cfg.name)
+
+    def _set_orientation_weight(self, weight: float) -> None:
+        self._w_rot = float(weight)
+        self._row_w[3:] = self._w_rot
 
     def reachable(self, x: FloatArray | tuple[float, float, float]) -> bool:
         """Cheap geometric test: ``x`` (m) is inside the workspace box and reach sphere."""
         return self.cfg.workspace.contains(np.asarray(x, dtype=np.float64))
+
+
+def _within(values: list[float], lo: list[float], hi: list[float]) -> bool:
+    """``lo[i] <= values[i] <= hi[i]`` for all i (plain floats: cheaper than numpy for n ≈ 7)."""
+    return all(a <= v <= b for v, a, b in zip(values, lo, hi, strict=True))
 
 
 def measure_workspace(cfg: RobotConfig) -> RobotConfig:

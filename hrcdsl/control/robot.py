@@ -74,7 +74,7 @@ def _frozen(values: Any, n: int | None = None, what: str = "", src: str = "") ->
     if n is not None and arr.shape[0] != n:
         raise RobotConfigError(src, f"{what} has {arr.shape[0]} values, expected {n}")
     if not np.all(np.isfinite(arr)):
-        raise RobotConfigError(src, f"{what} must be finite numbers")
+        raise RobotConfigError(src, f"{what} must be a finite number (or list of them)")
     arr.setflags(write=False)
     return arr
 
@@ -195,14 +195,16 @@ def _parse_urdf(path: Path) -> tuple[list[str], list[_UrdfJoint]]:
         if parent is None or child is None:
             raise UrdfError(str(path), f"joint {el.get('name')!r} lacks <parent> or <child>")
         kind = el.get("type", "")
+        jname = el.get("name", "")
 
-        def attr(name: str, default: float, lim: ET.Element | None = limit) -> float:
+        def attr(name: str, default: float, lim: ET.Element | None = limit,
+                 joint: str = jname) -> float:
             if lim is None or lim.get(name) is None:
                 return default
             try:
                 return float(lim.get(name, default))
             except ValueError:
-                raise UrdfError(str(path), f"joint {el.get('name')!r}: bad limit {name}") from None
+                raise UrdfError(str(path), f"joint {joint!r}: bad limit {name}") from None
 
         if kind == "continuous":
             lo, hi = -2 * math.pi, 2 * math.pi
@@ -258,12 +260,12 @@ def _erd_robots_dir() -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        raise UrdfError("example-robot-data", "the example-robot-data package is not installed") from None
+        raise UrdfError("example-robot-data", "the package is not installed") from None
     return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
 
 
 def resolve_urdf(spec: str, relative_to: Path | None = None) -> Path:
-    """Absolute path of a URDF spec (``pybullet_data:REL``, ``example-robot-data:REL`` or a path)."""
+    """Absolute path of a URDF spec: ``pybullet_data:REL``, ``example-robot-data:REL`` or a path."""
     if spec.startswith("pybullet_data:"):
         import pybullet_data
 
@@ -367,7 +369,9 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
 
     ws = data.get("workspace")
     if not isinstance(ws, dict):
-        raise RobotConfigError(src, "missing [workspace] table (center, reach, box_min, box_max, d_max)")
+        raise RobotConfigError(
+            src, "missing [workspace] table (center, reach, box_min, box_max, d_max)"
+        )
     workspace = Workspace(
         center=_frozen(ws.get("center"), 3, "workspace.center", src),
         reach=_number(ws, "reach", "workspace", src, positive=True),
@@ -386,11 +390,13 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
     M = _gain3(adm["mass"], "admittance.mass", src)
     if np.any(M <= 0):
         raise RobotConfigError(src, "admittance.mass must be > 0")
-    gains = {k: _gain3(v, f"gain {k}", src) for k, v in
-             {"D": adm["damping"], "K": adm["stiffness"], "Kp": sh["kp"], "Kd": sh["kd"]}.items()}
+    keys = {"D": ("admittance.damping", adm["damping"]),
+            "K": ("admittance.stiffness", adm["stiffness"]),
+            "Kp": ("shared.kp", sh["kp"]), "Kd": ("shared.kd", sh["kd"])}
+    gains = {k: _gain3(v, what, src) for k, (what, v) in keys.items()}
     for k, g in gains.items():
         if np.any(g < 0):
-            raise RobotConfigError(src, f"gain {k} must be >= 0")
+            raise RobotConfigError(src, f"{keys[k][0]} must be >= 0")
     alpha = _number(ff, "alpha", "force_filter", src, positive=True)
     if alpha > 1:
         raise RobotConfigError(src, "force_filter.alpha must be in (0, 1]")
@@ -434,8 +440,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def _bare_urdf(path: Path, ee_frame: str | None) -> RobotConfig:
-    """Config for a URDF given on the command line: URDF limits, default gains, measured workspace."""
-    links, joints = _parse_urdf(path)
+    """Config for a bare URDF: URDF limits, default gains, measured workspace."""
+    links, _ = _parse_urdf(path)
     if ee_frame is None:
         raise FrameNotFound("", links, str(path))
     if ee_frame not in links:

@@ -70,6 +70,15 @@ class SafetyMonitor:
         self.q_min = np.array(cfg.q_min)
         self.q_max = np.array(cfg.q_max)
         self.dq_step = np.array(cfg.dq_max) * self.dt
+        self._box_min = self.box_min.tolist()
+        self._box_max = self.box_max.tolist()
+        self._q_min_l = self.q_min.tolist()
+        self._q_max_l = self.q_max.tolist()
+        self._dq_step_l = self.dq_step.tolist()
+        self._center = self.center.tolist()
+        self._reach_sq = self.reach**2
+        self._speed_limit_sq = self.speed_limit**2
+        self._force_limit_sq = self.force_limit**2
         self.stopped = False
         self.faults = 0
         self.stops = 0
@@ -100,6 +109,15 @@ class SafetyMonitor:
 
     def inputs_ok(self, t: float, **inputs: FloatArray | None) -> bool:
         """False (and a ``fault`` event) when any given input has a NaN or inf."""
+        total = 0.0
+        for a in inputs.values():
+            if a is not None:
+                total += sum(a.tolist())
+        if math.isfinite(total):
+            if "fault" in self._active:
+                self._active.discard("fault")
+            return True
+        # Slow path: name the offending inputs (a huge finite sum can also land here).
         bad = [name for name, a in inputs.items() if a is not None and not all_finite(a)]
         if bad:
             self.faults += 1
@@ -109,10 +127,13 @@ class SafetyMonitor:
 
     def check_force(self, t: float, f_ext: FloatArray) -> bool:
         """Accumulate time above the force limit; True when the protective stop trips now."""
+        return self.check_force_sq(t, float(np.dot(f_ext, f_ext)))
+
+    def check_force_sq(self, t: float, mag_sq: float) -> bool:
+        """:meth:`check_force` given ‖f_ext‖² (N²)."""
         if self.stopped:
             return False
-        mag = math.sqrt(float(f_ext @ f_ext))
-        if mag > self.force_limit:
+        if mag_sq > self._force_limit_sq:
             self._over_time += self.dt
             if self._over_time >= self.force_limit_time - 1e-12:
                 self.stopped = True
@@ -120,7 +141,7 @@ class SafetyMonitor:
                 self._active.add("protective_stop")
                 self.events.append(Event(
                     t, "protective_stop",
-                    f"human force {mag:.1f} N > {self.force_limit:g} N for "
+                    f"human force {math.sqrt(mag_sq):.1f} N > {self.force_limit:g} N for "
                     f"{self.force_limit_time:g} s: robot stopped; reset to continue",
                 ))
                 return True
@@ -139,43 +160,92 @@ class SafetyMonitor:
 
     def limit_speed(self, t: float, v: FloatArray) -> bool:
         """Scale ``v`` (m/s, in place) to the Cartesian speed limit; True if it was limited."""
-        speed = math.sqrt(float(v @ v))
-        over = speed > self.speed_limit
-        if over:
-            v *= self.speed_limit / speed
-        self._edge("speed_limit", over, t,
-                   f"commanded speed {speed:.3f} m/s limited to {self.speed_limit:g} m/s")
-        return over
+        scale = self.speed_scale(t, float(np.dot(v, v)))
+        if scale < 1.0:
+            v *= scale
+        return scale < 1.0
+
+    def speed_scale(self, t: float, speed_sq: float) -> float:
+        """The factor (≤ 1) that brings a speed with square ``speed_sq`` (m²/s²) to the limit."""
+        if speed_sq > self._speed_limit_sq:
+            speed = math.sqrt(speed_sq)
+            if "speed_limit" not in self._active:
+                self._edge("speed_limit", True, t,
+                           f"commanded speed {speed:.3f} m/s limited to {self.speed_limit:g} m/s")
+            return self.speed_limit / speed
+        if "speed_limit" in self._active:
+            self._active.discard("speed_limit")
+        return 1.0
 
     def limit_workspace(self, t: float, x: FloatArray, v: FloatArray) -> bool:
         """Clamp ``x`` (m, in place) into the box and reach sphere; remove outward ``v``."""
-        lo = x < self.box_min
-        hi = x > self.box_max
-        hit = bool(lo.any() or hi.any())
+        xs, vs = x.tolist(), v.tolist()
+        hit = self.limit_workspace_lists(t, xs, vs)
         if hit:
-            np.clip(x, self.box_min, self.box_max, out=x)
-            v[(lo & (v < 0)) | (hi & (v > 0))] = 0.0
-        r = x - self.center
-        dist = math.sqrt(float(r @ r))
-        if dist > self.reach:
+            x[:] = xs
+            v[:] = vs
+        return hit
+
+    def limit_workspace_lists(self, t: float, x: list[float], v: list[float]) -> bool:
+        """:meth:`limit_workspace` on plain 3-lists (the control loop's form), in place."""
+        lo, hi = self._box_min, self._box_max
+        hit = False
+        for i in range(3):
+            if x[i] < lo[i]:
+                hit = True
+                x[i] = lo[i]
+                if v[i] < 0.0:
+                    v[i] = 0.0
+            elif x[i] > hi[i]:
+                hit = True
+                x[i] = hi[i]
+                if v[i] > 0.0:
+                    v[i] = 0.0
+        c = self._center
+        r0, r1, r2 = x[0] - c[0], x[1] - c[1], x[2] - c[2]
+        dist_sq = r0 * r0 + r1 * r1 + r2 * r2
+        if dist_sq > self._reach_sq:
             hit = True
-            r /= dist
-            x[:] = self.center + self.reach * r
-            radial = float(v @ r)
+            dist = math.sqrt(dist_sq)
+            r0, r1, r2 = r0 / dist, r1 / dist, r2 / dist
+            x[0], x[1], x[2] = (c[0] + self.reach * r0, c[1] + self.reach * r1,
+                                c[2] + self.reach * r2)
+            radial = v[0] * r0 + v[1] * r1 + v[2] * r2
             if radial > 0:
-                v -= radial * r
-        self._edge("workspace_limit", hit, t,
-                   "commanded position clamped to the workspace "
-                   f"({', '.join(f'{c:.3f}' for c in x)}) m")
+                v[0], v[1], v[2] = v[0] - radial * r0, v[1] - radial * r1, v[2] - radial * r2
+        if hit:
+            if "workspace_limit" not in self._active:
+                self._edge("workspace_limit", True, t,
+                           "commanded position clamped to the workspace "
+                           f"({', '.join(f'{c:.3f}' for c in x)}) m")
+        elif "workspace_limit" in self._active:
+            self._active.discard("workspace_limit")
         return hit
 
     def limit_joints(self, t: float, q_cmd: FloatArray, q_prev: FloatArray) -> bool:
-        """Clamp ``q_cmd`` (rad, in place) to the joint limits and to |Δq| ≤ dq_max·dt."""
-        np.clip(q_cmd, q_prev - self.dq_step, q_prev + self.dq_step, out=q_cmd)
-        np.clip(q_cmd, self.q_min, self.q_max, out=q_cmd)
-        at = (q_cmd <= self.q_min) | (q_cmd >= self.q_max)
-        hit = bool(at.any())
-        if hit or "joint_limit" in self._active:
-            names = [n for n, a in zip(self.cfg.joint_names, at, strict=True) if a]
-            self._edge("joint_limit", hit, t, f"joint(s) {', '.join(names)} at the position limit")
-        return hit
+        """Clamp ``q_cmd`` (rad, in place) to the joint limits and to |Δq| ≤ dq_max·dt.
+
+        Returns True when a joint is at (or was clamped to) its position limit.
+        """
+        qs = q_cmd.tolist()
+        changed = False
+        at_limit = False
+        for i, (v, p, lo, hi, step) in enumerate(zip(qs, q_prev.tolist(), self._q_min_l,
+                                                     self._q_max_l, self._dq_step_l,
+                                                     strict=True)):
+            d = v - p
+            if not (-step <= d <= step and lo < v < hi):  # also catches NaN
+                v = min(max(lo, p - step, v if v == v else p), hi, p + step)
+                qs[i] = v
+                changed = True
+                at_limit = at_limit or v <= lo or v >= hi
+        if changed:
+            q_cmd[:] = qs
+        if at_limit and "joint_limit" not in self._active:
+            names = [n for n, v, lo, hi in zip(self.cfg.joint_names, qs, self._q_min_l,
+                                                self._q_max_l, strict=True) if v <= lo or v >= hi]
+            self._edge("joint_limit", True, t,
+                       f"joint(s) {', '.join(names)} at the position limit")
+        elif not at_limit and "joint_limit" in self._active:
+            self._active.discard("joint_limit")
+        return at_limit

@@ -57,7 +57,19 @@ from hrcdsl.intention.rule import CLASSES
 
 FloatArray = npt.NDArray[np.float64]
 SAMPLE_COLUMNS: tuple[str, ...] = (
-    "sequence", "operator", "time", "fx", "fy", "fz", "x", "y", "z", "rx", "ry", "rz", "label",
+    "sequence",
+    "operator",
+    "time",
+    "fx",
+    "fy",
+    "fz",
+    "x",
+    "y",
+    "z",
+    "rx",
+    "ry",
+    "rz",
+    "label",
 )
 PATH_COLUMNS: tuple[str, ...] = ("sequence", "index", "x", "y", "z")
 FORMAT = "hrcdsl-intention-dataset"
@@ -109,7 +121,8 @@ class Windows:
     def subset(self, idx: npt.NDArray[np.intp]) -> Windows:
         """The windows at positions ``idx``."""
         return Windows(
-            self.x[idx], self.y[idx],
+            self.x[idx],
+            self.y[idx],
             tuple(self.seq[i] for i in idx) if self.seq else (),
             tuple(self.operator[i] for i in idx) if self.operator else (),
         )
@@ -141,11 +154,17 @@ def save_dataset(directory: str | Path, data: Dataset) -> None:
         for s in data.sequences:
             lab = CLASSES[s.label]
             for t in range(len(s)):
-                w.writerow([
-                    s.seq_id, s.operator, _fmt(s.time[t]),
-                    *map(_fmt, s.force[t]), *map(_fmt, s.position[t]), *map(_fmt, s.reference[t]),
-                    lab,
-                ])
+                w.writerow(
+                    [
+                        s.seq_id,
+                        s.operator,
+                        _fmt(s.time[t]),
+                        *map(_fmt, s.force[t]),
+                        *map(_fmt, s.position[t]),
+                        *map(_fmt, s.reference[t]),
+                        lab,
+                    ]
+                )
     with (d / "paths.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(PATH_COLUMNS)
@@ -162,7 +181,9 @@ def _floats(row: dict[str, str], keys: Iterable[str], where: str, path: Path) ->
         try:
             v = float(row[k])
         except (TypeError, ValueError):
-            raise DatasetError(path, f"{where}: column {k!r} is not a number ({row.get(k)!r})") from None
+            raise DatasetError(
+                path, f"{where}: column {k!r} is not a number ({row.get(k)!r})"
+            ) from None
         if not np.isfinite(v):
             raise DatasetError(path, f"{where}: column {k!r} is not finite")
         out.append(v)
@@ -188,12 +209,16 @@ def load_dataset(directory: str | Path) -> Dataset:
         with (d / "paths.csv").open(newline="") as fh:
             reader = csv.DictReader(fh)
             if reader.fieldnames is None or set(PATH_COLUMNS) - set(reader.fieldnames):
-                raise DatasetError(d / "paths.csv", f"header must contain {', '.join(PATH_COLUMNS)}")
+                raise DatasetError(
+                    d / "paths.csv", f"header must contain {', '.join(PATH_COLUMNS)}"
+                )
             for n, row in enumerate(reader, start=2):
                 try:
                     idx = int(row["index"])
                 except (TypeError, ValueError):
-                    raise DatasetError(d / "paths.csv", f"line {n}: bad index {row['index']!r}") from None
+                    raise DatasetError(
+                        d / "paths.csv", f"line {n}: bad index {row['index']!r}"
+                    ) from None
                 xyz = _floats(row, ("x", "y", "z"), f"line {n}", d / "paths.csv")
                 paths.setdefault(row["sequence"], []).append((idx, xyz))
     rows: dict[str, dict[str, Any]] = {}
@@ -209,7 +234,9 @@ def load_dataset(directory: str | Path) -> Dataset:
             where = f"line {n}"
             if sid != last:
                 if sid in rows:
-                    raise DatasetError(samples, f"{where}: rows of sequence {sid!r} are not contiguous")
+                    raise DatasetError(
+                        samples, f"{where}: rows of sequence {sid!r} are not contiguous"
+                    )
                 rows[sid] = {"operator": row["operator"], "label": row["label"], "v": []}
                 order.append(sid)
                 last = sid
@@ -233,17 +260,27 @@ def load_dataset(directory: str | Path) -> Dataset:
                 raise DatasetError(d / "paths.csv", f"path of {sid!r} must have indices 0..N-1")
             path = np.asarray([p for _, p in pts], dtype=np.float64)
         else:
-            path = v[:, 9:12].copy()
-        seqs.append(InteractionSequence(
-            sid, rec["operator"], CLASSES.index(rec["label"]),
-            v[:, 0].copy(), v[:, 1:4].copy(), v[:, 4:7].copy(), v[:, 7:10].copy(), path,
-        ))
+            path = v[:, 7:10].copy()
+        seqs.append(
+            InteractionSequence(
+                sid,
+                rec["operator"],
+                CLASSES.index(rec["label"]),
+                v[:, 0].copy(),
+                v[:, 1:4].copy(),
+                v[:, 4:7].copy(),
+                v[:, 7:10].copy(),
+                path,
+            )
+        )
     if not seqs:
         raise DatasetError(samples, "no samples")
     return Dataset(tuple(seqs), meta)
 
 
-def slice_windows(sequences: Sequence[InteractionSequence], length: int = DEFAULT_WINDOW) -> Windows:
+def slice_windows(
+    sequences: Sequence[InteractionSequence], length: int = DEFAULT_WINDOW
+) -> Windows:
     """Cut sequences into non-overlapping ``length``-step windows (remainders dropped)."""
     if length < 1:
         raise ValueError("window length must be >= 1")
@@ -257,7 +294,7 @@ def slice_windows(sequences: Sequence[InteractionSequence], length: int = DEFAUL
             continue
         feats = normalise(s.snapshots())
         for k in range(n):
-            xs.append(feats[k * length:(k + 1) * length])
+            xs.append(feats[k * length : (k + 1) * length])
             ys.append(s.label)
             sq.append(s.seq_id)
             op.append(s.operator)
@@ -266,7 +303,7 @@ def slice_windows(sequences: Sequence[InteractionSequence], length: int = DEFAUL
 
 
 def split(windows: Windows, test_fraction: float = 0.2, seed: int = 0) -> tuple[Windows, Windows]:
-    """Seeded random split into (train, test); the test part has ``round(n·test_fraction)`` windows."""
+    """Seeded random split into (train, test); the test part has ``round(n·test_fraction)``."""
     if not 0.0 < test_fraction < 1.0:
         raise ValueError("test_fraction must be in (0, 1)")
     n = len(windows)

@@ -16,7 +16,8 @@ Conventions (documented, tested):
 
 * **Zero force.** When ``‖F‖ <= force_eps`` (default 1e-6 N) the angle is
   undefined; we set ``d_p = π/2`` ("neither along nor against").
-* **Degenerate path.** Consecutive duplicate points are dropped. A path that
+* **Degenerate path.** Consecutive duplicate points are dropped (and interior
+  points of straight stretches merged, which changes no result). A path that
   collapses to one point (the end effector already sits on a target, or the
   planner returned a single waypoint) has no tangent: the motion direction is
   then the direction from ``x`` to that point; if ``x`` is within 1 mm of it
@@ -93,6 +94,15 @@ def _clean(path: npt.ArrayLike) -> FloatArray:
         step = np.linalg.norm(np.diff(p, axis=0), axis=1)
         keep = np.concatenate(([True], step > _DEGENERATE))
         p = p[keep]
+    if p.shape[0] > 2:
+        # Merge collinear, same-direction segments (a straight planned path sampled at
+        # many points is one segment): closest points and tangents are unchanged.
+        d1 = p[1:-1] - p[:-2]
+        d2 = p[2:] - p[1:-1]
+        cross = np.linalg.norm(np.cross(d1, d2), axis=1)
+        scale = np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)
+        bend = (cross > 1e-9 * scale) | (np.einsum("sk,sk->s", d1, d2) <= 0)
+        p = p[np.concatenate(([True], bend, [True]))]
     return p
 
 
@@ -159,7 +169,9 @@ def _closest(
     return closest, direction, dist
 
 
-def _angle(force: FloatArray, direction: FloatArray, force_eps: float) -> tuple[FloatArray, FloatArray]:
+def _angle(
+    force: FloatArray, direction: FloatArray, force_eps: float
+) -> tuple[FloatArray, FloatArray]:
     fnorm = np.linalg.norm(force, axis=1)
     dnorm = np.linalg.norm(direction, axis=1)
     ok = (fnorm > force_eps) & (dnorm > 0)
@@ -168,7 +180,9 @@ def _angle(force: FloatArray, direction: FloatArray, force_eps: float) -> tuple[
     return angle, fnorm
 
 
-def _sanitize(ee_position: npt.ArrayLike, human_force: npt.ArrayLike) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+def _sanitize(
+    ee_position: npt.ArrayLike, human_force: npt.ArrayLike
+) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
     x = np.atleast_2d(np.asarray(ee_position, dtype=np.float64))
     f = np.atleast_2d(np.asarray(human_force, dtype=np.float64))
     if x.shape[-1] != 3 or f.shape[-1] != 3:
@@ -229,7 +243,7 @@ def sequence_snapshots(
 
 
 def normalise(h: npt.ArrayLike) -> FloatArray:
-    """Network input from raw snapshots ``(..., 3)``: ``(d_p/π, d_h/0.1 m, ‖F‖/30 N)`` clipped to [0, 3].
+    """Network input from raw snapshots ``(..., 3)``: ``(d_p/π, d_h/0.1 m, ‖F‖/30 N)`` in [0, 3].
 
     Non-finite entries become 0 (defensive; :func:`snapshots` never returns them).
     """

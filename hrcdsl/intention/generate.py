@@ -110,19 +110,31 @@ class PersonRanges:
 
         k = draw(self.stiffness)
         return PersonParams(
-            stiffness=k, damping=0.05 * k, push=draw(self.push), lead=draw(self.lead),
-            reaction=draw(self.reaction), noise=draw(self.noise), spike_rate=draw(self.spike_rate),
+            stiffness=k,
+            damping=0.05 * k,
+            push=draw(self.push),
+            lead=draw(self.lead),
+            reaction=draw(self.reaction),
+            noise=draw(self.noise),
+            spike_rate=draw(self.spike_rate),
         )
 
 
 PRESETS: dict[str, PersonRanges] = {
     "train": PersonRanges(
-        stiffness=((200.0, 400.0),), push=((6.0, 14.0),), lead=((0.15, 0.35),),
-        reaction=((0.05, 0.2),), noise=((0.2, 1.0),), spike_rate=((0.0, 2.0),),
+        stiffness=((200.0, 400.0),),
+        push=((6.0, 14.0),),
+        lead=((0.15, 0.35),),
+        reaction=((0.05, 0.2),),
+        noise=((0.2, 1.0),),
+        spike_rate=((0.0, 2.0),),
     ),
     "heldout": PersonRanges(
-        stiffness=((150.0, 200.0), (400.0, 480.0)), push=((4.0, 6.0), (14.0, 18.0)),
-        lead=((0.1, 0.15), (0.35, 0.4)), reaction=((0.2, 0.3),), noise=((1.0, 1.5),),
+        stiffness=((150.0, 200.0), (400.0, 480.0)),
+        push=((4.0, 6.0), (14.0, 18.0)),
+        lead=((0.1, 0.15), (0.35, 0.4)),
+        reaction=((0.2, 0.3),),
+        noise=((1.0, 1.5),),
         spike_rate=((2.0, 4.0),),
     ),
 }
@@ -172,8 +184,12 @@ class PybulletPlant:
         self.dt = 1.0 / physics_hz
         self.cfg, self.kin = _robot(robot, physics_hz)
         self.backend = PybulletBackend(
-            self.cfg.urdf_path, self.cfg.ee_frame, tau_max=list(self.cfg.tau_max),
-            q0=list(self.cfg.home_q), dt=self.dt, seed=seed,
+            self.cfg.urdf_path,
+            self.cfg.ee_frame,
+            tau_max=list(self.cfg.tau_max),
+            q0=list(self.cfg.home_q),
+            dt=self.dt,
+            seed=seed,
         )
         self.ctl = CartesianController(self.cfg, self.kin, self.dt)
         self._x_prev = np.zeros(3)
@@ -245,7 +261,9 @@ class KinematicPlant:
         self._f_filt += cfg.force_alpha * (self._f_meas - self._f_filt)
         mag = float(np.linalg.norm(self._f_filt))
         f_h = self._f_filt * ((mag - cfg.force_deadband) / mag) if mag > cfg.force_deadband else 0.0
-        f_a = shared_force(np.asarray(cfg.Kp), np.asarray(cfg.Kd), ref[0], ref[1], self.adm.x, self.adm.v)
+        f_a = shared_force(
+            np.asarray(cfg.Kp), np.asarray(cfg.Kd), ref[0], ref[1], self.adm.x, self.adm.v
+        )
         x_prev = self.adm.x.copy()
         _, v = self.adm.step(f_h + f_a)
         sp = float(np.linalg.norm(v))
@@ -261,8 +279,9 @@ class KinematicPlant:
         """Nothing to release."""
 
 
-def make_plant(backend: BackendName, robot: str = "iiwa", physics_hz: float = 1000.0,
-               seed: int = 0) -> Plant:
+def make_plant(
+    backend: BackendName, robot: str = "iiwa", physics_hz: float = 1000.0, seed: int = 0
+) -> Plant:
     """The requested :class:`Plant`."""
     if backend == "pybullet":
         return PybulletPlant(robot, physics_hz, seed)
@@ -294,8 +313,15 @@ def _rotate_towards(u: FloatArray, n: FloatArray, angle: float) -> FloatArray:
 class Actor:
     """A person acting class ``label`` against the plan ``x0 → goal`` (module docstring)."""
 
-    def __init__(self, label: int, person: PersonParams, x0: FloatArray, goal: FloatArray,
-                 duration: float, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        label: int,
+        person: PersonParams,
+        x0: FloatArray,
+        goal: FloatArray,
+        duration: float,
+        rng: np.random.Generator,
+    ) -> None:
         self.label = label
         self.p = person
         self.x0 = x0
@@ -309,7 +335,8 @@ class Actor:
         self.bump = float(rng.uniform(0.05, 0.10))  # DC detour (m)
         ang = float(rng.uniform(math.radians(45), math.radians(135)))
         self.alt_goal = x0 + self.length * float(rng.uniform(0.8, 1.2)) * _rotate_towards(
-            self.u, self.n, ang)
+            self.u, self.n, ang
+        )
         self.hold: FloatArray | None = None
         self.noise = np.zeros(3)
         self.spike_until = -1.0
@@ -363,7 +390,9 @@ class Actor:
         return np.asarray(f, dtype=np.float64)
 
 
-def _goal(x0: FloatArray, rng: np.random.Generator, inside: Callable[[FloatArray], bool]) -> FloatArray:
+def _goal(
+    x0: FloatArray, rng: np.random.Generator, inside: Callable[[FloatArray], bool]
+) -> FloatArray:
     for _ in range(100):
         az = rng.uniform(-math.pi, math.pi)
         el = rng.uniform(-math.radians(30), math.radians(30))
@@ -374,8 +403,14 @@ def _goal(x0: FloatArray, rng: np.random.Generator, inside: Callable[[FloatArray
     raise RuntimeError("could not find a reachable goal around the home pose")
 
 
-def record_sequence(plant: Plant, label: int, person: PersonParams, rng: np.random.Generator,
-                    seq_id: str, operator: str) -> InteractionSequence:
+def record_sequence(
+    plant: Plant,
+    label: int,
+    person: PersonParams,
+    rng: np.random.Generator,
+    seq_id: str,
+    operator: str,
+) -> InteractionSequence:
     """Run one interaction on ``plant`` and record it at 100 Hz."""
     from hrcdsl.control.trajectory import MinJerkPath
 
@@ -389,7 +424,7 @@ def record_sequence(plant: Plant, label: int, person: PersonParams, rng: np.rand
     actor = Actor(label, person, x0, goal, path.duration, rng)
     dt = plant.dt
     every = max(1, round(1.0 / (RECORD_HZ * dt)))
-    n_steps = int(round(path.duration / dt))
+    n_steps = round(path.duration / dt)
     rec_t, rec_f, rec_x, rec_r = [], [], [], []
     f_hand = np.zeros(3)
     for k in range(n_steps):
@@ -404,9 +439,14 @@ def record_sequence(plant: Plant, label: int, person: PersonParams, rng: np.rand
         f_hand = actor.force(t, x, v, dt)
         plant.step(t, f_hand, ref)
     return InteractionSequence(
-        seq_id=seq_id, operator=operator, label=label,
-        time=np.asarray(rec_t), force=np.asarray(rec_f), position=np.asarray(rec_x),
-        reference=np.asarray(rec_r), path=path.points(2),
+        seq_id=seq_id,
+        operator=operator,
+        label=label,
+        time=np.asarray(rec_t),
+        force=np.asarray(rec_f),
+        position=np.asarray(rec_x),
+        reference=np.asarray(rec_r),
+        path=path.points(2),
     )
 
 
@@ -438,18 +478,29 @@ def generate(
     try:
         for i in range(n_sequences):
             who = i * n_people // n_sequences
-            seqs.append(record_sequence(
-                plant, i % len(CLASSES), persons[who], rng,
-                seq_id=f"s{seed}-{i:05d}", operator=f"{preset}{seed}-p{who:03d}",
-            ))
+            seqs.append(
+                record_sequence(
+                    plant,
+                    i % len(CLASSES),
+                    persons[who],
+                    rng,
+                    seq_id=f"s{seed}-{i:05d}",
+                    operator=f"{preset}{seed}-p{who:03d}",
+                )
+            )
             if progress is not None:
                 progress(i + 1)
     finally:
         plant.close()
     meta = {
         "generator": {
-            "sequences": n_sequences, "seed": seed, "preset": preset, "backend": backend,
-            "physics_hz": physics_hz, "robot": robot, "people": n_people,
+            "sequences": n_sequences,
+            "seed": seed,
+            "preset": preset,
+            "backend": backend,
+            "physics_hz": physics_hz,
+            "robot": robot,
+            "people": n_people,
             "ranges": asdict(PRESETS[preset]),
         },
         "operators": {f"{preset}{seed}-p{k:03d}": asdict(p) for k, p in enumerate(persons)},

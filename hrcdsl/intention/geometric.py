@@ -66,7 +66,9 @@ def smoothstep(lo: float, hi: float, x: float) -> float:
     return t * t * (3.0 - 2.0 * t)
 
 
-def lookahead_point(path: npt.ArrayLike, x: npt.ArrayLike, distance: float) -> npt.NDArray[np.float64]:
+def lookahead_point(
+    path: npt.ArrayLike, x: npt.ArrayLike, distance: float
+) -> npt.NDArray[np.float64]:
     """The point ``distance`` [m] along ``path`` beyond the point closest to ``x`` [m]."""
     p = _clean(path)
     xx = np.asarray(x, dtype=np.float64)

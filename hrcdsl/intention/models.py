@@ -98,11 +98,11 @@ class LstmNet(nn.Module):
     def cell(self) -> nn.LSTMCell:
         """An :class:`~torch.nn.LSTMCell` holding a copy of this LSTM's weights."""
         cell = nn.LSTMCell(N_FEATURES, self.hidden)
-        with torch.no_grad():
-            cell.weight_ih.copy_(self.lstm.weight_ih_l0)
-            cell.weight_hh.copy_(self.lstm.weight_hh_l0)
-            cell.bias_ih.copy_(self.lstm.bias_ih_l0)
-            cell.bias_hh.copy_(self.lstm.bias_hh_l0)
+        sd = self.lstm.state_dict()
+        cell.load_state_dict({
+            "weight_ih": sd["weight_ih_l0"], "weight_hh": sd["weight_hh_l0"],
+            "bias_ih": sd["bias_ih_l0"], "bias_hh": sd["bias_hh_l0"],
+        })
         return cell
 
 
@@ -160,11 +160,17 @@ def load_model(path: str | Path) -> LoadedModel:
     if kind not in ("ff", "lstm") or not isinstance(hidden, int) or not 1 <= hidden <= 4096:
         raise ModelFileError(p, f"bad model kind/size ({kind!r}, {hidden!r})")
     scales = payload.get("feature_scales")
-    if not isinstance(scales, list) or len(scales) != N_FEATURES or not all(
-        isinstance(s, float) and math.isclose(s, e, rel_tol=1e-9)
-        for s, e in zip(scales, FEATURE_SCALES, strict=False)
+    if (
+        not isinstance(scales, list)
+        or len(scales) != N_FEATURES
+        or not all(
+            isinstance(s, float) and math.isclose(s, e, rel_tol=1e-9)
+            for s, e in zip(scales, FEATURE_SCALES, strict=False)
+        )
     ):
-        raise ModelFileError(p, f"feature scales {scales!r} differ from this version's {FEATURE_SCALES}")
+        raise ModelFileError(
+            p, f"feature scales {scales!r} differ from this version's {FEATURE_SCALES}"
+        )
     state = payload.get("state_dict")
     if not isinstance(state, dict):
         raise ModelFileError(p, "missing state_dict")
@@ -173,13 +179,17 @@ def load_model(path: str | Path) -> LoadedModel:
     missing = sorted(set(expected) - set(state))
     extra = sorted(set(state) - set(expected))
     if missing or extra:
-        raise ModelFileError(p, f"parameters do not match a {kind} net (missing {missing}, unexpected {extra})")
+        raise ModelFileError(
+            p, f"parameters do not match a {kind} net (missing {missing}, unexpected {extra})"
+        )
     for name, ref in expected.items():
         got = state[name]
         if not isinstance(got, torch.Tensor) or tuple(got.shape) != tuple(ref.shape):
             shape = tuple(got.shape) if isinstance(got, torch.Tensor) else type(got).__name__
             raise ModelFileError(
-                p, f"parameter {name} has shape {shape}, expected {tuple(ref.shape)} for hidden={hidden}"
+                p,
+                f"parameter {name} has shape {shape}, "
+                f"expected {tuple(ref.shape)} for hidden={hidden}",
             )
         if not torch.isfinite(got).all():
             raise ModelFileError(p, f"parameter {name} contains NaN or inf")

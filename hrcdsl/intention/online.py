@@ -41,7 +41,7 @@ import numpy.typing as npt
 import torch
 
 from hrcdsl.intention.errors import ModelFileError
-from hrcdsl.intention.features import normalise, pack_paths, snapshots
+from hrcdsl.intention.features import PackedPaths, normalise, pack_paths, snapshots
 from hrcdsl.intention.geometric import ObservationLike
 from hrcdsl.intention.models import LstmNet, load_model
 from hrcdsl.intention.rule import CLASSES, DEFAULT_DELTA, DEFAULT_LAMBDA, RuleState
@@ -67,7 +67,9 @@ class LstmIntention:
         if not isinstance(model, LstmNet):
             raise TypeError("LstmIntention needs an LstmNet")
         if not (0.0 <= contact_off <= contact_on) or rate_hz <= 0 or force_tau <= 0:
-            raise ValueError("need 0 <= contact_off <= contact_on (N), rate_hz > 0, force_tau > 0 s")
+            raise ValueError(
+                "need 0 <= contact_off <= contact_on (N), rate_hz > 0, force_tau > 0 s"
+            )
         self.model = model.eval()
         self._cell = model.cell().eval()
         self._head = model.head
@@ -100,6 +102,9 @@ class LstmIntention:
         self._time: float | None = None
         self._force = 0.0
         self._contact = False
+        self._pack_cache: (
+            tuple[list[str], list[npt.NDArray[np.float64]], list[str], PackedPaths] | None
+        ) = None
 
     # --- queries -------------------------------------------------------------------
 
@@ -122,7 +127,8 @@ class LstmIntention:
         """``s_h(i) = P_i(C) + P_i(DC)`` in [0, 1] per candidate target key."""
         t = float(obs.time)
         if (
-            self._time is not None and math.isfinite(t)
+            self._time is not None
+            and math.isfinite(t)
             and t - self._time < 0.5 * self.period
             and all(c in self._scores for c in candidates)
         ):
@@ -131,7 +137,11 @@ class LstmIntention:
         if math.isfinite(t):
             self._time = t
         force = np.asarray(obs.human_force, dtype=np.float64).reshape(-1)
-        fn = float(np.linalg.norm(force)) if force.shape == (3,) and np.all(np.isfinite(force)) else 0.0
+        fn = (
+            float(np.linalg.norm(force))
+            if force.shape == (3,) and np.all(np.isfinite(force))
+            else 0.0
+        )
         alpha = 1.0 - math.exp(-dt / self.force_tau)
         self._force += alpha * (fn - self._force)
         if self._contact and self._force < self.contact_off:
@@ -144,14 +154,7 @@ class LstmIntention:
             self._scores = {c: 0.0 for c in candidates}
             return dict(self._scores)
 
-        keys = [c for c in candidates if obs.paths.get(c) is not None]
-        paths = [obs.paths[c] for c in keys]
-        try:
-            packed = pack_paths(paths)
-        except (ValueError, TypeError):  # drop the malformed ones, keep the rest
-            ok = [i for i, p in enumerate(paths) if _valid_path(p)]
-            keys = [keys[i] for i in ok]
-            packed = pack_paths([paths[i] for i in ok])
+        keys, packed = self._packed(obs, candidates)
         self._sync(keys)
         out = {c: 0.0 for c in candidates}
         if keys:
@@ -176,6 +179,32 @@ class LstmIntention:
 
     # --- internals -------------------------------------------------------------------
 
+    def _packed(
+        self, obs: ObservationLike, candidates: Sequence[str]
+    ) -> tuple[list[str], PackedPaths]:
+        """Candidates with a valid path and their packed paths (cached while unchanged)."""
+        keys = [c for c in candidates if obs.paths.get(c) is not None]
+        paths = [obs.paths[c] for c in keys]
+        cache = self._pack_cache
+        if (
+            cache is not None
+            and cache[0] == keys
+            and all(
+                a is b or (np.shape(a) == np.shape(b) and np.array_equal(a, b))
+                for a, b in zip(cache[1], paths, strict=True)
+            )
+        ):
+            return cache[2], cache[3]
+        try:
+            packed = pack_paths(paths)
+            valid = list(keys)
+        except (ValueError, TypeError):  # drop the malformed ones, keep the rest
+            ok = [i for i, p in enumerate(paths) if _valid_path(p)]
+            valid = [keys[i] for i in ok]
+            packed = pack_paths([paths[i] for i in ok])
+        self._pack_cache = (keys, [np.array(p, dtype=np.float64) for p in paths], valid, packed)
+        return valid, packed
+
     def _sync(self, keys: list[str]) -> None:
         """Create zero states for new candidates, drop those that disappeared."""
         if keys == self._keys:
@@ -193,12 +222,12 @@ class LstmIntention:
         self._probs = {k: v for k, v in self._probs.items() if k in self._rules}
 
     def _step(self, h_norm: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """Advance all states with normalised snapshots ``(n, 3)``; class probabilities ``(n, 4)``."""
+        """Advance all states with normalised snapshots ``(n, 3)``; probabilities ``(n, 4)``."""
         with torch.inference_mode():
             x = torch.from_numpy(h_norm.astype(np.float32))
             self._h, self._c = self._cell(x, (self._h, self._c))
             p = torch.softmax(self._head(self._h), dim=-1)
-        return np.nan_to_num(p.numpy().astype(np.float64), nan=0.0)
+        return np.asarray(p.numpy(), dtype=np.float64)
 
 
 def _valid_path(p: object) -> bool:
@@ -221,10 +250,15 @@ def batched_vs_single(
     src._sync([f"t{i}" for i in range(n)])
     batched = np.stack([src._step(x_seq[t]) for t in range(t_len)])
     with torch.inference_mode():
-        single = np.stack([
-            model.probabilities(torch.from_numpy(x_seq[:, i:i + 1].transpose(1, 0, 2).astype(np.float32)))[0]
-            .numpy() for i in range(n)
-        ], axis=1)
+        single = np.stack(
+            [
+                model.probabilities(
+                    torch.from_numpy(x_seq[:, i : i + 1].transpose(1, 0, 2).astype(np.float32))
+                )[0].numpy()
+                for i in range(n)
+            ],
+            axis=1,
+        )
     return batched, single.astype(np.float64)
 
 

@@ -45,13 +45,17 @@ def inject_spikes(w: Windows, rate: float, seed: int) -> Windows:
     starts = rng.random((n, t_len)) < rate * 0.01
     for i, t in zip(*np.nonzero(starts), strict=True):
         length = int(rng.integers(2, 7))
-        x[i, t:t + length, 0] = rng.random(min(length, t_len - t))
+        x[i, t : t + length, 0] = rng.random(min(length, t_len - t))
     return Windows(x, w.y, w.seq, w.operator)
 
 
 def grid(
-    train_set: Windows, test_set: Windows, base: TrainConfig,
-    hidden: Sequence[int] = GRID_HIDDEN, steps: Sequence[int] = GRID_STEPS, progress: bool = False,
+    train_set: Windows,
+    test_set: Windows,
+    base: TrainConfig,
+    hidden: Sequence[int] = GRID_HIDDEN,
+    steps: Sequence[int] = GRID_STEPS,
+    progress: bool = False,
 ) -> str:
     """Markdown table of a Table 1-like grid (best epoch / accuracy / average F1 per cell)."""
     lines = [
@@ -64,10 +68,16 @@ def grid(
     ]
     for h in hidden:
         for s in steps:
-            res = train(replace(base, kind="lstm", hidden=h, train_steps=s), train_set, test_set,
-                        progress=progress)
-            lines.append(f"| {h} | {s} | {res.best_epoch} | {100 * res.best.accuracy:.2f} | "
-                         f"{res.best.macro_f1:.2f} |")
+            res = train(
+                replace(base, kind="lstm", hidden=h, train_steps=s),
+                train_set,
+                test_set,
+                progress=progress,
+            )
+            lines.append(
+                f"| {h} | {s} | {res.best_epoch} | {100 * res.best.accuracy:.2f} | "
+                f"{res.best.macro_f1:.2f} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -82,28 +92,56 @@ class Comparison:
     def markdown(self, title: str = "LSTM vs FF on held-out operators") -> str:
         """The report as Markdown."""
         out = [
-            f"### {title}", "",
-            f"{self.lstm.n} held-out windows of 120 steps (Δ = 40, λ = 0.5; undecided counts as wrong).",
+            f"### {title}",
             "",
-            "| network | accuracy (%) | macro-F1 | per-step accuracy (%) | undecided | median latency (steps) |",
+            f"{self.lstm.n} held-out windows of 120 steps "
+            "(Δ = 40, λ = 0.5; undecided counts as wrong).",
+            "",
+            "| network | accuracy (%) | macro-F1 | per-step accuracy (%) | undecided "
+            "| median latency (steps) |",
             "|---|---|---|---|---|---|",
         ]
         for name, ev in (("LSTM", self.lstm), ("FF", self.ff)):
-            out.append(f"| {name} | {100 * ev.accuracy:.2f} | {ev.macro_f1:.3f} | "
-                       f"{100 * ev.step_accuracy:.2f} | {ev.undecided} | {ev.latency_steps:.0f} |")
-        out += ["", "Angle-spike robustness (spikes per second injected into d_p):", "",
-                "| spikes/s | LSTM acc. (%) | FF acc. (%) | LSTM macro-F1 | FF macro-F1 |",
-                "|---|---|---|---|---|"]
+            out.append(
+                f"| {name} | {100 * ev.accuracy:.2f} | {ev.macro_f1:.3f} | "
+                f"{100 * ev.step_accuracy:.2f} | {ev.undecided} | {ev.latency_steps:.0f} |"
+            )
+        out += [
+            "",
+            "Angle-spike robustness (spikes per second injected into d_p):",
+            "",
+            "| spikes/s | LSTM acc. (%) | FF acc. (%) | LSTM macro-F1 | FF macro-F1 |",
+            "|---|---|---|---|---|",
+        ]
         for rate, ev_l, ev_f in self.spikes:
-            out.append(f"| {rate:g} | {100 * ev_l.accuracy:.2f} | {100 * ev_f.accuracy:.2f} | "
-                       f"{ev_l.macro_f1:.3f} | {ev_f.macro_f1:.3f} |")
-        out += ["", "LSTM confusion matrix:", "", self.lstm.table(), "",
-                "FF confusion matrix:", "", self.ff.table(), ""]
+            out.append(
+                f"| {rate:g} | {100 * ev_l.accuracy:.2f} | {100 * ev_f.accuracy:.2f} | "
+                f"{ev_l.macro_f1:.3f} | {ev_f.macro_f1:.3f} |"
+            )
+        out += [
+            "",
+            "LSTM confusion matrix:",
+            "",
+            self.lstm.table(),
+            "",
+            "FF confusion matrix:",
+            "",
+            self.ff.table(),
+            "",
+        ]
         return "\n".join(out)
 
 
-def compare(lstm: Model, ff: Model, heldout: Windows, *, delta: int = 40, lam: float = 0.5,
-            rates: Sequence[float] = SPIKE_RATES, seed: int = 0) -> Comparison:
+def compare(
+    lstm: Model,
+    ff: Model,
+    heldout: Windows,
+    *,
+    delta: int = 40,
+    lam: float = 0.5,
+    rates: Sequence[float] = SPIKE_RATES,
+    seed: int = 0,
+) -> Comparison:
     """Evaluate both networks on ``heldout`` and on spiked copies of it."""
     ev_l = evaluate(lstm, heldout, delta, lam)
     ev_f = evaluate(ff, heldout, delta, lam)
@@ -114,8 +152,9 @@ def compare(lstm: Model, ff: Model, heldout: Windows, *, delta: int = 40, lam: f
     return Comparison(ev_l, ev_f, tuple(sweep))
 
 
-def _inputs(ax_f: Any, ax_a: Any, ax_d: Any, t: npt.NDArray[np.float64],
-            h: npt.NDArray[np.float64]) -> None:
+def _inputs(
+    ax_f: Any, ax_a: Any, ax_d: Any, t: npt.NDArray[np.float64], h: npt.NDArray[np.float64]
+) -> None:
     ax_f.plot(t, h[:, 2], color="k")
     ax_f.set_ylabel("‖F‖ (N)")
     ax_a.plot(t, h[:, 0], color="k")
@@ -127,8 +166,9 @@ def _inputs(ax_f: Any, ax_a: Any, ax_d: Any, t: npt.NDArray[np.float64],
 COLORS = ("tab:green", "tab:blue", "tab:red", "tab:orange")
 
 
-def plot_fig5(lstm: Model, seq: InteractionSequence, path: str | Path, delta: int = 40,
-              lam: float = 0.5) -> None:
+def plot_fig5(
+    lstm: Model, seq: InteractionSequence, path: str | Path, delta: int = 40, lam: float = 0.5
+) -> None:
     """Fig. 5: the inputs of one sequence and the LSTM's four class scores over time."""
     import matplotlib
 
@@ -137,7 +177,7 @@ def plot_fig5(lstm: Model, seq: InteractionSequence, path: str | Path, delta: in
 
     h = seq.snapshots()
     y = predict(lstm, normalise(h)[None])[0]
-    t = np.arange(len(h))
+    t = np.arange(len(h), dtype=np.float64)
     cls, step = classify_sequence(y, delta, lam)
     fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
     _inputs(axes[0], axes[1], axes[2], t, h)
@@ -157,8 +197,14 @@ def plot_fig5(lstm: Model, seq: InteractionSequence, path: str | Path, delta: in
     plt.close(fig)
 
 
-def plot_fig6(lstm: Model, ff: Model, seq: InteractionSequence, path: str | Path,
-              spike_rate: float = 5.0, seed: int = 0) -> None:
+def plot_fig6(
+    lstm: Model,
+    ff: Model,
+    seq: InteractionSequence,
+    path: str | Path,
+    spike_rate: float = 5.0,
+    seed: int = 0,
+) -> None:
     """Fig. 6: one input sequence (with angle spikes) scored by the FF and the LSTM."""
     import matplotlib
 
@@ -169,7 +215,7 @@ def plot_fig6(lstm: Model, ff: Model, seq: InteractionSequence, path: str | Path
     w = inject_spikes(Windows(x, np.array([seq.label])), spike_rate, seed)
     xs = w.x
     h = xs[0] * np.array([np.pi, 0.1, 30.0])
-    t = np.arange(len(h))
+    t = np.arange(len(h), dtype=np.float64)
     y_ff = predict(ff, xs)[0]
     y_l = predict(lstm, xs)[0]
     fig, axes = plt.subplots(5, 1, figsize=(7, 8), sharex=True)
@@ -184,8 +230,9 @@ def plot_fig6(lstm: Model, ff: Model, seq: InteractionSequence, path: str | Path
         ax.set_ylim(0, 1.02)
         ax.legend(ncol=4, fontsize=8, loc="lower right", markerscale=3)
     axes[4].set_xlabel("step (10 ms)")
-    fig.suptitle(f"A held-out {CLASSES[seq.label]} sequence, {spike_rate:g} angle spikes/s: "
-                 "FF vs LSTM")
+    fig.suptitle(
+        f"A held-out {CLASSES[seq.label]} sequence, {spike_rate:g} angle spikes/s: FF vs LSTM"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 CLASSES: tuple[str, str, str, str] = ("C", "DC", "O", "DO")
-"""Class order of every network output: Concorde, Deviation-Concorde, Opposite, Deviation-Opposite."""
+"""Order of every network output: Concorde, Deviation-Concorde, Opposite, Deviation-Opposite."""
 DEFAULT_DELTA = 40
 """Δ [steps]: consecutive steps above λ needed (paper: 40 at 100 Hz)."""
 DEFAULT_LAMBDA = 0.5

@@ -54,7 +54,8 @@ class TrainConfig:
     units, 25 in the paper); ``train_steps`` the chunk length of stateful
     training (LSTM only); ``epochs`` upper bound; ``patience`` early stopping
     (epochs without improvement, ``None`` = off); ``lr`` Adam learning rate;
-    ``batch_size`` windows (LSTM) or snapshots ÷ 120 (FF) per mini-batch;
+    ``batch_size`` windows per mini-batch (LSTM; the FF uses ``4·batch_size``
+    snapshots);
     ``delta``/``lam`` the Δ/λ rule used for evaluation; ``seed`` seeds init and
     shuffling.
     """
@@ -104,7 +105,9 @@ class Evaluation:
         head = "| true \\ predicted | " + " | ".join((*CLASSES, "undecided")) + " | F1 |"
         sep = "|" + "---|" * (len(CLASSES) + 3)
         rows = [
-            f"| {c} | " + " | ".join(str(int(v)) for v in self.confusion[i]) + f" | {self.f1[i]:.3f} |"
+            f"| {c} | "
+            + " | ".join(str(int(v)) for v in self.confusion[i])
+            + f" | {self.f1[i]:.3f} |"
             for i, c in enumerate(CLASSES)
         ]
         return "\n".join([head, sep, *rows])
@@ -128,6 +131,10 @@ class TrainResult:
     best: Evaluation
     history: list[tuple[int, float, float]] = field(default_factory=list)
     """(epoch, mean training loss, test accuracy) per epoch run."""
+
+
+FF_BATCH_FACTOR = 4
+"""The FF trains on mini-batches of ``batch_size · 4`` single snapshots."""
 
 
 def _as_tensor(x: npt.NDArray[np.float64]) -> torch.Tensor:
@@ -188,49 +195,57 @@ def evaluate(
 
 
 def _epoch_lstm(
-    net: LstmNet, opt: torch.optim.Optimizer, x: torch.Tensor, y: torch.Tensor,
-    cfg: TrainConfig, rng: np.random.Generator,
+    net: LstmNet,
+    opt: torch.optim.Optimizer,
+    x: torch.Tensor,
+    y: torch.Tensor,
+    cfg: TrainConfig,
+    rng: np.random.Generator,
 ) -> float:
     loss_fn = nn.CrossEntropyLoss()
     order = rng.permutation(len(x))
     total, count = 0.0, 0
     net.train()
     for b in range(0, len(order), cfg.batch_size):
-        idx = torch.as_tensor(order[b:b + cfg.batch_size])
+        idx = torch.as_tensor(order[b : b + cfg.batch_size])
         xb, yb = x[idx], y[idx]
         state: tuple[torch.Tensor, torch.Tensor] | None = None  # reset_states
         for s in range(0, xb.shape[1], cfg.train_steps):
-            chunk = xb[:, s:s + cfg.train_steps]
+            chunk = xb[:, s : s + cfg.train_steps]
             logits, state = net(chunk, state)
             target = yb[:, None].expand(-1, chunk.shape[1])
             loss = loss_fn(logits.reshape(-1, logits.shape[-1]), target.reshape(-1))
             opt.zero_grad()
-            loss.backward()  # type: ignore[no-untyped-call]
+            loss.backward()
             opt.step()
             state = (state[0].detach(), state[1].detach())
-            total += float(loss) * chunk.shape[1]
+            total += loss.item() * chunk.shape[1]
             count += chunk.shape[1]
     return total / max(count, 1)
 
 
 def _epoch_ff(
-    net: FFNet, opt: torch.optim.Optimizer, x: torch.Tensor, y: torch.Tensor,
-    cfg: TrainConfig, rng: np.random.Generator,
+    net: FFNet,
+    opt: torch.optim.Optimizer,
+    x: torch.Tensor,
+    y: torch.Tensor,
+    cfg: TrainConfig,
+    rng: np.random.Generator,
 ) -> float:
     loss_fn = nn.CrossEntropyLoss()
     flat_x = x.reshape(-1, x.shape[-1])
     flat_y = y[:, None].expand(-1, x.shape[1]).reshape(-1)
     order = torch.as_tensor(rng.permutation(len(flat_x)))
-    bs = cfg.batch_size * x.shape[1]
+    bs = cfg.batch_size * FF_BATCH_FACTOR
     total, count = 0.0, 0
     net.train()
     for b in range(0, len(order), bs):
-        idx = order[b:b + bs]
+        idx = order[b : b + bs]
         loss = loss_fn(net(flat_x[idx]), flat_y[idx])
         opt.zero_grad()
-        loss.backward()  # type: ignore[no-untyped-call]
+        loss.backward()
         opt.step()
-        total += float(loss) * len(idx)
+        total += loss.item() * len(idx)
         count += len(idx)
     return total / max(count, 1)
 
@@ -266,8 +281,12 @@ def train(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=cfg.epochs, desc=f"train {cfg.kind} h={cfg.hidden} steps={cfg.train_steps}",
-                   unit="epoch", leave=False)
+        bar = tqdm(
+            total=cfg.epochs,
+            desc=f"train {cfg.kind} h={cfg.hidden} steps={cfg.train_steps}",
+            unit="epoch",
+            leave=False,
+        )
     try:
         for epoch in range(1, cfg.epochs + 1):
             if isinstance(net, LstmNet):
@@ -283,8 +302,11 @@ def train(
             if on_epoch is not None:
                 on_epoch(epoch, loss, ev)
             if bar is not None:
-                bar.set_postfix(loss=f"{loss:.3f}", acc=f"{100 * ev.accuracy:.1f}",
-                                best=f"{100 * best_eval.accuracy:.1f}")
+                bar.set_postfix(
+                    loss=f"{loss:.3f}",
+                    acc=f"{100 * ev.accuracy:.1f}",
+                    best=f"{100 * best_eval.accuracy:.1f}",
+                )
                 bar.update(1)
             if cfg.patience is not None and epoch - best_epoch >= cfg.patience:
                 break

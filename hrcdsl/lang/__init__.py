@@ -1,4 +1,4 @@
-"""The task language front end: grammar, AST, checker, compiler.
+r"""The task language front end: grammar, AST, checker, compiler.
 
 Phases (one module each): :mod:`~hrcdsl.lang.parser` (text -> AST,
 syntax diagnostics), :mod:`~hrcdsl.lang.loader` (includes),
@@ -154,7 +154,8 @@ def load(path: str | os.PathLike[str]) -> Program:
         )
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
         raise ProgramError(
-            f"{os.fspath(path)} has {len(errors)} error{'s' if len(errors) != 1 else ''}{where}{more}; "
+            f"{os.fspath(path)} has {len(errors)} error{'s' if len(errors) != 1 else ''}"
+            f"{where}{more}; "
             f"run 'hrcdsl check {os.fspath(path)}'",
             result.diagnostics,
         )

@@ -19,10 +19,6 @@ from hrcdsl.diagnostics import Span
 _NOSPAN = Span("<none>", 1, 1, 1, 1)
 
 
-def _span() -> Span:
-    return field(default=_NOSPAN, compare=False, repr=False)
-
-
 # --- expressions -----------------------------------------------------------------
 
 
@@ -31,7 +27,7 @@ class Num:
     """A number literal (``int`` when written without a point or exponent)."""
 
     value: int | float
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,7 +35,7 @@ class Bool:
     """``true`` or ``false``."""
 
     value: bool
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +43,7 @@ class Var:
     """An upper-case variable (``ID``), bound by a head, ``define``, quantifier or ``for``."""
 
     name: str
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,8 +56,8 @@ class Call:
 
     name: str
     args: tuple[Expr, ...] = ()
-    span: Span = _span()
-    name_span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
     @property
     def arity(self) -> int:
@@ -74,7 +70,7 @@ class Not:
     """``not operand``."""
 
     operand: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,7 +79,7 @@ class BoolOp:
 
     op: Literal["and", "or"]
     operands: tuple[Expr, ...]
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,7 +89,7 @@ class Compare:
     op: Literal["==", "!=", "<", "<=", ">", ">="]
     left: Expr
     right: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,7 +99,7 @@ class Arith:
     op: Literal["+", "-", "*", "/"]
     left: Expr
     right: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +107,7 @@ class Neg:
     """``-operand``."""
 
     operand: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,7 +116,7 @@ class Range:
 
     lo: Expr
     hi: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,8 +127,8 @@ class Quant:
     var: str
     range: Range
     body: Expr
-    span: Span = _span()
-    var_span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    var_span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 Expr = Num | Bool | Var | Call | Not | BoolOp | Compare | Arith | Neg | Quant
@@ -146,7 +142,7 @@ class Ident:
     """A name with its span (resource names, ``define`` parameters)."""
 
     name: str
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,7 +150,7 @@ class RobotDecl:
     """``robot iiwa``."""
 
     name: Ident
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,7 +158,7 @@ class BalanceDecl:
     """``balance 0.5`` (``m_h`` of Eq. 3)."""
 
     value: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,7 +166,7 @@ class ModeDecl:
     """``mode proactive``."""
 
     mode: Ident
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,7 +175,7 @@ class ParamDecl:
 
     name: Ident
     value: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,7 +186,7 @@ class TargetDecl:
     position: tuple[Expr, Expr, Expr]
     radius: Expr
     area: Expr | None = None
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,7 +194,7 @@ class ResourceDecl:
     """``resource arm, gripper``."""
 
     names: tuple[Ident, ...]
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -208,7 +204,7 @@ class VarDecl:
     name: Ident
     indices: tuple[Range | Expr, ...]
     initial: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -218,7 +214,7 @@ class DefineDecl:
     name: Ident
     params: tuple[Ident, ...]
     body: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -228,7 +224,7 @@ class Subtask:
     task: Call
     releaser: Expr
     weight: Expr | None = None
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -238,7 +234,7 @@ class ForEach:
     var: Ident
     range: Range
     subtask: Subtask
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 Entry = Subtask | ForEach
@@ -251,7 +247,7 @@ class SchemaDecl:
     head: Call
     entries: tuple[Entry, ...]
     postcondition: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -260,7 +256,7 @@ class Effect:
 
     target: Call
     value: Expr
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 PrimitiveName = Literal["reach", "tap", "hold", "follow", "monitor"]
@@ -276,8 +272,8 @@ class BehaviorDecl:
     resources: tuple[Ident, ...] = ()
     until: Expr | None = None
     effects: tuple[Effect, ...] = ()
-    span: Span = _span()
-    primitive_span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    primitive_span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -285,7 +281,7 @@ class IncludeDecl:
     """``include "common.hrc"`` (relative to the including file)."""
 
     path: str
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -293,7 +289,7 @@ class RootDecl:
     """``root tapping``: the task the working memory starts from."""
 
     term: Call
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 Decl = (
@@ -318,7 +314,7 @@ class Module:
 
     file: str
     items: tuple[Decl, ...]
-    span: Span = _span()
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 def children(node: object) -> tuple[object, ...]:

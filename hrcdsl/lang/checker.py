@@ -141,7 +141,7 @@ def cyclic_components(nodes: Iterable[_T], edges: Callable[[_T], Iterable[_T]]) 
         while work:
             v, it = work[-1]
             advanced = False
-            for w in it:  # type: ignore[attr-defined]
+            for w in it:
                 if w not in index:
                     index[w] = low[w] = counter
                     counter += 1
@@ -184,14 +184,19 @@ class Checker:
         self._used_vars: set[str] = set()
         self._task_edges: dict[Key, list[tuple[Key, Span]]] = {}
         self._first_decl: dict[tuple[str, str], Span] = {}
+        self._listed_names: set[str] = set()
 
     # --- reporting -----------------------------------------------------------------
 
-    def error(self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()) -> None:
+    def error(
+        self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
+    ) -> None:
         """Record an error."""
         self.diags.append(Diagnostic(code, Severity.ERROR, msg, span, tuple(notes)))
 
-    def warn(self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()) -> None:
+    def warn(
+        self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
+    ) -> None:
         """Record a warning."""
         self.diags.append(Diagnostic(code, Severity.WARNING, msg, span, tuple(notes)))
 
@@ -205,7 +210,8 @@ class Checker:
         if first is not None:
             self.error(
                 "E206",
-                f"duplicate {kind} '{name}' (first declared at {first.file}:{first.line}:{first.column}); "
+                f"duplicate {kind} '{name}' "
+                f"(first declared at {first.file}:{first.line}:{first.column}); "
                 "rename or remove one",
                 span,
                 [("first declared here", first)],
@@ -230,7 +236,8 @@ class Checker:
             span = self.modules[0].span if self.modules else Span("<input>", 1, 1, 1, 1)
             self.error(
                 "E104",
-                "the program has no schema; write at least one 'schema(name, [(task, releaser)], postcondition).'",
+                "the program has no schema; write at least one "
+                "'schema(name, [(task, releaser)], postcondition).'",
                 Span(span.file, 1, 1, 1, 2),
             )
         else:
@@ -269,7 +276,8 @@ class Checker:
                 return self.t.params[e.name]
             self.error(
                 "E203",
-                f"'{e.name}' is not a parameter; {what} must be a number or a 'param' declared before it"
+                f"'{e.name}' is not a parameter; {what} must be a number "
+                "or a 'param' declared before it"
                 + _suggest(e.name, self.t.params),
                 e.span,
             )
@@ -343,7 +351,7 @@ class Checker:
             if not self._dup("mode declaration", "mode", d.span):
                 t.mode = d
                 if d.mode.name in MODES:
-                    t.mode_value = d.mode.name  # type: ignore[assignment]
+                    t.mode_value = d.mode.name
                 else:
                     self.error(
                         "E506",
@@ -420,7 +428,8 @@ class Checker:
         if not (math.isfinite(radius) and radius > 0):
             self.error(
                 "E502",
-                f"target {key} has radius {radius:g} m; the radius must be a positive number of metres",
+                f"target {key} has radius {radius:g} m; "
+                "the radius must be a positive number of metres",
                 d.radius.span,
             )
             return
@@ -429,7 +438,8 @@ class Checker:
         elif not (math.isfinite(area) and area > 0):
             self.error(
                 "E502",
-                f"target {key} has area {area:g} m; the area radius must be a positive number of metres",
+                f"target {key} has area {area:g} m; "
+                "the area radius must be a positive number of metres",
                 d.area.span if d.area is not None else d.span,
             )
             return
@@ -456,9 +466,17 @@ class Checker:
                 if lo is None or hi is None:
                     return
                 if hi < lo:
-                    self.warn("W603", f"empty range {lo}..{hi}: '{d.name.name}' declares no keys", idx.span)
+                    self.warn(
+                        "W603",
+                        f"empty range {lo}..{hi}: '{d.name.name}' declares no keys",
+                        idx.span,
+                    )
                 if hi - lo + 1 > MAX_RANGE:
-                    self.error("E503", f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)", idx.span)
+                    self.error(
+                        "E503",
+                        f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)",
+                        idx.span,
+                    )
                     return
                 axes.append(list(range(lo, hi + 1)))
             else:
@@ -468,7 +486,9 @@ class Checker:
                 axes.append([a[0]])
         total = math.prod(len(a) for a in axes) if axes else 1
         if total > MAX_KEYS:
-            self.error("E503", f"'{d.name.name}' would declare {total} keys (at most {MAX_KEYS})", d.span)
+            self.error(
+                "E503", f"'{d.name.name}' would declare {total} keys (at most {MAX_KEYS})", d.span
+            )
             return
         t.var_decls[key] = d
         t.var_types[key] = vtype
@@ -508,7 +528,9 @@ class Checker:
 
     # --- 3. expressions ------------------------------------------------------------
 
-    def _infer(self, e: ast.Expr, scope: frozenset[str], *, record: bool = True, quiet: bool = False) -> Type | None:
+    def _infer(
+        self, e: ast.Expr, scope: frozenset[str], *, record: bool = True, quiet: bool = False
+    ) -> Type | None:
         """The static type of ``e`` (``None`` after an error). ``quiet``: report nothing."""
         saved = len(self.diags), len(self.refs)
         ty = self._type(e, scope)
@@ -522,7 +544,11 @@ class Checker:
         """Check that ``e`` has type ``want``."""
         ty = self._type(e, scope)
         if ty is not None and ty not in ("any", want):
-            self.error("E302", f"{what} must be {_article(want)}, but {_describe(e)} is {_article(ty)}", e.span)
+            self.error(
+                "E302",
+                f"{what} must be {_article(want)}, but {_describe(e)} is {_article(ty)}",
+                e.span,
+            )
 
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
         if isinstance(e, ast.Num):
@@ -570,12 +596,20 @@ class Checker:
                 ty = self._type(o, scope)
                 if ty and ty not in ("number", "any"):
                     op = e.op if isinstance(e, ast.Arith) else "-"
-                    self.error("E302", f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}", o.span)
+                    self.error(
+                        "E302",
+                        f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
+                        o.span,
+                    )
             return "number"
         if isinstance(e, ast.Quant):
             self._range(e.range, scope, "quantifier")
             if e.var in scope:
-                self.error("E206", f"variable '{e.var}' is already bound here; use another name", e.var_span)
+                self.error(
+                    "E206",
+                    f"variable '{e.var}' is already bound here; use another name",
+                    e.var_span,
+                )
             self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
             return "bool"
         return None  # pragma: no cover
@@ -584,15 +618,21 @@ class Checker:
         for b in (r.lo, r.hi):
             ty = self._type(b, scope)
             if ty and ty not in ("number", "any"):
-                self.error("E503", f"a {what} range bound must be an integer, not {_article(ty)}", b.span)
+                self.error(
+                    "E503", f"a {what} range bound must be an integer, not {_article(ty)}", b.span
+                )
             if isinstance(b, ast.Num) and isinstance(b.value, float):
-                self.error("E503", f"a {what} range bound must be an integer, got {b.value:g}", b.span)
+                self.error(
+                    "E503", f"a {what} range bound must be an integer, got {b.value:g}", b.span
+                )
         if isinstance(r.lo, ast.Num) and isinstance(r.hi, ast.Num):
             lo, hi = r.lo.value, r.hi.value
             if hi < lo:
                 self.warn("W603", f"empty range {lo}..{hi}: the {what} ranges over nothing", r.span)
             elif hi - lo + 1 > MAX_RANGE:
-                self.error("E503", f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)", r.span)
+                self.error(
+                    "E503", f"range {lo}..{hi} is too large (at most {MAX_RANGE} values)", r.span
+                )
 
     def _unbound(self, e: ast.Var) -> None:
         bound = "; ".join([])
@@ -642,9 +682,7 @@ class Checker:
                 return None
             return "atom"
         # an unknown name with arguments
-        others = sorted(
-            a for (n, a) in [*t.var_types, *t.defines] if n == e.name and a != e.arity
-        )
+        others = sorted(a for (n, a) in [*t.var_types, *t.defines] if n == e.name and a != e.arity)
         if others:
             kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
             self.error(
@@ -707,7 +745,9 @@ class Checker:
             return True
         if isinstance(a, ast.Num):
             if isinstance(a.value, float):
-                self.error("E302", f"an argument must be an integer or an atom, got {a.value:g}", a.span)
+                self.error(
+                    "E302", f"an argument must be an integer or an atom, got {a.value:g}", a.span
+                )
                 return False
             return True
         if isinstance(a, ast.Call) and not a.args:
@@ -733,12 +773,17 @@ class Checker:
             for sub in (a.left, a.right) if isinstance(a, ast.Arith) else (a.operand,):
                 ty = self._type(sub, scope)
                 if ty and ty not in ("number", "any"):
-                    self.error("E302", f"arithmetic needs numbers, but {_describe(sub)} is {_article(ty)}", sub.span)
+                    self.error(
+                        "E302",
+                        f"arithmetic needs numbers, but {_describe(sub)} is {_article(ty)}",
+                        sub.span,
+                    )
                     ok = False
             return ok
         self.error(
             "E302",
-            f"an argument must be an integer, an atom, a target or an upper-case variable, not {_describe(a)}",
+            "an argument must be an integer, an atom, a target or an upper-case variable, "
+            f"not {_describe(a)}",
             a.span,
         )
         return False
@@ -748,12 +793,18 @@ class Checker:
         key = (a.name, a.arity)
         if key in t.target_families:
             ok = all(self._arg(x, scope) for x in a.args)
-            g = self._quiet_ground(a) if ok and not any(_mentions_var(x, None) for x in a.args) else None
+            g = (
+                self._quiet_ground(a)
+                if ok and not any(_mentions_var(x, None) for x in a.args)
+                else None
+            )
             self.refs.append(RefRecord("target", a.name, a.arity, a.name_span, g))
             return ok
         others = sorted(ar for (n, ar) in t.target_families if n == a.name)
         if others:
-            self.error("E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span)
+            self.error(
+                "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span
+            )
             return False
         names = [n for (n, _a) in t.target_families]
         self.error(
@@ -795,16 +846,19 @@ class Checker:
         for a in head.args:
             if isinstance(a, ast.Var):
                 if a.name in names:
-                    self.error("E206", f"variable '{a.name}' appears twice in the head of {what}", a.span)
+                    self.error(
+                        "E206", f"variable '{a.name}' appears twice in the head of {what}", a.span
+                    )
                 names.append(a.name)
-            elif isinstance(a, ast.Num) and isinstance(a.value, int):
-                continue
-            elif isinstance(a, ast.Call) and not a.args:
+            elif (isinstance(a, ast.Num) and isinstance(a.value, int)) or (
+                isinstance(a, ast.Call) and not a.args
+            ):
                 continue
             else:
                 self.error(
                     "E302",
-                    f"a head argument must be an upper-case variable, an integer or an atom, not {_describe(a)}",
+                    "a head argument must be an upper-case variable, an integer or an atom, "
+                    f"not {_describe(a)}",
                     a.span,
                 )
         return frozenset(names)
@@ -827,6 +881,8 @@ class Checker:
     def _task_ref(self, call: ast.Call, scope: frozenset[str], src: Key | None) -> None:
         t = self.t
         key = (call.name, call.arity)
+        if src is not None:
+            self._listed_names.add(call.name)
         for a in call.args:
             self._arg(a, scope)
         if key in t.tasks:
@@ -837,7 +893,9 @@ class Checker:
             return
         others = sorted(a for (n, a) in t.tasks if n == call.name)
         if others:
-            self.error("E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span)
+            self.error(
+                "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span
+            )
             return
         names = [n for (n, _a) in t.tasks]
         self.error(
@@ -855,7 +913,9 @@ class Checker:
             self._type(d.body, scope)
             for p in d.params:
                 if p.name not in self._used_vars and not p.name.startswith("_"):
-                    self.warn("W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span)
+                    self.warn(
+                        "W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span
+                    )
         elif isinstance(d, ast.SchemaDecl):
             key = (d.head.name, d.head.arity)
             if d not in t.tasks.get(key, []):
@@ -869,7 +929,9 @@ class Checker:
                 if isinstance(en, ast.ForEach):
                     self._range(en.range, scope, "'for'")
                     if en.var.name in scope:
-                        self.error("E206", f"variable '{en.var.name}' is already bound here", en.var.span)
+                        self.error(
+                            "E206", f"variable '{en.var.name}' is already bound here", en.var.span
+                        )
                     sub_scope = scope | {en.var.name}
                     sub = en.subtask
                 assert isinstance(sub, ast.Subtask)
@@ -957,7 +1019,9 @@ class Checker:
                 )
             return
         g = self._args(ef.target, scope)
-        self.refs.append(RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g))
+        self.refs.append(
+            RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g)
+        )
         want = t.var_types[key]
         if not _is_constant(ef.value):
             self.error(
@@ -1009,11 +1073,12 @@ class Checker:
                 self.root_term = Term(call.name, args)
             return
         listed = {k for edges in self._task_edges.values() for k, _ in edges}
+        listed_names = {k[0] for k in listed} | self._listed_names
         candidates: list[ast.SchemaDecl] = []
         for d in decls:
             if isinstance(d, ast.SchemaDecl):
                 key = (d.head.name, d.head.arity)
-                if key not in listed and d in t.tasks.get(key, []):
+                if d.head.name not in listed_names and d in t.tasks.get(key, []):
                     candidates.append(d)
         if not candidates:
             first = next(d for d in decls if isinstance(d, ast.SchemaDecl))
@@ -1062,7 +1127,11 @@ class Checker:
                 if known
                 else "no robot configurations are installed (hrcdsl/robots/*.toml)"
             )
-            self.error("E207", f"unknown robot '{name}'; {listing}" + _suggest(name, known), t.robot.name.span)
+            self.error(
+                "E207",
+                f"unknown robot '{name}'; {listing}" + _suggest(name, known),
+                t.robot.name.span,
+            )
             return
         if info.problem is not None:
             self.error("E207", f"robot '{name}': {info.problem}", t.robot.name.span)

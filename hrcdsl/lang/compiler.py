@@ -67,7 +67,9 @@ class GroundError(ProgramError):
     """A problem found while grounding (carries one diagnostic)."""
 
     def __init__(self, diag: Diagnostic) -> None:
-        super().__init__(f"{diag.span.file}:{diag.span.line}:{diag.span.column}: {diag.message}", (diag,))
+        super().__init__(
+            f"{diag.span.file}:{diag.span.line}:{diag.span.column}: {diag.message}", (diag,)
+        )
         self.diag = diag
 
 
@@ -132,6 +134,7 @@ class CompiledLibrary:
     _depth: dict[Term, int] = field(default_factory=dict)
     _derived: dict[str, Condition] = field(default_factory=dict)
     _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(default_factory=dict)
+    _budget: int = MAX_CONDITION_SIZE
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -174,7 +177,12 @@ class CompiledLibrary:
         if d is None:
             return None
         env: dict[str, GVal] = {p.name: a for p, a in zip(d.params, parsed.args, strict=True)}
-        expr = self.ground(d.body, env)
+        saved = self._budget
+        self._budget = MAX_CONDITION_SIZE
+        try:
+            expr = self.ground(d.body, env)
+        finally:
+            self._budget = saved
         cond = self._condition(expr, print_expr(d.body, env), d.body.span)
         self._derived[key] = cond
         return cond
@@ -224,7 +232,9 @@ class CompiledLibrary:
         if st.weight is not None:
             w = self._number(self.ground(st.weight, env), st.weight.span, "an edge weight")
             if not (math.isfinite(w) and w >= 0):
-                raise _fail("E505", f"edge weight {w:g} must be a finite number >= 0", st.weight.span)
+                raise _fail(
+                    "E505", f"edge weight {w:g} must be a finite number >= 0", st.weight.span
+                )
             weight = float(w)
         return Subtask(t, self._cond(st.releaser, env), weight, st.span)
 
@@ -236,7 +246,9 @@ class CompiledLibrary:
             completion: Condition | None = self._cond(b.until, env)
         elif b.primitive == "reach" and target is not None:
             key = f"reached({target})"
-            completion = self._condition(Ref(key, "bool"), key, b.target.span if b.target else b.span)
+            completion = self._condition(
+                Ref(key, "bool"), key, b.target.span if b.target else b.span
+            )
         else:
             completion = None
         effects: list[Effect] = []
@@ -258,7 +270,20 @@ class CompiledLibrary:
     # --- grounding -------------------------------------------------------------------
 
     def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> Condition:
+        self._budget = MAX_CONDITION_SIZE
         return self._condition(self.ground(e, env), print_expr(e, env), e.span)
+
+    def _spend(self, n: int, span: Span) -> None:
+        """Charge ``n`` nodes to the grounding budget of the current condition."""
+        self._budget -= n
+        if self._budget < 0:
+            self._budget = MAX_CONDITION_SIZE
+            raise _fail(
+                "E308",
+                "condition too large after expanding quantifiers "
+                f"(more than {MAX_CONDITION_SIZE} terms); use fewer or smaller ranges",
+                span,
+            )
 
     def _condition(self, expr: Expr, text: str, span: Span | None) -> Condition:
         key = (expr, text, span)
@@ -267,7 +292,8 @@ class CompiledLibrary:
             if _size(expr) > MAX_CONDITION_SIZE:
                 raise _fail(
                     "E308",
-                    f"condition too large after expanding quantifiers (more than {MAX_CONDITION_SIZE} terms)",
+                    "condition too large after expanding quantifiers "
+                    f"(more than {MAX_CONDITION_SIZE} terms)",
                     span or Span("<input>", 1, 1, 1, 2),
                 )
             c = Condition(expr, text, span)
@@ -282,14 +308,22 @@ class CompiledLibrary:
         return lo, hi
 
     def _int(self, e: Expr, span: Span) -> int:
-        if isinstance(e, Const) and isinstance(e.value, int | float) and not isinstance(e.value, bool):
+        if (
+            isinstance(e, Const)
+            and isinstance(e.value, int | float)
+            and not isinstance(e.value, bool)
+        ):
             v = e.value
             if math.isfinite(v) and v == int(v):
                 return int(v)
         raise _fail("E503", "a range bound must be a constant integer", span)
 
     def _number(self, e: Expr, span: Span, what: str) -> float:
-        if isinstance(e, Const) and isinstance(e.value, int | float) and not isinstance(e.value, bool):
+        if (
+            isinstance(e, Const)
+            and isinstance(e.value, int | float)
+            and not isinstance(e.value, bool)
+        ):
             return float(e.value)
         raise _fail("E302", f"{what} must be a constant number", span)
 
@@ -320,7 +354,9 @@ class CompiledLibrary:
             ops = tuple(self.ground(o, env) for o in e.operands)
             return And(ops) if e.op == "and" else Or(ops)
         if isinstance(e, ast.Compare):
-            return Compare(e.op, self._checked(e.left, env, e.op), self._checked(e.right, env, e.op))
+            return Compare(
+                e.op, self._checked(e.left, env, e.op), self._checked(e.right, env, e.op)
+            )
         if isinstance(e, ast.Arith):
             a = self._numeric(e.left, env, e.op)
             b = self._numeric(e.right, env, e.op)
@@ -334,6 +370,7 @@ class CompiledLibrary:
             return Arith("-", Const(0), x)
         if isinstance(e, ast.Quant):
             lo, hi = self._range(e.range, env)
+            self._spend(max(0, hi - lo + 1), e.span)
             body = tuple(self.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
             return And(body) if e.kind == "all" else Or(body)
         raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
@@ -341,13 +378,17 @@ class CompiledLibrary:
     def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
         if op not in ("==", "!=") and isinstance(x, Const) and not _is_num(x.value):
-            raise _fail("E302", f"'{op}' compares numbers, but this is {format_value(x.value)}", e.span)
+            raise _fail(
+                "E302", f"'{op}' compares numbers, but this is {format_value(x.value)}", e.span
+            )
         return x
 
     def _numeric(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
         if isinstance(x, Const) and not _is_num(x.value):
-            raise _fail("E302", f"'{op}' needs numbers, but this is {format_value(x.value)}", e.span)
+            raise _fail(
+                "E302", f"'{op}' needs numbers, but this is {format_value(x.value)}", e.span
+            )
         if isinstance(x, Ref) and x.type != "number":
             raise _fail("E302", f"'{op}' needs numbers, but '{x.key}' is {_art(x.type)}", e.span)
         return x
@@ -384,14 +425,18 @@ class CompiledLibrary:
         if isinstance(e, ast.Num):
             if isinstance(e.value, int):
                 return e.value
-            raise _fail("E302", f"an argument must be an integer or an atom, got {e.value:g}", e.span)
+            raise _fail(
+                "E302", f"an argument must be an integer or an atom, got {e.value:g}", e.span
+            )
         if isinstance(e, ast.Call):
             if not e.args:
                 if e.name in self.tables.params:
-                    v = self.tables.params[e.name]
-                    if math.isfinite(v) and v == int(v):
-                        return int(v)
-                    raise _fail("E302", f"parameter '{e.name}' = {v:g} is not an integer argument", e.span)
+                    pv = self.tables.params[e.name]
+                    if math.isfinite(pv) and pv == int(pv):
+                        return int(pv)
+                    raise _fail(
+                        "E302", f"parameter '{e.name}' = {pv:g} is not an integer argument", e.span
+                    )
                 return e.name
             return self.term(e, env)
         x = self.ground(e, env)
@@ -418,7 +463,12 @@ class CompiledLibrary:
         key = str(self.term(e, env))
         if key not in self.tables.variables:
             decl = self.tables.var_decls[(e.name, e.arity)]
-            idx = ", ".join(print_expr(i) if not isinstance(i, ast.Range) else f"{print_expr(i.lo)}..{print_expr(i.hi)}" for i in decl.indices)
+            idx = ", ".join(
+                print_expr(i)
+                if not isinstance(i, ast.Range)
+                else f"{print_expr(i.lo)}..{print_expr(i.hi)}"
+                for i in decl.indices
+            )
             raise _fail(
                 "E503",
                 f"'{key}' is outside the declared range of '{e.name}({idx})'",
@@ -506,7 +556,16 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             )
             continue
         except GroundError as exc:
-            note(exc.diag)
+            d = exc.diag
+            if span is not None:
+                d = Diagnostic(
+                    d.code,
+                    d.severity,
+                    d.message,
+                    d.span,
+                    (*d.notes, (f"while instantiating '{term}', listed here", span)),
+                )
+            note(d)
             continue
         usage.tasks.add((term.name, len(term.args)))
         deps(inst.postcondition)
@@ -534,28 +593,46 @@ def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> l
 
     for key, td in tables.target_decls.items():
         if key in tables.targets and key not in usage.targets:
-            w("W601", f"target {key} is never used by the tasks reachable from the root", td.term.span)
+            w(
+                "W601",
+                f"target {key} is never used by the tasks reachable from the root",
+                td.term.span,
+            )
     for fam, vd in tables.var_decls.items():
         keys = tables.var_keys.get(fam, [])
         if keys and not any(k in usage.reads or k in usage.writes for k in keys):
             w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
     for name, ident in tables.resource_idents.items():
         if name not in usage.resources:
-            w("W601", f"resource '{name}' is not used by any behavior reachable from the root", ident.span)
+            w(
+                "W601",
+                f"resource '{name}' is not used by any behavior reachable from the root",
+                ident.span,
+            )
     for fam, dd in tables.defines.items():
-        used = any(
-            k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads
-        )
+        used = any(k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads)
         if not used:
-            w("W601", f"derived predicate '{show_key(fam) if fam[1] else fam[0]}' is never used", dd.name.span)
+            w(
+                "W601",
+                f"derived predicate '{show_key(fam) if fam[1] else fam[0]}' is never used",
+                dd.name.span,
+            )
     for name, pd in tables.param_decls.items():
         if name not in KNOWN_PARAMS and name not in used_params:
-            w("W601", f"parameter '{name}' is never used (the executive reads only lambda and d_max)", pd.name.span)
-    for key, clauses in tables.tasks.items():
-        if key not in usage.tasks:
+            w(
+                "W601",
+                f"parameter '{name}' is never used (the executive reads only lambda and d_max)",
+                pd.name.span,
+            )
+    for tkey, clauses in tables.tasks.items():
+        if tkey not in usage.tasks:
             for c in clauses:
                 kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
-                w("W602", f"{kind} '{print_expr(c.head)}' is unreachable from the root", c.head.span)
+                w(
+                    "W602",
+                    f"{kind} '{print_expr(c.head)}' is unreachable from the root",
+                    c.head.span,
+                )
     return out
 
 

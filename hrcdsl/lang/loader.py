@@ -117,7 +117,12 @@ def _load(text: str, file: str, reader: Reader, out: Loaded, stack: list[str]) -
             continue  # already loaded (a diamond), include once
         if len(stack) >= MAX_INCLUDE_DEPTH:
             out.diags.append(
-                Diagnostic("E402", Severity.ERROR, f"includes nested more than {MAX_INCLUDE_DEPTH} deep", item.span)
+                Diagnostic(
+                    "E402",
+                    Severity.ERROR,
+                    f"includes nested more than {MAX_INCLUDE_DEPTH} deep",
+                    item.span,
+                )
             )
             continue
         try:
@@ -127,7 +132,12 @@ def _load(text: str, file: str, reader: Reader, out: Loaded, stack: list[str]) -
             continue
         except UnicodeDecodeError as exc:
             out.diags.append(
-                Diagnostic("E101", Severity.ERROR, f"'{path}' is not valid UTF-8 text: {exc.reason}", item.span)
+                Diagnostic(
+                    "E101",
+                    Severity.ERROR,
+                    f"'{path}' is not valid UTF-8 text: {exc.reason}",
+                    item.span,
+                )
             )
             continue
         except Exception as exc:  # the reader is user code (e.g. the language server's buffers)
@@ -143,7 +153,9 @@ def _load(text: str, file: str, reader: Reader, out: Loaded, stack: list[str]) -
             )
             continue
         if not isinstance(inc_text, str):
-            out.diags.append(Diagnostic("E401", Severity.ERROR, f"cannot include '{item.path}'", item.span))
+            out.diags.append(
+                Diagnostic("E401", Severity.ERROR, f"cannot include '{item.path}'", item.span)
+            )
             continue
         _load(inc_text, path, reader, out, [*stack, path])
     emit()

@@ -18,6 +18,7 @@ are rejected (``E103``).
 
 from __future__ import annotations
 
+import contextlib
 import contextvars
 import functools
 import importlib.resources
@@ -64,6 +65,7 @@ _READABLE: dict[str, str] = {
     "PRIMITIVE": "a motion primitive (reach, tap, hold, follow, monitor)",
 }
 _EXPR_START = frozenset({"NUMBER", "NAME", "VAR", "TRUE", "FALSE", "NOT", "LPAR", "MINUS"})
+_VALUE_START = frozenset({"NUMBER", "NAME", "VAR", "LPAR"})
 _DECL_TOKENS = frozenset({kw.upper() if kw != "var" else "VARKW" for kw in DECL_KEYWORDS})
 _PRIMITIVES = frozenset({"REACH", "TAP", "HOLD", "FOLLOW", "MONITOR"})
 _BINOPS = frozenset(
@@ -158,7 +160,8 @@ class _Builder(Transformer[Token, Any]):
             if k is not None and not isinstance(k, Token):
                 d = max(d, st.depth.get(id(k), 1) + 1)
         if d > MAX_DEPTH:
-            raise _TooDeep(node.span)
+            sp = node.span
+            raise _TooDeep(Span(sp.file, sp.line, sp.column, sp.line, sp.column + 1))
         st.depth[id(node)] = d
         return node
 
@@ -187,6 +190,9 @@ class _Builder(Transformer[Token, Any]):
         args = tuple(x for x in _sem(c[1:]) if not isinstance(x, Token))
         node = ast.Call(str(name), args, _span_of(f, c), _tok_span(f, name))
         return cast(ast.Call, self._node(node, args))
+
+    def head(self, c: list[Any]) -> ast.Call:
+        return self.term(c)
 
     def not_(self, c: list[Any]) -> ast.Not:
         return cast(ast.Not, self._node(ast.Not(c[1], _span_of(self._st().file, c)), c))
@@ -342,7 +348,13 @@ def _found(tok: Token, names: dict[str, str]) -> str:
 def _printable(s: str) -> str:
     out = []
     for ch in s[:40]:
-        out.append(ch if ch.isprintable() else f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
+        out.append(
+            ch
+            if ch.isprintable()
+            else f"\\x{ord(ch):02x}"
+            if ord(ch) < 256
+            else f"\\u{ord(ch):04x}"
+        )
     return "".join(out)
 
 
@@ -350,15 +362,15 @@ def describe_expected(expected: set[str] | frozenset[str], names: dict[str, str]
     """Readable 'expected' list: ``')' or ','``, ``an expression``, ``a declaration``."""
     exp = set(expected)
     words: list[str] = []
-    if _DECL_TOKENS <= exp:
+    if exp >= _DECL_TOKENS:
         exp -= _DECL_TOKENS
         exp.discard("$END")
         words.append("a declaration (schema, behavior, target, var, ...)")
-    if _EXPR_START <= exp:
+    if exp >= _VALUE_START:
         exp -= _EXPR_START
         exp -= {"ALL", "ANY"}
         words.append("an expression")
-    if _PRIMITIVES <= exp:
+    if exp >= _PRIMITIVES:
         exp -= _PRIMITIVES
         words.append(_READABLE["PRIMITIVE"])
     if _BINOPS & exp and len(exp) > 4:
@@ -380,7 +392,15 @@ def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple
     pos = err.pos_in_stream if isinstance(err.pos_in_stream, int) else 0
     if isinstance(err, UnexpectedToken):
         tok = err.token
-        expected = describe_expected(err.expected, names)
+        exp_set = set(err.expected)
+        if err.interactive_parser is not None:
+            # LALR merges states, so err.expected can list tokens that are not
+            # acceptable here; ask the parser which tokens really advance it
+            try:
+                exp_set = set(err.interactive_parser.accepts()) or exp_set
+            except Exception:  # pragma: no cover - best effort only
+                exp_set = set(err.expected)
+        expected = describe_expected(exp_set, names)
         if tok.type == "$END":
             msg = f"unexpected end of file; expected {expected}"
             span = Span(file, line, col, line, col + 1)
@@ -388,7 +408,7 @@ def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple
             msg = f"unexpected {_found(tok, names)}; expected {expected}"
             span = _tok_span(file, tok)
             pos = tok.start_pos if tok.start_pos is not None else pos
-        if err.expected == {"DOT"}:
+        if exp_set == {"DOT"}:
             msg += " (a schema ends with ').')"
     elif isinstance(err, UnexpectedCharacters):
         ch = err.char if isinstance(err.char, str) else "?"
@@ -438,7 +458,9 @@ def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Dia
         )
         return None, diags
     _, names = _parser()
-    starts = [m.start() + len(m.group(0)) - len(m.group(0).lstrip()) for m in _ITEM_START.finditer(text)]
+    starts = [
+        m.start() + len(m.group(0)) - len(m.group(0).lstrip()) for m in _ITEM_START.finditer(text)
+    ]
     items: list[ast.Decl] = []
     pos = 0
     failed = False
@@ -458,7 +480,9 @@ def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Dia
                 )
                 epos = _offset(text, err.span.line, err.span.column)
             elif isinstance(err, RecursionError):
-                d = Diagnostic("E102", Severity.ERROR, "input nested too deeply", Span(file, 1, 1, 1, 2))
+                d = Diagnostic(
+                    "E102", Severity.ERROR, "input nested too deeply", Span(file, 1, 1, 1, 2)
+                )
                 diags.append(d)
                 break
             else:
@@ -473,10 +497,8 @@ def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Dia
             at_error = epos in starts
             item_start = before[-1] if before else pos
             if item_start > pos:
-                try:
+                with contextlib.suppress(UnexpectedInput, _TooDeep, RecursionError):
                     items.extend(_parse_region(text, file, pos, item_start))
-                except (UnexpectedInput, _TooDeep, RecursionError):
-                    pass
             nxt = [s for s in starts if (s >= epos if at_error else s > epos)]
             nxt = [s for s in nxt if s > item_start]
             if not nxt:

@@ -94,9 +94,7 @@ def _expr(e: ast.Expr, env: Mapping[str, object]) -> str:
         return f"-{_wrap(e.operand, env, _PREC_NEG)}"
     if isinstance(e, ast.Quant):
         inner = {k: v for k, v in env.items() if k != e.var}
-        return (
-            f"{e.kind} {e.var} in {_range(e.range, env)}: {_expr(e.body, inner)}"
-        )
+        return f"{e.kind} {e.var} in {_range(e.range, env)}: {_expr(e.body, inner)}"
     raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
 
 

@@ -59,9 +59,7 @@ def known_robots() -> tuple[str, ...]:
     """Names of the shipped robot configs, sorted."""
     try:
         folder = importlib.resources.files("hrcdsl") / "robots"
-        names = [
-            p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
-        ]
+        names = [p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")]
     except (OSError, FileNotFoundError, NotADirectoryError):
         return ()
     return tuple(sorted(names))

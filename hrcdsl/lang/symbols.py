@@ -66,7 +66,8 @@ class SymbolIndex:
     def at(self, file: str, line: int, column: int) -> Symbol | Reference | None:
         """The reference or definition name at 1-based ``line:column`` (the innermost)."""
         best: Symbol | Reference | None = None
-        for item in (*self.references, *self.definitions):
+        items: list[Symbol | Reference] = [*self.references, *self.definitions]
+        for item in items:
             if _contains(item.span, file, line, column) and (
                 best is None or _size(item.span) < _size(best.span)
             ):
@@ -75,7 +76,9 @@ class SymbolIndex:
 
     def references_to(self, symbol: Symbol) -> tuple[Reference, ...]:
         """Every use of ``symbol`` (by kind, name and arity; all clauses of a task)."""
-        same_kind = {"schema", "behavior"} if symbol.kind in ("schema", "behavior") else {symbol.kind}
+        same_kind = (
+            {"schema", "behavior"} if symbol.kind in ("schema", "behavior") else {symbol.kind}
+        )
         return tuple(
             r
             for r in self.references
@@ -120,19 +123,33 @@ def _behavior_detail(d: ast.BehaviorDecl) -> str:
     return s
 
 
-def definitions_of(modules: Iterable[ast.Module], var_types: Mapping[tuple[str, int], str]) -> list[Symbol]:
+def definitions_of(
+    modules: Iterable[ast.Module], var_types: Mapping[tuple[str, int], str]
+) -> list[Symbol]:
     """The symbols declared by ``modules``."""
     out: list[Symbol] = []
     for m in modules:
         for d in m.items:
             if isinstance(d, ast.SchemaDecl):
                 out.append(
-                    Symbol("schema", d.head.name, d.head.arity, d.head.name_span, d.span, _schema_detail(d))
+                    Symbol(
+                        "schema",
+                        d.head.name,
+                        d.head.arity,
+                        d.head.name_span,
+                        d.span,
+                        _schema_detail(d),
+                    )
                 )
             elif isinstance(d, ast.BehaviorDecl):
                 out.append(
                     Symbol(
-                        "behavior", d.head.name, d.head.arity, d.head.name_span, d.span, _behavior_detail(d)
+                        "behavior",
+                        d.head.name,
+                        d.head.arity,
+                        d.head.name_span,
+                        d.span,
+                        _behavior_detail(d),
                     )
                 )
             elif isinstance(d, ast.TargetDecl):
@@ -142,16 +159,24 @@ def definitions_of(modules: Iterable[ast.Module], var_types: Mapping[tuple[str, 
                     f"target {print_expr(d.term)} at ({x}, {y}, {z}) m, radius "
                     f"{print_expr(d.radius)} m, area {area} m"
                 )
-                out.append(Symbol("target", d.term.name, d.term.arity, d.term.name_span, d.span, detail))
+                out.append(
+                    Symbol("target", d.term.name, d.term.arity, d.term.name_span, d.span, detail)
+                )
             elif isinstance(d, ast.VarDecl):
                 ty = var_types.get((d.name.name, len(d.indices)), "?")
                 detail = f"{print_decl(d)}  ({ty})"
-                out.append(Symbol("variable", d.name.name, len(d.indices), d.name.span, d.span, detail))
+                out.append(
+                    Symbol("variable", d.name.name, len(d.indices), d.name.span, d.span, detail)
+                )
             elif isinstance(d, ast.ResourceDecl):
                 for n in d.names:
                     out.append(Symbol("resource", n.name, 0, n.span, d.span, f"resource {n.name}"))
             elif isinstance(d, ast.DefineDecl):
-                out.append(Symbol("derived", d.name.name, len(d.params), d.name.span, d.span, print_decl(d)))
+                out.append(
+                    Symbol(
+                        "derived", d.name.name, len(d.params), d.name.span, d.span, print_decl(d)
+                    )
+                )
             elif isinstance(d, ast.ParamDecl):
                 out.append(Symbol("param", d.name.name, 0, d.name.span, d.span, print_decl(d)))
     return out
@@ -162,7 +187,10 @@ def build_index(
     refs: Iterable[tuple[str, str, int, Span, str | None]],
     var_types: Mapping[tuple[str, int], str],
 ) -> SymbolIndex:
-    """Index the definitions of ``modules`` and resolve ``refs`` (kind, name, arity, span, ground key)."""
+    """Index the definitions of ``modules`` and resolve ``refs``.
+
+    Each ref is ``(kind, name, arity, span, ground key or None)``.
+    """
     defs = definitions_of(modules, var_types)
     by_key: dict[tuple[str, str, int], list[Symbol]] = {}
     for s in defs:
@@ -170,7 +198,9 @@ def build_index(
     targets_by_text: dict[str, Symbol] = {}
     for s in defs:
         if s.kind == "target":
-            targets_by_text[s.detail.split(" at ", 1)[0].removeprefix("target ").replace(" ", "")] = s
+            targets_by_text[
+                s.detail.split(" at ", 1)[0].removeprefix("target ").replace(" ", "")
+            ] = s
     out: list[Reference] = []
     seen: set[tuple[str, Span]] = set()
     for kind, name, arity, span, ground in refs:

@@ -22,6 +22,10 @@ from pathlib import Path
 from lsprotocol import types as lsp
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.lang import CheckResult, Reference, Symbol, ast
+from hrcdsl.lang.loader import read_disk as _lang_read_disk
+from hrcdsl.lang.loader import resolve
+from hrcdsl.lang.printer import print_expr
 from hrcdsl.lsp.documents import path_key
 from hrcdsl.lsp.positions import Encoding, LineIndex
 
@@ -101,9 +105,7 @@ _COMPLETION_KIND = {
 
 def read_disk(path: str) -> str:
     """Read an included file from disk exactly as ``hrcdsl check`` does."""
-    from hrcdsl.lang.loader import read_disk as lang_read_disk
-
-    return lang_read_disk(path)
+    return _lang_read_disk(path)
 
 
 @dataclass(frozen=True)
@@ -118,7 +120,7 @@ class Analysis:
     path: str
     version: int | None
     encoding: Encoding
-    result: object  # hrcdsl.lang.CheckResult (typed loosely: lang may evolve)
+    result: CheckResult | None
     texts: Mapping[str, str]
     uris: Mapping[str, str]
     internal_error: str | None = None
@@ -151,7 +153,9 @@ class Analysis:
 
     def location(self, span: Span) -> lsp.Location:
         """The LSP location of a span in any file of the snapshot."""
-        return lsp.Location(uri=self.uri_of(span.file), range=self.index(span.file).span_to_range(span))
+        return lsp.Location(
+            uri=self.uri_of(span.file), range=self.index(span.file).span_to_range(span)
+        )
 
 
 def analyze(
@@ -175,17 +179,14 @@ def analyze(
 
     def read(p: str) -> str:
         key = path_key(p)
-        if key in open_buffers:
-            t = open_buffers[key][1]
-        else:
-            t = read_file(p)
+        t = open_buffers[key][1] if key in open_buffers else read_file(p)
         texts[key] = t
         return t
 
     try:
         from hrcdsl.lang import check_source
 
-        result: object = check_source(text, path, read=read)
+        result: CheckResult | None = check_source(text, path, read=read)
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback
@@ -198,25 +199,18 @@ def analyze(
 # --- diagnostics -----------------------------------------------------------------
 
 
-def _includes_of(module: object) -> list[tuple[str, Span]]:
-    from hrcdsl.lang import ast
-
-    out = []
-    for item in getattr(module, "items", ()):
-        if isinstance(item, ast.IncludeDecl):
-            out.append((item.path, item.span))
-    return out
+def _includes_of(module: ast.Module | None) -> list[tuple[str, Span]]:
+    items = module.items if module is not None else ()
+    return [(it.path, it.span) for it in items if isinstance(it, ast.IncludeDecl)]
 
 
 def _resolve(including: str, inc: str) -> str:
-    from hrcdsl.lang.loader import resolve
-
     return resolve(including, inc)
 
 
 def _include_line_for(an: Analysis, file: str) -> Span | None:
     """The span of the include in this document through which ``file`` was included."""
-    modules: Mapping[str, object] = getattr(an.result, "modules", {}) or {}
+    modules = an.result.modules if an.result is not None else {}
     by_key = {path_key(k): m for k, m in modules.items()}
     target = path_key(file)
     root = by_key.get(path_key(an.path))
@@ -274,7 +268,9 @@ def to_lsp_diagnostic(an: Analysis, d: Diagnostic) -> lsp.Diagnostic:
             f"in included file {_display(an, d.span.file)}:{d.span.line}:{d.span.column}: "
             f"{d.message}"
         )
-        related.insert(0, lsp.DiagnosticRelatedInformation(location=an.location(d.span), message=d.message))
+        related.insert(
+            0, lsp.DiagnosticRelatedInformation(location=an.location(d.span), message=d.message)
+        )
     notes = [msg for msg, s in d.notes if s is None]
     if notes:
         message = message + "\n" + "\n".join(notes)
@@ -301,17 +297,17 @@ def diagnostics(an: Analysis) -> list[lsp.Diagnostic]:
                 source=SOURCE,
             )
         ]
-    diags: tuple[Diagnostic, ...] = getattr(an.result, "diagnostics", ())
+    diags = an.result.diagnostics if an.result is not None else ()
     return [to_lsp_diagnostic(an, d) for d in diags]
 
 
 # --- symbol queries --------------------------------------------------------------
 
 
-def _lookup(an: Analysis, position: lsp.Position) -> object | None:
-    symbols = getattr(an.result, "symbols", None)
-    if symbols is None:
+def _lookup(an: Analysis, position: lsp.Position) -> Symbol | Reference | None:
+    if an.result is None:
         return None
+    symbols = an.result.symbols
     line, column = an.index(an.path).from_lsp(position)
     found = symbols.at(an.path, line, column)
     if found is None and column > 1:
@@ -320,10 +316,8 @@ def _lookup(an: Analysis, position: lsp.Position) -> object | None:
     return found
 
 
-def _definition_of(found: object) -> object | None:
-    if found is None:
-        return None
-    if hasattr(found, "definition"):
+def _definition_of(found: Symbol | Reference | None) -> Symbol | None:
+    if isinstance(found, Reference):
         return found.definition
     return found
 
@@ -334,59 +328,78 @@ def hover(an: Analysis, position: lsp.Position) -> lsp.Hover | None:
     if found is None:
         return None
     sym = _definition_of(found)
-    span: Span = found.span  # type: ignore[attr-defined]
     if sym is None:
-        text = f"`{found.name}`: not declared"  # type: ignore[attr-defined]
+        text = f"`{found.name}`: not declared"
     else:
-        text = f"```hrc\n{sym.detail}\n```\n*{sym.kind}* declared at {_display(an, sym.span.file)}:{sym.span.line}"  # type: ignore[attr-defined]
+        where = f"{_display(an, sym.span.file)}:{sym.span.line}"
+        text = f"```hrc\n{sym.detail}\n```\n*{sym.kind}* declared at {where}"
     return lsp.Hover(
         contents=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=text),
-        range=an.index(an.path).span_to_range(span),
+        range=an.index(an.path).span_to_range(found.span),
     )
 
 
 def definition(an: Analysis, position: lsp.Position) -> list[lsp.Location]:
     """Where the name under the cursor is declared (empty if nowhere)."""
     sym = _definition_of(_lookup(an, position))
-    if sym is None:
-        return []
-    return [an.location(sym.span)]  # type: ignore[attr-defined]
+    return [an.location(sym.span)] if sym is not None else []
 
 
-def references(an: Analysis, position: lsp.Position, include_declaration: bool) -> list[lsp.Location]:
+def references(
+    an: Analysis, position: lsp.Position, include_declaration: bool
+) -> list[lsp.Location]:
     """Every use of the name under the cursor, and its declaration if asked."""
     sym = _definition_of(_lookup(an, position))
-    if sym is None:
+    if sym is None or an.result is None:
         return []
-    symbols = an.result.symbols  # type: ignore[attr-defined]
-    out = [an.location(sym.span)] if include_declaration else []  # type: ignore[attr-defined]
-    out.extend(an.location(r.span) for r in symbols.references_to(sym))
+    out = [an.location(sym.span)] if include_declaration else []
+    out.extend(an.location(r.span) for r in an.result.symbols.references_to(sym))
     return out
+
+
+def _outline_name(sym: Symbol, decl: ast.Decl | None) -> str:
+    """``tappingTask(ID)``, ``hole(1)``, ``tapped(1..5)``: the head as written."""
+    name = sym.name
+    if isinstance(decl, ast.SchemaDecl | ast.BehaviorDecl):
+        return print_expr(decl.head)
+    if isinstance(decl, ast.TargetDecl):
+        return print_expr(decl.term)
+    if isinstance(decl, ast.VarDecl) and decl.indices:
+        idx = [
+            f"{print_expr(i.lo)}..{print_expr(i.hi)}" if isinstance(i, ast.Range) else print_expr(i)
+            for i in decl.indices
+        ]
+        return f"{name}({', '.join(idx)})"
+    if isinstance(decl, ast.DefineDecl) and decl.params:
+        return f"{name}({', '.join(p.name for p in decl.params)})"
+    return name
 
 
 def document_symbols(an: Analysis) -> list[lsp.DocumentSymbol]:
     """The outline: this document's own declarations, in source order."""
-    symbols = getattr(an.result, "symbols", None)
-    if symbols is None:
+    if an.result is None:
         return []
+    symbols = an.result.symbols
+    module = an.result.modules.get(an.path)
+    decls: dict[Span, ast.Decl] = {d.span: d for d in module.items} if module else {}
     idx = an.index(an.path)
     out = []
     for sym in symbols.definitions:
         if not an.is_self(sym.span.file):
             continue
-        decl = sym.decl_span if an.is_self(sym.decl_span.file) else sym.span
-        name = f"{sym.name}/{sym.arity}" if sym.arity else sym.name
-        rng = idx.span_to_range(decl)
+        decl_span = sym.decl_span if an.is_self(sym.decl_span.file) else sym.span
+        rng = idx.span_to_range(decl_span)
         sel = idx.span_to_range(sym.span)
         out.append(
             lsp.DocumentSymbol(
-                name=name,
+                name=_outline_name(sym, decls.get(sym.decl_span)),
                 kind=_SYMBOL_KIND.get(sym.kind, lsp.SymbolKind.Variable),
                 range=rng,
                 selection_range=sel,
-                detail=sym.detail.splitlines()[0] if sym.detail else None,
+                detail=sym.kind,
             )
         )
+    out.sort(key=lambda d: (d.range.start.line, d.range.start.character))
     return out
 
 
@@ -394,8 +407,8 @@ def completion(an: Analysis | None) -> lsp.CompletionList:
     """Declared names of the snapshot (all files) plus keywords, primitives and built-ins."""
     items: list[lsp.CompletionItem] = []
     seen: set[str] = set()
-    symbols = getattr(an.result, "symbols", None) if an is not None else None
-    for sym in getattr(symbols, "definitions", ()):
+    defs = an.result.symbols.definitions if an is not None and an.result is not None else ()
+    for sym in defs:
         if sym.name in seen:
             continue
         seen.add(sym.name)
@@ -404,7 +417,9 @@ def completion(an: Analysis | None) -> lsp.CompletionList:
                 label=sym.name,
                 kind=_COMPLETION_KIND.get(sym.kind, lsp.CompletionItemKind.Text),
                 detail=sym.kind,
-                documentation=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=f"```hrc\n{sym.detail}\n```"),
+                documentation=lsp.MarkupContent(
+                    kind=lsp.MarkupKind.Markdown, value=f"```hrc\n{sym.detail}\n```"
+                ),
             )
         )
     for word in (*KEYWORDS, *PRIMITIVES, *MODES):

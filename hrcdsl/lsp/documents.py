@@ -1,9 +1,9 @@
-"""Open editor buffers and their incremental edits.
+r"""Open editor buffers and their incremental edits.
 
 The server keeps its own store instead of pygls's workspace because LSP
-line breaks are ``\\n``, ``\\r\\n`` and ``\\r`` only, while pygls splits
+line breaks are ``\n``, ``\r\n`` and ``\r`` only, while pygls splits
 lines with :meth:`str.splitlines` (which also breaks on form feeds,
-``\\x1c``–``\\x1e``, ``U+0085``, ``U+2028``…), so an edit after such a
+``\x1c``–``\x1e``, ``U+0085``, ``U+2028``…), so an edit after such a
 character would land on the wrong line. Edits are applied through
 :class:`~hrcdsl.lsp.positions.LineIndex`, the same conversion the
 diagnostics use.

@@ -1,9 +1,9 @@
-"""The one place where hrcdsl positions become LSP positions and back.
+r"""The one place where hrcdsl positions become LSP positions and back.
 
 hrcdsl spans (:class:`hrcdsl.diagnostics.Span`) are 1-based, end exclusive,
-with lines separated by ``"\\n"`` and columns counted in Unicode code points.
-LSP positions are 0-based, lines are separated by ``"\\n"``, ``"\\r\\n"`` or
-``"\\r"`` (and nothing else: not the form feed or ``U+2028`` that
+with lines separated by ``"\n"`` and columns counted in Unicode code points.
+LSP positions are 0-based, lines are separated by ``"\n"``, ``"\r\n"`` or
+``"\r"`` (and nothing else: not the form feed or ``U+2028`` that
 :meth:`str.splitlines` also breaks on), and ``character`` counts code units
 of the negotiated encoding: UTF-16 by default (an astral character such as
 ``"😋"`` is two units), or UTF-8 / UTF-32 when the client offers them.
@@ -17,7 +17,7 @@ report an error at end of file.
 
 Example::
 
-    >>> idx = LineIndex("a😋b\\n")
+    >>> idx = LineIndex("a😋b\n")
     >>> idx.to_lsp(1, 3)            # the "b": code-point column 3
     Position(line=0, character=3)
     >>> idx.from_lsp(Position(0, 3))
@@ -103,7 +103,7 @@ class LineIndex:
         return min(start + max(column, 1) - 1, end)
 
     def line_column_of(self, offset: int) -> tuple[int, int]:
-        """hrcdsl's 1-based ``(line, column)`` of a code-point offset."""
+        """Hrcdsl's 1-based ``(line, column)`` of a code-point offset."""
         offset = min(max(offset, 0), len(self.text))
         i = bisect_right(self._hrc_starts, offset) - 1
         return i + 1, offset - self._hrc_starts[i] + 1
@@ -145,7 +145,7 @@ class LineIndex:
         return self.lsp_position(self.offset_of(line, column))
 
     def from_lsp(self, position: Position) -> tuple[int, int]:
-        """hrcdsl's 1-based ``(line, column)`` of an LSP position."""
+        """Hrcdsl's 1-based ``(line, column)`` of an LSP position."""
         return self.line_column_of(self.lsp_offset(position))
 
     def span_to_range(self, span: Span) -> Range:

@@ -37,7 +37,7 @@ from hrcdsl.lsp.positions import Encoding
 
 logger = logging.getLogger("hrcdsl.lsp")
 
-T = TypeVar("T")
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 class HrcProtocol(LanguageServerProtocol):
@@ -53,15 +53,24 @@ class HrcProtocol(LanguageServerProtocol):
             yield handler, (params,), None
 
     @lsp_method(lsp.TEXT_DOCUMENT_DID_OPEN)
-    def lsp_text_document__did_open(self, params: lsp.DidOpenTextDocumentParams) -> Generator[Any, Any, None]:  # noqa: D102
+    def lsp_text_document__did_open(
+        self, params: lsp.DidOpenTextDocumentParams
+    ) -> Generator[Any, Any, None]:
+        """Forward to the server's handler without touching pygls's workspace."""
         yield from self._forward(lsp.TEXT_DOCUMENT_DID_OPEN, params)
 
     @lsp_method(lsp.TEXT_DOCUMENT_DID_CHANGE)
-    def lsp_text_document__did_change(self, params: lsp.DidChangeTextDocumentParams) -> Generator[Any, Any, None]:  # noqa: D102
+    def lsp_text_document__did_change(
+        self, params: lsp.DidChangeTextDocumentParams
+    ) -> Generator[Any, Any, None]:
+        """Forward to the server's handler without touching pygls's workspace."""
         yield from self._forward(lsp.TEXT_DOCUMENT_DID_CHANGE, params)
 
     @lsp_method(lsp.TEXT_DOCUMENT_DID_CLOSE)
-    def lsp_text_document__did_close(self, params: lsp.DidCloseTextDocumentParams) -> Generator[Any, Any, None]:  # noqa: D102
+    def lsp_text_document__did_close(
+        self, params: lsp.DidCloseTextDocumentParams
+    ) -> Generator[Any, Any, None]:
+        """Forward to the server's handler without touching pygls's workspace."""
         yield from self._forward(lsp.TEXT_DOCUMENT_DID_CLOSE, params)
 
 
@@ -127,11 +136,12 @@ class HrcLanguageServer(LanguageServer):
             doc = self.documents.get(uri)
             if doc is None:
                 continue
+            text, version = doc.text, doc.version  # a snapshot: the buffer may change meanwhile
             buffers = {
                 path_key(d.path): (d.uri, d.text) for d in self.documents.all() if d.uri != uri
             }
             job = functools.partial(
-                analysis.analyze, doc.uri, doc.path, doc.version, doc.text, buffers, self.encoding
+                analysis.analyze, doc.uri, doc.path, version, text, buffers, self.encoding
             )
             try:
                 an = await loop.run_in_executor(self._checker, job)
@@ -139,7 +149,7 @@ class HrcLanguageServer(LanguageServer):
                 logger.exception("checking %s failed", uri)
                 continue
             current = self.documents.get(uri)
-            if current is None or current.version != an.version or current.text != doc.text:
+            if current is None or current.version != version or current.text is not text:
                 continue  # edited meanwhile: the newer version is already scheduled
             if an.internal_error:
                 logger.error("checker crashed on %s:\n%s", uri, an.internal_error)
@@ -166,19 +176,19 @@ class HrcLanguageServer(LanguageServer):
         super().shutdown()
 
 
-def _guarded(default: Callable[[], T]) -> Callable[[Callable[..., T]], Callable[..., T]]:
+def _guarded(default: Callable[[], object]) -> Callable[[F], F]:
     """Log and swallow any exception of a handler, answering ``default()``."""
 
-    def wrap(fn: Callable[..., T]) -> Callable[..., T]:
+    def wrap(fn: F) -> F:
         @functools.wraps(fn)
-        def inner(*args: Any) -> T:
+        def inner(*args: Any) -> Any:
             try:
                 return fn(*args)
             except Exception:
                 logger.exception("%s failed", fn.__name__)
                 return default()
 
-        return inner
+        return cast(F, inner)
 
     return wrap
 
@@ -251,14 +261,18 @@ def build_server(*, debounce: float = 0.0) -> HrcLanguageServer:
             return []
         return analysis.references(an, params.position, params.context.include_declaration)
 
-    @server.feature(lsp.TEXT_DOCUMENT_COMPLETION, lsp.CompletionOptions(trigger_characters=["(", ","]))
+    @server.feature(
+        lsp.TEXT_DOCUMENT_COMPLETION, lsp.CompletionOptions(trigger_characters=["(", ","])
+    )
     @_guarded(lambda: lsp.CompletionList(is_incomplete=False, items=[]))
     def completion(ls: HrcLanguageServer, params: lsp.CompletionParams) -> lsp.CompletionList:
         return analysis.completion(ls.analysis_of(params.text_document.uri))
 
     @server.feature(lsp.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
     @_guarded(list)
-    def document_symbol(ls: HrcLanguageServer, params: lsp.DocumentSymbolParams) -> list[lsp.DocumentSymbol]:
+    def document_symbol(
+        ls: HrcLanguageServer, params: lsp.DocumentSymbolParams
+    ) -> list[lsp.DocumentSymbol]:
         an = ls.analysis_of(params.text_document.uri)
         return analysis.document_symbols(an) if an is not None else []
 

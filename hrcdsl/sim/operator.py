@@ -12,15 +12,18 @@ The model (all quantities SI; defaults in :class:`OperatorParams`):
   10–20 N·s/m), plus low-pass (Ornstein–Uhlenbeck) force noise, saturated at
   ``‖F‖ ≤ F_max`` (≈ 60 N).
 * **Letting the robot do it.** The person pushes only while the robot is not
-  already heading where they want. The robot is *heading* when its speed is
-  above ``speed_on`` and the angle between its velocity and the direction to
-  the person's target has ``cos > heading_on``; and *leading* when, in
-  addition, the hand would not push it forward (``F·u ≤ release_force``, ``u``
-  the unit direction to the target): then the person lets go. Once let go,
-  they stay let go while the robot keeps heading (hysteresis: speed above
-  ``speed_off`` and ``cos > heading_off``). They also let go while the
-  robot taps and once the end effector is within ``hold_radius`` of their
-  target (waiting for the tap).
+  already heading where they want. The robot is *heading* their way when its
+  speed is above ``speed_on`` and the angle between its velocity and the
+  direction ``u`` to the person's target has ``cos > heading_on``. The person
+  lets go when it heads their way *on its own*: it has been driving
+  autonomously to their target (``robot_goal``; as in the study, the person
+  sees where the robot goes) for ``confirm_time`` with its velocity pointing
+  there. Motion the person causes
+  themselves therefore keeps them pushing (no stop-and-go when the robot is
+  passive), and a robot that drives elsewhere is corrected. Once let go, they stay let go while the robot keeps heading
+  their way (hysteresis: speed above ``speed_off`` and ``cos > heading_off``).
+  They also let go while the robot taps at their target and once the end
+  effector is within ``hold_radius`` of it (waiting for the tap).
 * **Re-plans.** When the robot stops heading their way, or after a tap of
   their current target (they move on to the next one in their order), the
   person re-plans from the current end-effector position after a reaction
@@ -58,8 +61,8 @@ class OperatorParams:
     the force noise in N with correlation time ``noise_tau`` s;
     ``heading_on``/``heading_off`` cosine thresholds and ``speed_on``/
     ``speed_off`` speed thresholds in m/s of the heading test (with
-    hysteresis); ``release_force`` N: the hand lets go when it would push the
-    heading robot forward by less than this; ``hold_radius`` m: let go this
+    hysteresis); ``confirm_time`` s the robot must have driven their way on
+    its own before they let go; ``hold_radius`` m: let go this
     close to the target (``None``: the target's own ``radius``).
     """
 
@@ -76,7 +79,7 @@ class OperatorParams:
     heading_off: float = 0.7
     speed_on: float = 0.03
     speed_off: float = 0.015
-    release_force: float = 0.5
+    confirm_time: float = 0.3
     hold_radius: float | None = None
 
     def __post_init__(self) -> None:
@@ -92,6 +95,7 @@ class OperatorParams:
             "damping": self.damping, "min_plan_time": self.min_plan_time,
             "reaction_delay": self.reaction_delay, "noise_std": self.noise_std,
             "speed_on": self.speed_on, "speed_off": self.speed_off,
+            "confirm_time": self.confirm_time,
         }
         for name, v in nonneg.items():
             if not (math.isfinite(v) and v >= 0):
@@ -234,6 +238,7 @@ class SimulatedOperator:
         self._plan_dx = np.zeros(3)
         self._noise = np.zeros(3)
         self._last_t: float | None = None
+        self._confirmed_at: float | None = None
         self.replans = 0
         """Number of hand plans started so far."""
 
@@ -260,11 +265,15 @@ class SimulatedOperator:
         self.state = OperatorState.REACTING
         self._react_at = self._delay(t)
 
-    def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False) -> Vec:
+    def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False,
+              robot_goal: Vec | None = None) -> Vec:
         """The hand's force on the end effector (3,) in N at time ``t`` s.
 
         ``x`` end-effector position (m), ``v`` its velocity (m/s), both world
-        frame; ``robot_tapping`` whether the robot is executing a tap now.
+        frame; ``robot_tapping`` whether the robot is executing a tap at the
+        person's target now; ``robot_goal`` (m) where the robot is driving on
+        its own (``None`` when it is not) — as in the study, the person sees
+        which target the robot moves toward.
         """
         p = self.params
         dt_n = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
@@ -286,6 +295,7 @@ class SimulatedOperator:
         speed = math.sqrt(float(v @ v))
         cos = float(v @ u) / speed if speed > 1e-9 else 0.0
 
+        heading_on = speed > p.speed_on and cos > p.heading_on
         if self.state is OperatorState.RELEASED:
             if speed > p.speed_off and cos > p.heading_off:
                 return np.zeros(3)
@@ -294,19 +304,25 @@ class SimulatedOperator:
         if self.state is OperatorState.REACTING:
             if t < self._react_at:
                 return np.zeros(3)
-            if speed > p.speed_on and cos > p.heading_on:
+            if heading_on:
                 self.state = OperatorState.RELEASED  # the robot already goes there
                 return np.zeros(3)
             self._start_plan(t, x, goal)
+        elif (heading_on and robot_goal is not None
+              and float(np.linalg.norm(robot_goal - goal)) <= self._hold[goal_key]):
+            if self._confirmed_at is None:
+                self._confirmed_at = t + p.confirm_time
+            if t >= self._confirmed_at:
+                self.state = OperatorState.RELEASED  # it goes the right way on its own: let go
+                return np.zeros(3)
+        else:
+            self._confirmed_at = None
         # PUSHING
         tau = (t - self._plan_t0) / self._plan_T
         s, ds = _minjerk(tau)
         xh = self._plan_x0 + self._plan_dx * s
         vh = self._plan_dx * (ds / self._plan_T)
         f = p.stiffness * (xh - x) + p.damping * (vh - v)
-        if speed > p.speed_on and cos > p.heading_on and float(f @ u) <= p.release_force:
-            self.state = OperatorState.RELEASED  # the robot leads: let go
-            return np.zeros(3)
         if p.noise_std > 0 and dt_n > 0:
             a = math.exp(-dt_n / p.noise_tau)
             self._noise = a * self._noise + math.sqrt(1 - a * a) * p.noise_std * (

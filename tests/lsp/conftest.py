@@ -69,7 +69,7 @@ class LspSession:
             while stream is not None and (chunk := await stream.read(4096)):
                 self.stderr.extend(chunk)
 
-        asyncio.ensure_future(drain())
+        self._drain = asyncio.ensure_future(drain())
 
     # --- plumbing ---------------------------------------------------------------
 
@@ -109,6 +109,19 @@ class LspSession:
             f"alive={self.alive}; stderr={bytes(self.stderr[-2000:])!r}"
         )
         return list(hit.diagnostics)
+
+    def wait_next(self, uri: str, after: int, timeout: float = TIMEOUT) -> list[lsp.Diagnostic]:
+        """The diagnostics of the first publication for ``uri`` after the first ``after`` ones."""
+        with self._cond:
+            ok = self._cond.wait_for(
+                lambda: len(self.published.get(uri, [])) > after or not self.alive, timeout
+            )
+            got = self.published.get(uri, [])
+        assert ok and len(got) > after, (
+            f"no new diagnostics for {uri} within {timeout}s; alive={self.alive}; "
+            f"stderr={bytes(self.stderr[-2000:])!r}"
+        )
+        return list(got[after].diagnostics)
 
     @property
     def alive(self) -> bool:

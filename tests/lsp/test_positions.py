@@ -28,7 +28,7 @@ def test_bmp_non_ascii_is_one_utf16_unit():
 
 
 def test_astral_character_is_two_utf16_units():
-    text = '% 😋 ok\ntarget t at (0, 0, 0) radius 1 % 🤖🤖 end'
+    text = "% 😋 ok\ntarget t at (0, 0, 0) radius 1 % 🤖🤖 end"
     idx = LineIndex(text)
     # line 1: "ok" is code-point column 5, UTF-16 character 5 (the emoji takes 2 units)
     assert idx.to_lsp(1, 5) == Position(0, 5)
@@ -113,7 +113,9 @@ def test_incremental_edits_apply_in_order_and_at_end_of_file():
 
 @pytest.mark.parametrize("encoding", ["utf-8", "utf-16", "utf-32"])
 @settings(deadline=None, max_examples=60)
-@given(text=st.text(alphabet=st.sampled_from(list("ab \n\r\t😋é\x0c")), max_size=40), data=st.data())
+@given(
+    text=st.text(alphabet=st.sampled_from(list("ab \n\r\t😋é\x0c")), max_size=40), data=st.data()
+)
 def test_round_trip_every_offset(encoding, text, data):
     idx = LineIndex(text, encoding)
     off = data.draw(st.integers(0, len(text)))

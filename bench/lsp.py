@@ -1,0 +1,155 @@
+"""Latency of live diagnostics on a 5 000-line task file (issue 7's < 200 ms target).
+
+Two measurements, both medians over several edits:
+
+* end to end: the real server (``python -m hrcdsl.cli lsp``) in a subprocess,
+  driven over stdio by pygls's LanguageClient; the time from sending a
+  one-character incremental ``didChange`` to receiving the
+  ``publishDiagnostics`` of that version (edits alternate between
+  introducing an error and fixing it, so half the publications are non-empty);
+* in process: the same check without the transport, split into the
+  checker (``hrcdsl.lang.check_source``) and what the server adds (include
+  reading, span conversion).
+
+Usage: .venv/bin/python bench/lsp.py [--lines 5000] [--edits 9]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from lsprotocol import types as lsp
+from pygls.lsp.client import LanguageClient
+
+from hrcdsl.lang import check_source
+from hrcdsl.lsp import analysis
+
+TARGET_S = 0.200
+
+
+def program(lines: int) -> str:
+    """A valid program of about ``lines`` lines: independent subtasks under one root."""
+    out = ["robot iiwa", "balance 0.5", "resource arm", "var tool = tap"]
+    n = 0
+    while len(out) < lines - 9:
+        out += [
+            f"target t{n} at (0.5, 0.0, 0.2) radius 0.02",
+            f"var done{n} = false",
+            f"schema(task{n},",
+            f"       [(go{n}, tool == tap and not done{n}),",
+            f"        (work{n}, reached(t{n}))],",
+            f"       done{n}).",
+            f"behavior go{n} reach t{n} on arm",
+            f"behavior work{n} tap t{n} on arm then done{n} := true",
+        ]
+        n += 1
+    out.append("schema(main, [" + ", ".join(f"(task{i}, true)" for i in range(n)) + "], true).")
+    return "\n".join(out) + "\n"
+
+
+async def end_to_end(text: str, edits: int) -> tuple[list[float], list[int]]:
+    """Seconds from didChange to its diagnostics, and the number of diagnostics each time."""
+    client = LanguageClient("hrcdsl-bench", "1")
+    got: dict[int | None, asyncio.Future[int]] = {}
+    loop = asyncio.get_running_loop()
+
+    @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    def _on(params: lsp.PublishDiagnosticsParams) -> None:
+        fut = got.get(params.version)
+        if fut is not None and not fut.done():
+            fut.set_result(len(params.diagnostics))
+
+    await client.start_io(sys.executable, "-m", "hrcdsl.cli", "lsp")
+    await client.initialize_async(
+        lsp.InitializeParams(process_id=None, root_uri=None, capabilities=lsp.ClientCapabilities())
+    )
+    client.initialized(lsp.InitializedParams())
+    with tempfile.TemporaryDirectory() as tmp:
+        uri = (Path(tmp) / "big.hrc").as_uri()
+        got[1] = loop.create_future()
+        client.text_document_did_open(
+            lsp.DidOpenTextDocumentParams(lsp.TextDocumentItem(uri, "hrc", 1, text))
+        )
+        await asyncio.wait_for(got[1], 120)
+        # the edit: "go7" in the use on line `line` becomes "go7x" (E201) and back
+        lines = text.split("\n")
+        line = next(i for i, s in enumerate(lines) if s.startswith("       [(go7,"))
+        col = lines[line].index("go7") + 3
+        times, counts = [], []
+        for k in range(edits):
+            version = k + 2
+            if k % 2 == 0:
+                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col))
+                new = "x"
+            else:
+                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col + 1))
+                new = ""
+            got[version] = loop.create_future()
+            t0 = time.perf_counter()
+            client.text_document_did_change(
+                lsp.DidChangeTextDocumentParams(
+                    lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
+                    [lsp.TextDocumentContentChangePartial(rng, new)],
+                )
+            )
+            counts.append(await asyncio.wait_for(got[version], 120))
+            times.append(time.perf_counter() - t0)
+    await client.shutdown_async(None)
+    client.exit(None)
+    await client.stop()
+    return times, counts
+
+
+def in_process(text: str, runs: int) -> tuple[list[float], list[float], list[float]]:
+    """Wall seconds of check_source, of the whole server-side handling, and its CPU seconds."""
+    check, total, cpu = [], [], []
+    path = "/tmp/hrcdsl-bench-big.hrc"
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        check_source(text, path)
+        check.append(time.perf_counter() - t0)
+        c0, t0 = time.process_time(), time.perf_counter()
+        an = analysis.analyze("file://" + path, path, 1, text, {})
+        analysis.diagnostics(an)
+        total.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return check, total, cpu
+
+
+def main() -> None:
+    """Run both measurements and print medians and the ratio to the target."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=5000)
+    ap.add_argument("--edits", type=int, default=9)
+    args = ap.parse_args()
+    text = program(args.lines)
+    n_lines = text.count("\n")
+    first = check_source(text, "/tmp/hrcdsl-bench-big.hrc")
+    assert not first.diagnostics, first.diagnostics[:3]
+
+    check, total, cpu = in_process(text, max(3, args.edits // 2))
+    e2e, counts = asyncio.run(end_to_end(text, args.edits))
+    assert counts[::2] == [1] * len(counts[::2]) and not any(counts[1::2]), counts
+
+    def ms(xs: list[float]) -> str:
+        return f"{statistics.median(xs) * 1000:7.1f} ms"
+
+    print(f"file: {n_lines} lines, {len(text)} characters; {args.edits} edits")
+    print(f"in process  check_source          median {ms(check)}")
+    print(f"in process  server-side handling  median {ms(total)}  (CPU {ms(cpu)})")
+    print(f"end to end  didChange -> publish  median {ms(e2e)}  min {min(e2e) * 1000:.1f} ms")
+    overhead = statistics.median(e2e) - statistics.median(check)
+    print(f"server + transport overhead over the checker: {overhead * 1000:.1f} ms")
+    ratio = statistics.median(e2e) / TARGET_S
+    verdict = "meets" if ratio <= 1 else "misses"
+    print(f"ratio to the {TARGET_S * 1000:.0f} ms target: {ratio:.2f} ({verdict} it)")
+
+
+if __name__ == "__main__":
+    main()

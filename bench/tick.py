@@ -1,0 +1,192 @@
+"""Median time of one executive tick, side by side with py_trees and BehaviorTree.CPP.
+
+Usage: .venv/bin/python bench/tick.py [--sizes 100 1000 10000] [--ticks N] [--seed S]
+
+Rows: the tapping example (examples/tapping.hrc when the front end loads it,
+else the same WM built in Python) and generated WMs of 1 + 3k nodes (a root
+over k tasks, each a reach released by one boolean variable plus a monitor).
+The peers get the same node count and shape: a parallel root over k reactive
+sequences of a condition leaf reading a blackboard variable and a running
+action leaf (py_trees Sequence(memory=False); BehaviorTree.CPP ReactiveSequence
+with ScriptCondition leaves). Every tick moves the end effector and flips
+about 1 % of the variables (outside the timed region, for all three); the
+intention source is off (its inference is not the executive's cost).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from hrcdsl.executive import Executive, Observation
+from hrcdsl.executive.programs import generated_program, tapping_program
+
+
+def _median_us(step: Callable[[int], None], tick: Callable[[], object], n: int) -> float:
+    for i in range(min(20, n)):  # warm-up
+        step(i)
+        tick()
+    ts = []
+    for i in range(n):
+        step(i)
+        t0 = time.perf_counter()
+        tick()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts) * 1e6
+
+
+def bench_hrcdsl(k: int, n: int, seed: int) -> float:
+    ex = Executive(generated_program(k, seed=seed))
+    rng = random.Random(seed)
+    vals = [True] * k
+    flips = max(1, k // 100)
+    state = {"obs": Observation(0.0, np.zeros(3))}
+
+    def step(i: int) -> None:
+        for _ in range(flips):
+            j = rng.randrange(k)
+            vals[j] = not vals[j]
+            ex.set_variable(f"v({j})", vals[j])
+        p = np.array([0.3 * np.sin(0.01 * i), 0.3 * np.cos(0.013 * i), 0.1])
+        state["obs"] = Observation(0.01 * i, p)
+
+    return _median_us(step, lambda: ex.tick(state["obs"]), n)
+
+
+def bench_tapping(n: int) -> tuple[float, int, str]:
+    source = "built in Python"
+    try:
+        from hrcdsl.lang import load
+
+        program = load("examples/tapping.hrc")
+        source = "examples/tapping.hrc"
+    except Exception:
+        program = tapping_program()
+    ex = Executive(program)
+    obs = [
+        Observation(0.01 * i, np.array([0.45 + 0.2 * np.sin(0.01 * i), 0.3 * np.cos(0.01 * i), 0.3]))
+        for i in range(n + 20)
+    ]
+    it = iter(obs)
+    cur = {"o": obs[0]}
+
+    def step(i: int) -> None:
+        cur["o"] = next(it)
+
+    return _median_us(step, lambda: ex.tick(cur["o"]), n), len(ex.node_ids()), source
+
+
+def bench_py_trees(k: int, n: int, seed: int) -> float:
+    import py_trees
+
+    class Cond(py_trees.behaviour.Behaviour):  # type: ignore[misc]
+        def __init__(self, key: str) -> None:
+            super().__init__(name=key)
+            self.key = key
+            self.bb = self.attach_blackboard_client()
+            self.bb.register_key(key=key, access=py_trees.common.Access.READ)
+
+        def update(self) -> py_trees.common.Status:
+            ok = self.bb.get(self.key)
+            return py_trees.common.Status.SUCCESS if ok else py_trees.common.Status.FAILURE
+
+    class Run(py_trees.behaviour.Behaviour):  # type: ignore[misc]
+        def update(self) -> py_trees.common.Status:
+            return py_trees.common.Status.RUNNING
+
+    py_trees.blackboard.Blackboard.clear()
+    writer = py_trees.blackboard.Client(name="writer")
+    for j in range(k):
+        writer.register_key(key=f"v{j}", access=py_trees.common.Access.WRITE)
+        writer.set(f"v{j}", True)
+    root = py_trees.composites.Parallel(
+        name="root", policy=py_trees.common.ParallelPolicy.SuccessOnAll(synchronise=False)
+    )
+    for j in range(k):
+        seq = py_trees.composites.Sequence(name=f"s{j}", memory=False)
+        seq.add_children([Cond(f"v{j}"), Run(name=f"a{j}")])
+        root.add_child(seq)
+    rng = random.Random(seed)
+    vals = [True] * k
+    flips = max(1, k // 100)
+
+    def step(i: int) -> None:
+        for _ in range(flips):
+            j = rng.randrange(k)
+            vals[j] = not vals[j]
+            writer.set(f"v{j}", vals[j])
+
+    return _median_us(step, root.tick_once, n)
+
+
+def bench_btcpp(k: int, n: int, seed: int) -> float:
+    import behaviortreepy as bt
+
+    f = bt.BehaviorTreeFactory()
+    running = bt.NodeStatus.RUNNING
+    f.register_simple_stateful_action("Run", lambda node: running, lambda node: running)
+    seqs = "".join(
+        f'<ReactiveSequence><ScriptCondition code="v{j}"/><Run/></ReactiveSequence>'
+        for j in range(k)
+    )
+    xml = (
+        '<root BTCPP_format="4"><BehaviorTree ID="Main">'
+        f'<Parallel success_count="1" failure_count="-1">{seqs}</Parallel>'
+        "</BehaviorTree></root>"
+    )
+    f.register_behavior_tree_from_text(xml)
+    bb = bt.Blackboard.create()
+    for j in range(k):
+        bb.set_bool(f"v{j}", True)
+    tree = f.create_tree("Main", bb)
+    rng = random.Random(seed)
+    vals = [True] * k
+    flips = max(1, k // 100)
+
+    def step(i: int) -> None:
+        for _ in range(flips):
+            j = rng.randrange(k)
+            vals[j] = not vals[j]
+            bb.set_bool(f"v{j}", vals[j])
+
+    return _median_us(step, tree.tick_once, n)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10000])
+    ap.add_argument("--ticks", type=int, default=0, help="ticks per measurement (0: by size)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    tap_us, tap_nodes, src = bench_tapping(args.ticks or 3000)
+    print(f"tapping ({src}): {tap_nodes} nodes, {tap_us:.1f} us/tick (goal < 30 us)")
+    print()
+    hdr = (
+        f"{'nodes':>7} {'hrcdsl us/tick':>15} {'us/node':>8} {'py_trees us/tick':>17} "
+        f"{'us/node':>8} {'BT.CPP us/tick':>15} {'us/node':>8} {'vs BT.CPP':>10} {'vs py_trees':>12}"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for size in args.sizes:
+        k = max(1, (size - 1) // 3)
+        nodes = 1 + 3 * k
+        n = args.ticks or max(30, min(2000, 200_000 // nodes))
+        ours = bench_hrcdsl(k, n, args.seed)
+        pyt = bench_py_trees(k, n, args.seed)
+        btc = bench_btcpp(k, n, args.seed)
+        print(
+            f"{nodes:>7} {ours:>15.1f} {ours / nodes:>8.3f} {pyt:>17.1f} {pyt / nodes:>8.3f} "
+            f"{btc:>15.1f} {btc / nodes:>8.3f} {ours / btc:>10.3f} {ours / pyt:>12.4f}"
+        )
+    print()
+    print("ratios are hrcdsl time / peer time (medians of the same run; < 1 means hrcdsl is faster)")
+
+
+if __name__ == "__main__":
+    main()

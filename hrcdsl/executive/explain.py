@@ -1,0 +1,268 @@
+"""Explanations: why a node is (not) enabled, accomplished, and why it won or lost.
+
+:func:`explain_node` is what :meth:`Executive.explain` returns; ``str()`` of
+the :class:`Explanation` is readable prose, one fact per line, quoting the
+releasers' source text and the values of the world keys they read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from hrcdsl.ltm import And, Arith, Compare, Condition, Const, Expr, Not, Or, Ref, Value
+
+if TYPE_CHECKING:
+    from hrcdsl.executive.executive import Executive, _Node
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """Why a node is in its current state (as of the last tick).
+
+    ``enabled``/``accomplished``/``competing`` restate the node's flags;
+    ``won`` lists the resources it holds, ``lost`` maps each resource it
+    competed for but did not get to the winner's id (``None``: nobody won);
+    ``lines`` is the prose, also given by ``str()``.
+    """
+
+    node: str
+    enabled: bool
+    accomplished: bool
+    competing: bool
+    mu: float
+    won: tuple[str, ...]
+    lost: tuple[tuple[str, str | None], ...]
+    lines: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines)
+
+
+def fmt(v: object) -> str:
+    """A world value as the task language writes it."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def render(e: Expr) -> str:
+    """An expression in task-language syntax."""
+    if isinstance(e, Const):
+        return fmt(e.value)
+    if isinstance(e, Ref):
+        return e.key
+    if isinstance(e, Not):
+        return f"not {_paren(e.operand)}"
+    if isinstance(e, And | Or):
+        if not e.operands:
+            return "true" if isinstance(e, And) else "false"
+        j = " and " if isinstance(e, And) else " or "
+        return j.join(_paren(o) for o in e.operands)
+    if isinstance(e, Compare | Arith):
+        return f"{_paren(e.left)} {e.op} {_paren(e.right)}"
+    raise TypeError(e)  # pragma: no cover
+
+
+def _paren(e: Expr) -> str:
+    s = render(e)
+    return f"({s})" if isinstance(e, And | Or | Compare | Arith) and " " in s else s
+
+
+def value(e: Expr, w: dict[str, Value] | object) -> Value:
+    """Evaluate a sub-expression (for explanations; ticks use the compiled function)."""
+    return Condition(e, "").evaluate(w)  # type: ignore[arg-type]
+
+
+def _atoms(cond: Condition, w: object) -> str:
+    keys = sorted(cond.deps)
+    if not keys:
+        return ""
+    return " (" + ", ".join(f"{k} = {fmt(w[k])}" for k in keys) + ")"  # type: ignore[index]
+
+
+def _why_false(cond: Condition, w: object) -> str:
+    """Which top-level conjuncts of ``cond`` fail, with the values they read."""
+    e = cond.expr
+    if isinstance(e, And) and len(e.operands) > 1:
+        bad = [o for o in e.operands if not value(o, w)]
+        parts = []
+        for o in bad:
+            sub = Condition(o, render(o))
+            parts.append(f"'{render(o)}'{_atoms(sub, w)}")
+        return "; false part: " + ", ".join(parts)
+    return _atoms(cond, w)
+
+
+def explain_node(ex: Executive, n: _Node) -> Explanation:
+    """Build the explanation of node ``n`` of executive ``ex``."""
+    w = ex._world
+    lines: list[str] = []
+    kind = "abstract task"
+    if n.spec is not None:
+        tgt = f" {n.spec.target}" if n.spec.target is not None else ""
+        res = f" on {', '.join(n.spec.resources)}" if n.spec.resources else " (no resource)"
+        kind = f"behavior: {n.spec.primitive}{tgt}{res}"
+    lines.append(f"{n.id} ({kind})")
+
+    # enabled
+    if n.enabled:
+        if n.parent is None:
+            lines.append("enabled: it is the root of the working memory.")
+        else:
+            lines.append(
+                f"enabled: its releaser '{n.releaser.text}' holds, and so do all its ancestors'."
+            )
+    else:
+        path: list[_Node] = []
+        a: _Node | None = n
+        while a is not None:
+            path.append(a)
+            a = a.parent
+        culprit = next(x for x in reversed(path) if not x.rel)
+        who = "its releaser" if culprit is n else f"the releaser of its ancestor {culprit.id}"
+        lines.append(
+            f"disabled: {who} '{culprit.releaser.text}' is false"
+            f"{_why_false(culprit.releaser, w)}."
+        )
+
+    # accomplished
+    if n.done:
+        if n.spec is not None and n.post is None:
+            lines.append(f"accomplished: its {n.spec.primitive} primitive reported done.")
+        elif n.post is None:
+            lines.append("accomplished: all its subtasks are accomplished.")
+        else:
+            atoms = _atoms(n.post, w)
+            lines.append(f"accomplished: its postcondition '{n.post.text}' holds{atoms}.")
+    else:
+        if n.spec is not None and n.post is None:
+            lines.append(
+                f"not accomplished: it finishes when its {n.spec.primitive} primitive reports done."
+            )
+        elif n.post is None:
+            left = [c.id.rsplit("/", 1)[-1] for c in n.children if not c.done]
+            lines.append(
+                f"not accomplished: {len(left)} of {len(n.children)} subtasks are not yet "
+                f"accomplished ({', '.join(left)})."
+            )
+        else:
+            lines.append(
+                f"not accomplished: its postcondition '{n.post.text}' is false"
+                f"{_why_false(n.post, w)}."
+            )
+    if n.anc_done:
+        a2 = n.parent
+        while a2 is not None and not a2.done:
+            a2 = a2.parent
+        lines.append(
+            f"retired: its ancestor {a2.id if a2 else '?'} is accomplished, "
+            "so it no longer competes."
+        )
+
+    view = ex._view(n)
+    lines.append(_activation_line(ex, n, view.mu, view.a, view.h, view.s_h))
+
+    won: list[str] = []
+    lost: list[tuple[str, str | None]] = []
+    if n.spec is not None and n.spec.resources:
+        for r in n.spec.resources:
+            winner = ex._winners.get(r)
+            if not view.competing:
+                continue
+            if winner == n.id:
+                won.append(r)
+                rivals = [b for b in ex.competitors(r) if b != n.id]
+                if rivals:
+                    best = max(rivals, key=lambda b: ex.view(b).mu)
+                    bmu = ex.view(best).mu
+                    lines.append(
+                        f"won {r} against {len(rivals)} competitor(s); the runner-up {best} has "
+                        f"μ = {bmu:.4f} (margin {view.mu - bmu:.4f})."
+                    )
+                else:
+                    lines.append(f"won {r}: it is the only competitor.")
+            else:
+                lost.append((r, winner))
+                lines.append(_lost_line(ex, n, r, winner, view.mu))
+        if not view.competing:
+            why = (
+                "it is disabled"
+                if not n.enabled
+                else "it is accomplished"
+                if n.done
+                else "an ancestor is accomplished"
+            )
+            lines.append(f"does not compete for {', '.join(n.spec.resources)}: {why}.")
+        drv = ex._drive
+        if drv is not None and drv.node == n.id:
+            lines.append(f"drives the robot ({ex.mode} mode).")
+        elif won and n.spec.primitive != "monitor":
+            lines.append(f"wins but does not drive the robot: {_no_drive_reason(ex, n)}.")
+    return Explanation(
+        node=n.id,
+        enabled=n.enabled,
+        accomplished=n.done,
+        competing=view.competing,
+        mu=view.mu,
+        won=tuple(won),
+        lost=tuple(lost),
+        lines=tuple(lines),
+    )
+
+
+def _activation_line(
+    ex: Executive, n: _Node, mu: float, a: float | None, h: float | None, sh: float | None
+) -> str:
+    if n.parent is None:
+        t_txt = f"t = {n.t:.4f} (μ of the root)"
+    else:
+        t_txt = f"t = {n.t:.4f} (w {n.weight:g} × μ {n.parent.t:.4f} of {n.parent.id})"
+    if a is None or h is None or sh is None:
+        return f"μ = {mu:.4f} = {t_txt}; no target, so no bottom-up contribution."
+    j = ex._tindex[str(n.spec.target)] if n.spec and n.spec.target is not None else 0
+    d = float(ex._d[j])
+    rel = "≥" if sh >= ex._lambda else "<"
+    return (
+        f"μ = {mu:.4f} = {t_txt} + m_h·h {ex.balance:g}×{h:.4f} + m_a·a "
+        f"{1 - ex.balance:g}×{a:.4f}; a from d = {fmt(d)} m (d_MAX = {ex._d_max:g} m), "
+        f"h from s_h = {sh:.4f} {rel} λ = {ex._lambda:g}."
+    )
+
+
+def _lost_line(ex: Executive, n: _Node, r: str, winner: str | None, mu: float) -> str:
+    if winner is None:
+        spec = n.spec
+        assert spec is not None
+        others = [q for q in spec.resources if q != r]
+        return (
+            f"lost {r}: nobody holds it this tick; its leader also needs "
+            f"{', '.join(others) or 'another resource'} and does not lead there."
+        )
+    wv = ex.view(winner)
+    if wv.mu > mu:
+        return (
+            f"lost {r} to {winner} (μ = {wv.mu:.4f}, ahead by {wv.mu - mu:.4f}; "
+            f"its a = {fmt(wv.a)}, h = {fmt(wv.h)})."
+        )
+    if wv.mu == mu:
+        return (
+            f"lost {r} to {winner} on the tie-break: equal μ = {mu:.4f}, "
+            f"{winner} was allocated first."
+        )
+    return (
+        f"lost {r} to {winner} (μ = {wv.mu:.4f}), which keeps it by the hysteresis margin "
+        f"{ex._hyst:g} or because {n.id} does not lead every resource it needs."
+    )
+
+
+def _no_drive_reason(ex: Executive, n: _Node) -> str:
+    spec = n.spec
+    assert spec is not None
+    if ex.mode == "passive":
+        return "passive mode, and the end effector is not inside its target's area"
+    if ex.mode == "guided" and spec.primitive == "reach":
+        return "guided mode, waiting for hand guidance since the last accomplished subtask"
+    return "another winner with a higher μ drives"

@@ -1,0 +1,80 @@
+"""Writing a study's results folder: ``runs.csv``, ``table.md``, the plots."""
+
+from __future__ import annotations
+
+import os
+from datetime import UTC, datetime
+from pathlib import Path
+
+from hrcdsl.errors import UsageError
+from hrcdsl.study.execute import StudyResult
+from hrcdsl.study.records import write_csv
+from hrcdsl.study.report import markdown_report
+
+
+def new_results_dir(root: str | os.PathLike[str] = "results", stem: str = "study") -> Path:
+    """A folder ``root/<stem>-YYYYmmdd-HHMMSS`` (``-2``, ``-3``, … if taken) that did not exist."""
+    base = Path(root)
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    for i in range(1, 1000):
+        cand = base / (f"{stem}-{stamp}" if i == 1 else f"{stem}-{stamp}-{i}")
+        if not cand.exists():
+            return cand
+    raise UsageError(f"cannot find a free results folder under {base}")  # pragma: no cover
+
+
+def prepare_out_dir(out: str | os.PathLike[str] | None) -> Path:
+    """``out`` created (it may exist; files in it are overwritten), or a new results folder."""
+    path = Path(out) if out is not None else new_results_dir()
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {path} exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create the results folder {path}: {exc}") from None
+    return path
+
+
+def report_header(result: StudyResult) -> str:
+    """The paragraph above the table: what was run."""
+    c = result.config
+    intention = sorted({r.intention for r in result.records if r.intention}) or ["?"]
+    order = f"order {c.order} for everyone" if c.order else "each person's own target order"
+    return (
+        f"Simulated study of `{result.file}`: {c.people} people × {len(c.modes)} modes, "
+        f"seed {c.seed}, m_h = {c.balance:g}, {order}, intention {', '.join(intention)}, "
+        f"duration limit {c.duration:g} s; {len(result.records)} runs on {result.workers} "
+        f"workers in {result.wall_time:.1f} s."
+    )
+
+
+def write_outputs(result: StudyResult, out: Path, keep_traces: bool = False) -> dict[str, Path]:
+    """Write the CSV, the Markdown table and the figures into ``out``; name → path.
+
+    The per-tick JSONL traces (≈ 5 kB a tick) are condensed into
+    ``traces.csv`` and deleted unless ``keep_traces``.
+    """
+    from hrcdsl.study.plots import box_plot, read_trace, trace_plot, write_trace_csv
+
+    files: dict[str, Path] = {}
+    files["runs.csv"] = write_csv(result.records, out / "runs.csv")
+    table = out / "table.md"
+    try:
+        table.write_text(markdown_report(result.summaries, result.tests, report_header(result)),
+                         encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write {table}: {exc}") from None
+    files["table.md"] = table
+    modes = result.config.modes
+    files["effort.png"] = box_plot(result.records, modes, "effort", out / "effort.png")
+    files["time.png"] = box_plot(result.records, modes, "execution_time", out / "time.png")
+    if result.traces:
+        p = result.config.trace_person
+        series = {m: read_trace(result.traces[m]) for m in modes if m in result.traces}
+        files["traces.png"] = trace_plot(
+            series, out / "traces.png", title=f"person {p}: hand force and approach activations")
+        files["traces.csv"] = write_trace_csv(series, out / "traces.csv")
+        if not keep_traces:
+            for path in result.traces.values():
+                path.unlink(missing_ok=True)
+    return files

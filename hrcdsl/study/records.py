@@ -1,0 +1,163 @@
+"""One row per run: :class:`RunRecord` and its CSV form (``runs.csv``).
+
+The CSV has a header row with the field names of :class:`RunRecord` in
+declaration order; floats are written with ``repr`` (shortest exact form),
+so :func:`read_csv` gives back records equal to the ones written. Target
+orders are the target keys joined by ``" "`` (keys contain no spaces).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hrcdsl.errors import HrcError, UsageError
+
+ORDER_SEP = " "
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """The outcome of one person in one mode (SI units).
+
+    ``person`` index and ``seed`` (see :mod:`hrcdsl.study.population`);
+    ``mode`` passive/guided/proactive; ``balance`` m_h of Eq. 3;
+    ``intention`` the estimator that ran; ``operator_order`` the targets in the
+    order the person wanted, ``order`` in the order the robot accomplished
+    them; ``accomplished`` the root task's postcondition held before the
+    duration ran out; ``in_order`` ``order == operator_order``;
+    ``execution_time`` s until accomplishment (else the simulated time run);
+    ``effort`` the operator's cumulative impulse ∫‖F_h‖dt in N·s;
+    ``wrong_approaches`` robot drives started toward a target other than the
+    person's next one; ``protective_stops`` force-triggered stops;
+    ``faults`` non-finite inputs held; ``ticks`` executive ticks; the person's
+    parameters (``stiffness`` N/m, ``damping`` N·s/m, ``plan_time`` s per
+    0.4 m, ``reaction_delay`` s, ``max_force`` N, ``noise_std`` N);
+    ``error`` the message when the run crashed (then the metrics are NaN);
+    ``wall_time`` s of real time — the one field that differs between
+    repetitions, so it is left out of equality.
+    """
+
+    person: int
+    mode: str
+    seed: int
+    balance: float
+    intention: str
+    operator_order: tuple[str, ...]
+    order: tuple[str, ...]
+    accomplished: bool
+    in_order: bool
+    execution_time: float
+    effort: float
+    wrong_approaches: int
+    protective_stops: int
+    faults: int
+    ticks: int
+    stiffness: float
+    damping: float
+    plan_time: float
+    reaction_delay: float
+    max_force: float
+    noise_std: float
+    error: str = ""
+    wall_time: float = field(default=0.0, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        """The run ran to its end (accomplished or not) without crashing."""
+        return not self.error
+
+    @property
+    def success(self) -> bool:
+        """Accomplished, in the operator's order."""
+        return self.ok and self.accomplished and self.in_order
+
+
+FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(RunRecord))
+_TYPES: dict[str, str] = {f.name: str(f.type) for f in dataclasses.fields(RunRecord)}
+
+
+def _encode(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, tuple):
+        return ORDER_SEP.join(value)
+    return str(value)
+
+
+def _decode(name: str, text: str) -> Any:
+    kind = _TYPES[name]
+    if kind == "bool":
+        if text not in ("true", "false"):
+            raise ValueError(f"expected true or false, got {text!r}")
+        return text == "true"
+    if kind == "int":
+        return int(text)
+    if kind == "float":
+        return float(text)
+    if kind.startswith("tuple"):
+        return tuple(text.split(ORDER_SEP)) if text else ()
+    return text
+
+
+def write_csv(records: Iterable[RunRecord], path: str | os.PathLike[str]) -> Path:
+    """Write ``records`` to ``path`` (header + one row per run); returns the path."""
+    out = Path(path)
+    try:
+        with out.open("w", encoding="utf-8", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(FIELDS)
+            for r in records:
+                w.writerow([_encode(getattr(r, name)) for name in FIELDS])
+    except OSError as exc:
+        raise UsageError(f"cannot write {out}: {exc}") from None
+    return out
+
+
+def read_csv(path: str | os.PathLike[str]) -> tuple[RunRecord, ...]:
+    """The records of a ``runs.csv`` written by :func:`write_csv`.
+
+    Raises :class:`HrcError` naming the line when the file is not such a CSV.
+    """
+    src = Path(path)
+    try:
+        with src.open(encoding="utf-8", newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"cannot read {src}: {exc}") from None
+    if not rows or tuple(rows[0]) != FIELDS:
+        raise HrcError(f"{src}:1: not a study runs.csv (expected the header {','.join(FIELDS)})")
+    out: list[RunRecord] = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if len(row) != len(FIELDS):
+            raise HrcError(f"{src}:{lineno}: expected {len(FIELDS)} fields, got {len(row)}")
+        values: dict[str, Any] = {}
+        for name, text in zip(FIELDS, row, strict=True):
+            try:
+                values[name] = _decode(name, text)
+            except ValueError as exc:
+                raise HrcError(f"{src}:{lineno}: field {name}: {exc}") from None
+        out.append(RunRecord(**values))
+    return tuple(out)
+
+
+def failed_record(person: int, mode: str, seed: int, balance: float,
+                  operator_order: tuple[str, ...], params: Any, error: str) -> RunRecord:
+    """The record of a run that crashed: metrics NaN, ``error`` set."""
+    nan = math.nan
+    return RunRecord(
+        person=person, mode=mode, seed=seed, balance=balance, intention="",
+        operator_order=operator_order, order=(), accomplished=False, in_order=False,
+        execution_time=nan, effort=nan, wrong_approaches=0, protective_stops=0, faults=0,
+        ticks=0, stiffness=params.stiffness, damping=params.damping,
+        plan_time=params.plan_time, reaction_delay=params.reaction_delay,
+        max_force=params.max_force, noise_std=params.noise_std, error=error or "crashed",
+    )

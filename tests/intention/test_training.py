@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+
+from hrcdsl import cli
+from hrcdsl.intention.dataset import save_dataset, slice_windows, split
+from hrcdsl.intention.generate import PRESETS, Actor, generate
+from hrcdsl.intention.train import TrainConfig, evaluate, train
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    data = generate(24, seed=5, backend="kinematic", physics_hz=500.0)
+    d = tmp_path_factory.mktemp("tiny")
+    save_dataset(d, data)
+    return d, data
+
+
+def test_generator_is_seeded_and_balanced(tiny):
+    _, data = tiny
+    again = generate(4, seed=5, backend="kinematic", physics_hz=500.0)
+    np.testing.assert_array_equal(again.sequences[0].force, data.sequences[0].force)
+    assert [s.label for s in data.sequences[:8]] == [0, 1, 2, 3] * 2
+    assert all(s.time[1] - s.time[0] == pytest.approx(0.01) for s in data.sequences)
+
+
+def test_actors_act_their_class():
+    rng = np.random.default_rng(0)
+    person = PRESETS["train"].sample(rng)
+    x0, goal = np.zeros(3), np.array([0.3, 0.0, 0.0])
+    x, v = np.array([0.1, 0.0, 0.0]), np.array([0.1, 0.0, 0.0])
+    f = {
+        c: Actor(c, person, x0, goal, 3.0, np.random.default_rng(1)).force(1.0, x, v, 1e-3)
+        for c in range(4)
+    }
+    assert f[0][0] > 0  # C pushes along the plan
+    assert f[2][0] < 0  # O pulls against the motion
+    assert abs(f[1][0]) < np.linalg.norm(f[1])  # DC has a lateral part
+
+
+def test_training_on_a_tiny_generated_set_beats_chance(tiny):
+    _, data = tiny
+    w = slice_windows(data.sequences)
+    tr, te = split(w, seed=0)
+    res = train(TrainConfig(hidden=8, train_steps=10, epochs=6, batch_size=8, seed=0), tr, te)
+    assert res.best_epoch >= 1
+    ev = evaluate(res.model, w)
+    assert ev.step_accuracy > 0.5  # chance is 0.25
+    assert ev.confusion.sum() == len(w)
+    again = train(TrainConfig(hidden=8, train_steps=10, epochs=2, batch_size=8, seed=0), tr, te)
+    again2 = train(TrainConfig(hidden=8, train_steps=10, epochs=2, batch_size=8, seed=0), tr, te)
+    assert again.history == again2.history  # deterministic per seed
+
+
+def test_cli_info_and_train(tiny, tmp_path, capsys):
+    d, _ = tiny
+    assert cli.main(["dataset", "info", str(d)]) == 0
+    out = capsys.readouterr().out
+    assert "24 sequences" in out and "80/20 split" in out
+    model = tmp_path / "m.pt"
+    assert (
+        cli.main(
+            [
+                "train",
+                "--data",
+                str(d),
+                "--epochs",
+                "1",
+                "--hidden",
+                "4",
+                "--quiet",
+                "--out",
+                str(model),
+            ]
+        )
+        == 0
+    )
+    assert model.is_file()
+    assert "confusion" not in capsys.readouterr().err
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    assert cli.main(["train", "--data", str(tmp_path / "none"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no samples.csv" in err[0]
+    assert cli.main(["train", "--data", str(tmp_path), "--report"]) == 2
+    assert "--heldout" in capsys.readouterr().err
+    assert cli.main(["dataset", "generate", "--out", str(tmp_path), "--sequences", "0"]) == 2
+
+
+@pytest.mark.slow
+def test_pybullet_generation_matches_the_kinematic_plant():
+    pb = generate(1, seed=9, backend="pybullet").sequences[0]
+    kin = generate(1, seed=9, backend="kinematic").sequences[0]
+    assert len(pb) == len(kin)
+    hp, hk = pb.snapshots(), kin.snapshots()
+    assert np.max(np.abs(hp[:, 1] - hk[:, 1])) < 0.005  # d_h within 5 mm
+    assert abs(np.median(hp[:, 2]) - np.median(hk[:, 2])) < 1.0  # N
