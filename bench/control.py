@@ -27,8 +27,8 @@ from hrcdsl.control.robot import load_robot
 GOAL_US = 30.0
 
 
-def timed(fn: Callable[[int], object], n: int, repeat: int) -> tuple[float, float]:
-    """Median wall and CPU µs per call of ``fn(i)`` over ``repeat`` batches of ``n`` calls."""
+def timed(fn: Callable[[int], object], n: int, repeat: int) -> tuple[float, float, float]:
+    """Median wall, median CPU and best-batch CPU µs per call of ``fn(i)``."""
     wall, cpu = [], []
     for _ in range(repeat):
         w0, c0 = time.perf_counter_ns(), time.thread_time_ns()
@@ -36,17 +36,17 @@ def timed(fn: Callable[[int], object], n: int, repeat: int) -> tuple[float, floa
             fn(i)
         wall.append((time.perf_counter_ns() - w0) / n / 1e3)
         cpu.append((time.thread_time_ns() - c0) / n / 1e3)
-    return statistics.median(wall), statistics.median(cpu)
+    return statistics.median(wall), statistics.median(cpu), min(cpu)
 
 
-def bench_robot(name: str, n: int, repeat: int) -> dict[str, tuple[float, float]]:
+def bench_robot(name: str, n: int, repeat: int) -> dict[str, tuple[float, float, float]]:
     cfg = load_robot(name)
     kin = Kinematics(cfg)
     dt = 1e-3
     rng = np.random.default_rng(0)
     qs = [np.clip(cfg.home_q + rng.normal(scale=0.2, size=cfg.nq), cfg.q_min, cfg.q_max)
           for _ in range(64)]
-    out: dict[str, tuple[float, float]] = {}
+    out: dict[str, tuple[float, float, float]] = {}
     out["FK + Jacobian"] = timed(lambda i: kin.fk_jacobian(qs[i & 63]), n, repeat)
     targets = [kin.fk(q) + rng.normal(scale=2e-4, size=3) for q in qs]
     out["IK step (DLS)"] = timed(lambda i: kin.ik_step(qs[i & 63], targets[i & 63], dt=dt),
@@ -85,17 +85,20 @@ def main() -> None:
     names = [r.strip() for r in args.robots.split(",") if r.strip()]
     results = {name: bench_robot(name, args.n, args.repeat) for name in names}
     rows = list(next(iter(results.values())))
-    print(f"median µs per call, wall [thread CPU]; {args.repeat} batches × {args.n} calls")
-    head = f"{'':18}" + "".join(f"{name:>20}" for name in names)
+    print(f"µs per call: median wall / median thread-CPU / best-batch CPU; "
+          f"{args.repeat} batches × {args.n} calls")
+    head = f"{'':18}" + "".join(f"{name:>24}" for name in names)
     print(head)
     print("-" * len(head))
     for row in rows:
-        cells = "".join(f"{results[n][row][0]:>10.1f} [{results[n][row][1]:5.1f}]  " for n in names)
+        cells = "".join(
+            f"{'{:.1f} / {:.1f} / {:.1f}'.format(*results[n][row]):>24}" for n in names
+        )
         print(f"{row:18}{cells}")
     for name in names:
-        wall, cpu = results[name]["controller step"]
-        print(f"{name}: controller step / goal ({GOAL_US:.0f} µs) = {wall / GOAL_US:.2f} "
-              f"(CPU {cpu / GOAL_US:.2f}); steps per 1 kHz tick budget: {1000.0 / wall:.0f}")
+        wall, cpu, best = results[name]["controller step"]
+        print(f"{name}: controller step / {GOAL_US:.0f} µs goal: median wall {wall / GOAL_US:.2f}, "
+              f"median CPU {cpu / GOAL_US:.2f}, best CPU {best / GOAL_US:.2f}")
 
 
 if __name__ == "__main__":

@@ -7,9 +7,10 @@ Two measurements, both medians over several edits:
   one-character incremental ``didChange`` to receiving the
   ``publishDiagnostics`` of that version (edits alternate between
   introducing an error and fixing it, so half the publications are non-empty);
-* in process: the same check without the transport, split into the
-  checker (``hrcdsl.lang.check_source``) and what the server adds (include
-  reading, span conversion).
+* in process: the checker alone (``hrcdsl.lang.check_source``, wall and CPU
+  time), and the CPU time of the server's own steps around it (applying the
+  edit, converting diagnostics, answering hover/definition), so the two
+  costs can be told apart on a loaded machine.
 
 Usage: .venv/bin/python bench/lsp.py [--lines 5000] [--edits 9]
 """
@@ -29,6 +30,7 @@ from pygls.lsp.client import LanguageClient
 
 from hrcdsl.lang import check_source
 from hrcdsl.lsp import analysis
+from hrcdsl.lsp.documents import Document
 
 TARGET_S = 0.200
 
@@ -106,20 +108,50 @@ async def end_to_end(text: str, edits: int) -> tuple[list[float], list[int]]:
     return times, counts
 
 
-def in_process(text: str, runs: int) -> tuple[list[float], list[float], list[float]]:
-    """Wall seconds of check_source, of the whole server-side handling, and its CPU seconds."""
-    check, total, cpu = [], [], []
-    path = "/tmp/hrcdsl-bench-big.hrc"
+def in_process(text: str, runs: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of ``check_source`` on ``text``, per run."""
+    wall, cpu = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
-        check_source(text, path)
-        check.append(time.perf_counter() - t0)
         c0, t0 = time.process_time(), time.perf_counter()
-        an = analysis.analyze("file://" + path, path, 1, text, {})
-        analysis.diagnostics(an)
-        total.append(time.perf_counter() - t0)
+        check_source(text, "/tmp/hrcdsl-bench-big.hrc")
+        wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-    return check, total, cpu
+    return wall, cpu
+
+
+def server_own(text: str, runs: int) -> dict[str, list[float]]:
+    """CPU seconds of the server's own steps around one check (not the checker).
+
+    Applying a one-character incremental edit (with the line index it needs),
+    converting every diagnostic of a broken copy of the file (one per block),
+    and answering hover and definition at a use near the end of the file.
+    """
+    path = "/tmp/hrcdsl-bench-big.hrc"
+    broken = text.replace("(go", "(og")  # every block's first subtask becomes undefined
+    an = analysis.analyze("file://" + path, path, 1, broken, {})
+    assert an.result is not None
+    n_diags = len(an.result.diagnostics)
+    lines = text.split("\n")
+    last_use = max(i for i, s in enumerate(lines) if s.startswith("       [(go"))
+    pos = lsp.Position(last_use, 10)
+    good = analysis.analyze("file://" + path, path, 1, text, {})
+    out: dict[str, list[float]] = {"edit": [], f"convert {n_diags} diagnostics": [], "hover": []}
+    for _ in range(runs):
+        doc = Document("file://" + path, path, 1, text)
+        c0 = time.process_time()
+        doc.apply([lsp.TextDocumentContentChangePartial(lsp.Range(pos, pos), "x")], 2)
+        _ = doc.index
+        c1 = time.process_time()
+        fresh = analysis.Analysis(an.uri, an.path, 1, "utf-16", an.result, an.texts, {})
+        analysis.diagnostics(fresh)
+        c2 = time.process_time()
+        analysis.hover(good, pos)
+        analysis.definition(good, pos)
+        c3 = time.process_time()
+        out["edit"].append(c1 - c0)
+        out[f"convert {n_diags} diagnostics"].append(c2 - c1)
+        out["hover"].append(c3 - c2)
+    return out
 
 
 def main() -> None:
@@ -133,19 +165,26 @@ def main() -> None:
     first = check_source(text, "/tmp/hrcdsl-bench-big.hrc")
     assert not first.diagnostics, first.diagnostics[:3]
 
-    check, total, cpu = in_process(text, max(3, args.edits // 2))
+    runs = max(3, args.edits // 2)
+    check, cpu = in_process(text, runs)
+    own = server_own(text, runs)
     e2e, counts = asyncio.run(end_to_end(text, args.edits))
     assert counts[::2] == [1] * len(counts[::2]) and not any(counts[1::2]), counts
+    small = program(100)  # the edited line is in the 8th block
+    e2e_small, _ = asyncio.run(end_to_end(small, args.edits))
 
     def ms(xs: list[float]) -> str:
         return f"{statistics.median(xs) * 1000:7.1f} ms"
 
-    print(f"file: {n_lines} lines, {len(text)} characters; {args.edits} edits")
-    print(f"in process  check_source          median {ms(check)}")
-    print(f"in process  server-side handling  median {ms(total)}  (CPU {ms(cpu)})")
-    print(f"end to end  didChange -> publish  median {ms(e2e)}  min {min(e2e) * 1000:.1f} ms")
-    overhead = statistics.median(e2e) - statistics.median(check)
-    print(f"server + transport overhead over the checker: {overhead * 1000:.1f} ms")
+    print(f"file: {n_lines} lines, {len(text)} characters; medians over {args.edits} edits")
+    print(f"end to end  didChange -> publishDiagnostics  {ms(e2e)}  (min {min(e2e) * 1000:.1f} ms)")
+    print(f"end to end  same, {small.count(chr(10))}-line file           {ms(e2e_small)}")
+    print(f"in process  check_source wall               {ms(check)}")
+    print(f"in process  check_source CPU                {ms(cpu)}")
+    for name, xs in own.items():
+        print(f"server only {name + ' CPU':32s}{ms(xs)}")
+    share = statistics.median(check) / statistics.median(e2e)
+    print(f"checker share of the end-to-end latency: {share:.0%}")
     ratio = statistics.median(e2e) / TARGET_S
     verdict = "meets" if ratio <= 1 else "misses"
     print(f"ratio to the {TARGET_S * 1000:.0f} ms target: {ratio:.2f} ({verdict} it)")

@@ -69,7 +69,10 @@ def bench_tapping(n: int) -> tuple[float, int, str]:
         program = tapping_program()
     ex = Executive(program)
     obs = [
-        Observation(0.01 * i, np.array([0.45 + 0.2 * np.sin(0.01 * i), 0.3 * np.cos(0.01 * i), 0.3]))
+        Observation(
+            0.01 * i,
+            np.array([0.45 + 0.2 * np.sin(0.01 * i), 0.3 * np.cos(0.01 * i), 0.3]),
+        )
         for i in range(n + 20)
     ]
     it = iter(obs)
@@ -169,7 +172,8 @@ def main() -> None:
     print()
     hdr = (
         f"{'nodes':>7} {'hrcdsl us/tick':>15} {'us/node':>8} {'py_trees us/tick':>17} "
-        f"{'us/node':>8} {'BT.CPP us/tick':>15} {'us/node':>8} {'vs BT.CPP':>10} {'vs py_trees':>12}"
+        f"{'us/node':>8} {'BT.CPP us/tick':>15} {'us/node':>8} {'vs BT.CPP':>10} "
+        f"{'vs py_trees':>12}"
     )
     print(hdr)
     print("-" * len(hdr))
@@ -185,7 +189,7 @@ def main() -> None:
             f"{btc:>15.1f} {btc / nodes:>8.3f} {ours / btc:>10.3f} {ours / pyt:>12.4f}"
         )
     print()
-    print("ratios are hrcdsl time / peer time (medians of the same run; < 1 means hrcdsl is faster)")
+    print("ratios: hrcdsl time / peer time (medians of the same run; < 1: hrcdsl is faster)")
 
 
 if __name__ == "__main__":

@@ -52,7 +52,7 @@ from __future__ import annotations
 import json
 import math
 import time as _time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal, Protocol
@@ -86,7 +86,7 @@ class RunConfig:
     a permutation drawn from ``seed``) and ``operator_params`` the person;
     ``duration`` simulated seconds before giving up; ``control_rate`` and
     ``executive_rate`` in Hz; ``intention`` ``lstm``, ``geometric``, ``none``
-    or ``None`` (LSTM when the shipped model exists, else geometric);
+    or ``None`` (geometric, see :func:`make_intention`);
     ``sensor_noise`` std of the simulated F/T force noise (N); ``gui`` opens
     pybullet's window and paces the run to real time; ``trace`` a JSONL path;
     ``hysteresis`` the executive's bonus for the current winner (keeps a
@@ -204,16 +204,18 @@ Progress = Callable[[float, int], None]
 
 
 def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
-    """The intention source for ``choice`` and its name (``None``: LSTM if shipped, else geometric)."""
+    """The intention source for ``choice`` and its name.
+
+    ``None`` is ``geometric`` (:class:`~hrcdsl.intention.GeometricIntention`):
+    in the closed loop the shipped LSTM still deadlocks on neighbouring
+    targets (see ``docs/run.md``), so it is opt-in with ``lstm``. A missing or
+    corrupt model file is a clear :class:`HrcError`.
+    """
     from hrcdsl.intention import GeometricIntention
 
     if choice == "none":
         return None, "none"
-    if choice == "geometric":
-        return GeometricIntention(), "geometric"
-    from hrcdsl.intention import default_model_path
-
-    if choice is None and not Path(default_model_path()).is_file():
+    if choice in (None, "geometric"):
         return GeometricIntention(), "geometric"
     from hrcdsl.intention import load_default_source
 

@@ -52,7 +52,8 @@ def _read_record(spec: str) -> dict[str, object]:
                     try:
                         rec = json.loads(line)
                     except json.JSONDecodeError as exc:
-                        raise UsageError(f"{path}:{i + 1}: not a JSON trace record ({exc})") from None
+                        msg = f"{path}:{i + 1}: not a JSON trace record ({exc})"
+                        raise UsageError(msg) from None
                     if not isinstance(rec, dict):
                         raise UsageError(f"{path}:{i + 1}: not a JSON trace record")
                     return rec

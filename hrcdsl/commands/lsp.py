@@ -37,7 +37,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Serve LSP over stdio until the client sends exit; returns the exit code."""
+    """Serve LSP over stdio until the client sends exit (or closes stdin); the exit code."""
     import logging
     import sys
 
@@ -65,4 +65,5 @@ def run(args: argparse.Namespace) -> int:
     sys.stdout = sys.stderr
     server = build_server(debounce=args.debounce / 1000.0)
     server.start_io(stdin, stdout)
-    return 0
+    # LSP: exit code 0 after shutdown + exit, 1 when the client left without shutdown
+    return 0 if server.shut_down else 1

@@ -5,15 +5,15 @@ the robot by hand; the executive picks targets from accessibility and the
 estimated intention (Eqs. 1-5), the shared controller pulls the robot along
 (Eq. 7) and the admittance lets the hand guide it. Headless by default.
 
-examples:
+Examples:
   hrcdsl run examples/tapping.hrc
   hrcdsl run examples/tapping.hrc --mode guided --operator 1,3,5,2,4 --seed 3
   hrcdsl run examples/tapping.hrc --mode passive --trace run.jsonl --quiet
 
 --operator takes 1-based indices into the targets in declaration order, or
 target keys (hole(2),hole(4)); the default is a permutation drawn from --seed.
---intention: lstm (the shipped network; default when it is installed),
-geometric (force direction vs. each path, no learning) or none.
+--intention: geometric (default: force direction vs. each planned path, no
+learning), lstm (the shipped network) or none (accessibility only).
 
 The summary lists the targets accomplished in order, the execution time, the
 operator's effort (the impulse ∫‖F_h‖dt in N·s) and the protective stops.
@@ -46,7 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")
     parser.add_argument("--intention", choices=("lstm", "geometric", "none"),
-                        help="intention estimator (default: lstm if shipped, else geometric)")
+                        help="intention estimator (default: geometric)")
     parser.add_argument("--gui", action="store_true",
                         help="open pybullet's window (needs a display) and run in real time")
     parser.add_argument("--trace", metavar="FILE.jsonl",

@@ -36,14 +36,16 @@ from hrcdsl.control.errors import ControlConfigError
 from hrcdsl.control.kinematics import Kinematics
 from hrcdsl.control.robot import RobotConfig
 from hrcdsl.control.safety import Event, SafetyMonitor, all_finite
-from hrcdsl.control.shared import shared_force
 
 FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class ControlOutput:
-    """The result of one :meth:`CartesianController.step` (arrays are fresh copies).
+    """The result of one :meth:`CartesianController.step`.
+
+    ``q_cmd`` is read-only (it is also the controller's state); the other
+    arrays are fresh.
 
     ``q_cmd`` (rad) and ``dq_cmd`` (rad/s): the joint command, always inside
     the limits; ``x_cmd`` (m) and ``v_cmd`` (m/s): the commanded end-effector
@@ -87,12 +89,18 @@ class CartesianController:
         self.alpha = float(cfg.force_alpha)
         self.deadband = float(cfg.force_deadband)
         self.q_cmd = np.array(cfg.home_q, dtype=np.float64)
+        self.q_cmd.flags.writeable = False
         self.R_hold = kin.home_rotation.copy()
-        self._f_filt = np.zeros(3)
-        self._f_h = np.zeros(3)
+        self._ff = [0.0, 0.0, 0.0]
+        self._kp = self.Kp.tolist()
+        self._kd = self.Kd.tolist()
+        self._D = self.admittance.D.tolist()
+        self._K = self.admittance.K.tolist()
+        self._dtm = (self.dt / self.admittance.M).tolist()
+        self._has_spring = bool(np.any(self.admittance.K > 0))
+        self._inv_dt = 1.0 / self.dt
         self._zero3 = np.zeros(3)
         self._zero_q = np.zeros(kin.nq)
-        self._x_prev = np.zeros(3)
         self._q_shape = (kin.nq,)
         self._initialised = False
 
@@ -104,11 +112,12 @@ class CartesianController:
         if qa.shape != (self.kin.nq,) or not all_finite(qa):
             raise ControlConfigError(f"reset needs {self.kin.nq} finite joint angles, got {q!r}")
         self.q_cmd = np.clip(qa, self.cfg.q_min, self.cfg.q_max)
+        self.q_cmd.flags.writeable = False
         x, R = self.kin.fk_pose(self.q_cmd)
         self.R_hold = R
         self.admittance.reset(x, 0.0)
         self.admittance.set_equilibrium(x)
-        self._f_filt[:] = 0.0
+        self._ff = [0.0, 0.0, 0.0]
         self._initialised = True
 
     def reset_stop(self, t: float, q: FloatArray) -> Event:
@@ -142,7 +151,7 @@ class CartesianController:
         adm = self.admittance
         adm.v[:] = 0.0
         return ControlOutput(
-            q_cmd=self.q_cmd.copy(), dq_cmd=self._zero_q.copy(), x_cmd=adm.x.copy(),
+            q_cmd=self.q_cmd, dq_cmd=self._zero_q.copy(), x_cmd=adm.x.copy(),
             v_cmd=self._zero3.copy(), f_a=self._zero3.copy(), f_h=self._zero3.copy(),
             events=self.safety.drain(), stopped=self.safety.stopped, held=True,
         )
@@ -162,6 +171,9 @@ class CartesianController:
         (3,) force or the (6,) wrench (force first); ``reference``:
         ``(x_d, ẋ_d)`` (m, m/s) from the shared controller/primitive, or None
         (no target wins: zero autonomous force, fully compliant).
+
+        The 3-vector arithmetic runs on plain floats (cheaper than numpy at this
+        size); it is the same admittance as :meth:`Admittance.step` plus the limits.
         """
         safety = self.safety
         if f_ext.shape != (3,):
@@ -179,51 +191,89 @@ class CartesianController:
                     "reference must be ((3,) position, (3,) velocity), "
                     f"got {x_d.shape}, {v_d.shape}"
                 )
-        if not safety.inputs_ok(t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d):
+        fl = f_ext.tolist()
+        total = sum(q.tolist()) + sum(dq.tolist()) + sum(fl)
+        if x_d is not None and v_d is not None:
+            total += sum(x_d.tolist()) + sum(v_d.tolist())
+        # NaN/inf anywhere makes the sum non-finite; the monitor then names the culprit.
+        if (not math.isfinite(total) or safety.is_active("fault")) and not safety.inputs_ok(
+            t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d
+        ):
             return self._hold()
         if not self._initialised:
             self.reset(q)
-        if safety.stopped or safety.check_force(t, f_ext):
+        fx, fy, fz = fl
+        if safety.stopped or safety.check_force_sq(t, fx * fx + fy * fy + fz * fz):
             return self._hold()
 
         # Force smoothing (exponential, α per tick) and a magnitude deadband (N).
-        ff = self._f_filt
-        ff += self.alpha * (f_ext - ff)
-        mag = math.sqrt(float(ff @ ff))
-        f_h = self._f_h
+        a = self.alpha
+        ff = self._ff
+        g0 = ff[0] + a * (fx - ff[0])
+        g1 = ff[1] + a * (fy - ff[1])
+        g2 = ff[2] + a * (fz - ff[2])
+        ff[0], ff[1], ff[2] = g0, g1, g2
+        mag = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
         if mag > self.deadband:
-            np.multiply(ff, (mag - self.deadband) / mag, out=f_h)
+            k = (mag - self.deadband) / mag
+            h0, h1, h2 = g0 * k, g1 * k, g2 * k
         else:
-            f_h[:] = 0.0
+            h0 = h1 = h2 = 0.0
 
+        # Eq. 7 on the admittance state, then the admittance (semi-implicit Euler).
         adm = self.admittance
+        x0, x1, x2 = adm.x.tolist()
+        v0, v1, v2 = adm.v.tolist()
         if x_d is None or v_d is None:
-            f_a = self._zero3
-            f_tot = f_h
+            a0 = a1 = a2 = 0.0
         else:
-            f_a = shared_force(self.Kp, self.Kd, x_d, v_d, adm.x, adm.v)
-            f_tot = f_h + f_a
-        self._x_prev[:] = adm.x
-        x_cmd, v_cmd = adm.step(f_tot)
-        if safety.limit_speed(t, v_cmd):
-            np.add(self._x_prev, self.dt * v_cmd, out=x_cmd)
-        safety.limit_workspace(t, x_cmd, v_cmd)
+            d0, d1, d2 = x_d.tolist()
+            e0, e1, e2 = v_d.tolist()
+            kp, kd = self._kp, self._kd
+            a0 = kp[0] * (d0 - x0) + kd[0] * (e0 - v0)
+            a1 = kp[1] * (d1 - x1) + kd[1] * (e1 - v1)
+            a2 = kp[2] * (d2 - x2) + kd[2] * (e2 - v2)
+        D, dtm = self._D, self._dtm
+        F0 = h0 + a0 - D[0] * v0
+        F1 = h1 + a1 - D[1] * v1
+        F2 = h2 + a2 - D[2] * v2
+        if self._has_spring:
+            K, xe = self._K, adm.x_eq.tolist()
+            F0 -= K[0] * (x0 - xe[0])
+            F1 -= K[1] * (x1 - xe[1])
+            F2 -= K[2] * (x2 - xe[2])
+        v0 += dtm[0] * F0
+        v1 += dtm[1] * F1
+        v2 += dtm[2] * F2
+        scale = safety.speed_scale(t, v0 * v0 + v1 * v1 + v2 * v2)
+        if scale < 1.0:
+            v0, v1, v2 = v0 * scale, v1 * scale, v2 * scale
+        dt = self.dt
+        xs = [x0 + dt * v0, x1 + dt * v1, x2 + dt * v2]
+        vs = [v0, v1, v2]
+        safety.limit_workspace_lists(t, xs, vs)
 
         # IK from the previous command toward the commanded point.
         kin = self.kin
         q_prev = self.q_cmd
         x_ach, R_ach, J = kin.fk_jacobian(q_prev)
-        lag = x_cmd - x_ach
-        lag_n = math.sqrt(float(lag @ lag))
-        if lag_n > self.lag_limit:
+        c0, c1, c2 = x_ach.tolist()
+        l0, l1, l2 = xs[0] - c0, xs[1] - c1, xs[2] - c2
+        lag = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
+        if lag > self.lag_limit:
             # The joints cannot follow: keep the virtual point within reach of the arm.
-            np.add(x_ach, lag * (self.lag_limit / lag_n), out=x_cmd)
-        q_new = kin.dls(q_prev, x_ach, R_ach, J, x_cmd, dt=self.dt, R_des=self.R_hold)
+            k = self.lag_limit / lag
+            xs = [c0 + k * l0, c1 + k * l1, c2 + k * l2]
+        adm.x[:] = xs
+        adm.v[:] = vs
+        q_new = kin.dls(q_prev, x_ach, R_ach, J, adm.x, dt=dt, R_des=self.R_hold)
         safety.limit_joints(t, q_new, q_prev)
-        dq_cmd = (q_new - q_prev) / self.dt
+        q_new.flags.writeable = False
+        dq_cmd = q_new - q_prev
+        dq_cmd *= self._inv_dt
         self.q_cmd = q_new
         return ControlOutput(
-            q_cmd=q_new.copy(), dq_cmd=dq_cmd, x_cmd=x_cmd.copy(), v_cmd=v_cmd.copy(),
-            f_a=np.array(f_a), f_h=f_h.copy(), events=safety.drain(),
+            q_cmd=q_new, dq_cmd=dq_cmd, x_cmd=np.array(xs), v_cmd=np.array(vs),
+            f_a=np.array((a0, a1, a2)), f_h=np.array((h0, h1, h2)), events=safety.drain(),
             stopped=False, held=False,
         )

@@ -96,6 +96,9 @@ class Kinematics:
         self._row_w = np.array([1.0, 1.0, 1.0] + [self._w_rot] * 3)[:, None]
         self._Jw = np.zeros((6, self.nq))
         self._tmp_q = np.zeros(self.nq)
+        self._z = np.zeros(self.nq)
+        self._posture_gain = float(cfg.posture_gain)
+        self._log3 = pin.log3
         self._q_lo_list = self._q_lo.tolist()
         self._q_hi_list = self._q_hi.tolist()
         self._lam2_eye6 = self._lam2 * np.eye(6)
@@ -105,6 +108,7 @@ class Kinematics:
         self._dposv = lapack.dposv
         self._cached_dt = -1.0
         self._cached_inv_vmax = np.zeros(self.nq)
+        self._cached_vmax_list: list[float] = []
         # Orientation the IK holds when asked for a position only: the home orientation.
         self.home_rotation = self.fk_pose(cfg.home_q)[1]
 
@@ -184,38 +188,60 @@ class Kinematics:
         R_des: FloatArray | None = None,
         max_step: float | None = None,
     ) -> FloatArray:
-        """The DLS step of :meth:`ik_step` given ``fk_jacobian(q)``'s ``x``, ``R``, ``J``."""
+        """The DLS step of :meth:`ik_step` given ``fk_jacobian(q)``'s ``x``, ``R``, ``J``.
+
+        Written flat (locals, few calls): it is most of a control tick's cost.
+        """
+        e = self._e
         e_lin = self._e_lin
         np.subtract(x_des, x, out=e_lin)
         if max_step is not None:
             n = math.sqrt(float(e_lin.dot(e_lin)))
             if n > max_step:
                 e_lin *= max_step / n
-        if self._w_rot > 0.0:
-            Rd = self.home_rotation if R_des is None else R_des
-            e_rot = self._e_rot
-            np.multiply(self._pin.log3(Rd.dot(R.T)), self._w_rot, out=e_rot)
+        w = self._w_rot
+        if w > 0.0:
+            rot = self._log3((self.home_rotation if R_des is None else R_des).dot(R.T))
             # At most ROT_RATE rad/s of orientation correction, so a large orientation
             # error never starves the position task.
-            cap = self._w_rot * ROT_RATE * dt
-            n = math.sqrt(float(e_rot.dot(e_rot)))
-            if n > cap:
-                e_rot *= cap / n
+            n = math.sqrt(float(rot.dot(rot)))
+            cap = ROT_RATE * dt
+            np.multiply(rot, w if n <= cap else w * cap / n, out=self._e_rot)
             Jt = self._Jw
             np.multiply(J, self._row_w, out=Jt)
-            task = self._e
+            task = e
+            lam2 = self._lam2_eye6
         else:
             Jt = J[:3]
             task = e_lin
-        post = self._post if posture is None else posture
-        z = (self.cfg.posture_gain * dt) * (post - q)
-        inv_vmax = self._inv_vmax(dt)
-        dq = self._solve_task(Jt, task - Jt.dot(z))
+            lam2 = self._lam2_eye3
+        if dt != self._cached_dt:
+            self._inv_vmax(dt)
+        z = self._z
+        np.subtract(self._post if posture is None else posture, q, out=z)
+        z *= self._posture_gain * dt
+        A = Jt.dot(Jt.T)
+        A += lam2
+        _, y, info = self._dposv(A, task - Jt.dot(z))
+        if info != 0:  # not positive definite: only with NaN input
+            y = np.linalg.lstsq(A, task - Jt.dot(z), rcond=None)[0]
+        dq = Jt.T.dot(y)
         dq += z
-        self._scale(dq, inv_vmax)
+        # One pass over plain floats: the velocity-limit ratio and the position limits.
+        ratio = 1.0
+        inside = True
+        for d, qi, vmax, lo, hi in zip(dq.tolist(), q.tolist(), self._cached_vmax_list,
+                                       self._q_lo_list, self._q_hi_list, strict=True):
+            if d > vmax or -d > vmax:
+                ratio = max(ratio, abs(d) / vmax)
+            if not lo <= qi + d <= hi:
+                inside = False
+        if ratio > 1.0:
+            dq /= ratio  # uniform: the Cartesian direction is kept
         q_next = q + dq
-        if not _within(q_next.tolist(), self._q_lo_list, self._q_hi_list):
-            q_next = self._clamp_resolve(q, dq, Jt, task, z, inv_vmax)
+        # q and q + dq inside the limits ⇒ so is every point between (the scaled step).
+        if not inside:
+            q_next = self._clamp_resolve(q, dq, Jt, task, z, self._cached_inv_vmax)
             np.minimum(q_next, self._q_hi, out=q_next)
             np.maximum(q_next, self._q_lo, out=q_next)
         return q_next
@@ -237,6 +263,7 @@ class Kinematics:
                 raise ValueError(f"dt must be > 0 s, got {dt}")
             self._cached_dt = dt
             self._cached_inv_vmax = 1.0 / (self._dq_max * dt)
+            self._cached_vmax_list = (self._dq_max * dt).tolist()
         return self._cached_inv_vmax
 
     def _scale(self, dq: FloatArray, inv_vmax: FloatArray) -> FloatArray:
@@ -259,6 +286,7 @@ class Kinematics:
         inv_vmax: FloatArray,
     ) -> FloatArray:
         """Freeze joints that would leave their limits at the limit; re-solve for the rest."""
+        z = z.copy()
         lo = self._q_lo - q
         hi = self._q_hi - q
         free = np.ones(self.nq, dtype=bool)
@@ -274,7 +302,7 @@ class Kinematics:
             if not free.any():
                 dq = fixed.copy()
                 break
-            zf = np.where(free, z, 0.0)
+            zf = np.where(free, z, 0.0)  # z is the posture step (scratch: copy on entry)
             rhs = task - Jt @ fixed - Jf @ zf
             dq = np.where(free, zf + self._solve_task(Jf, rhs), fixed)
             self._scale(dq, inv_vmax)
@@ -326,11 +354,6 @@ class Kinematics:
     def reachable(self, x: FloatArray | tuple[float, float, float]) -> bool:
         """Cheap geometric test: ``x`` (m) is inside the workspace box and reach sphere."""
         return self.cfg.workspace.contains(np.asarray(x, dtype=np.float64))
-
-
-def _within(values: list[float], lo: list[float], hi: list[float]) -> bool:
-    """``lo[i] <= values[i] <= hi[i]`` for all i (plain floats: cheaper than numpy for n ≈ 7)."""
-    return all(a <= v <= b for v, a, b in zip(values, lo, hi, strict=True))
 
 
 def measure_workspace(cfg: RobotConfig) -> RobotConfig:

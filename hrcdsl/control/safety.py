@@ -88,6 +88,15 @@ class SafetyMonitor:
 
     # ------------------------------------------------------------------ events
 
+    @property
+    def active(self) -> frozenset[str]:
+        """The limits binding now (kinds of the events whose condition still holds)."""
+        return frozenset(self._active)
+
+    def is_active(self, kind: str) -> bool:
+        """True while the condition of event ``kind`` still holds."""
+        return kind in self._active
+
     def _edge(self, kind: str, active: bool, t: float, message: str) -> None:
         """Record ``kind`` when it becomes active; forget it when it clears."""
         if active:

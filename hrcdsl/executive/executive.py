@@ -272,6 +272,8 @@ class Executive:
         self._key_derived: dict[str, list[str]] = {}
 
         # --- working memory ----------------------------------------------
+        self._prev_winners: dict[str, int] = {}
+        self._winner_idx: dict[str, int] = {}
         self._seq = 0
         self._by_id: dict[str, _Node] = {}
         self._root = self._alloc(program.root, None, Condition.true(), 1.0)
@@ -280,11 +282,9 @@ class Executive:
         # --- per-tick state ---------------------------------------------
         self._tick = 0
         self._time: float | None = None
-        self._prev_winners: dict[str, int] = {}
         self._winners: Mapping[str, str | None] = MappingProxyType(
             {r: None for r in self._resources}
         )
-        self._winner_idx: dict[str, int] = {}
         self._drive: Drive | None = None
         self._newly: tuple[str, ...] = ()
         self._guided = False  # guided mode: guidance seen since the last accomplishment
@@ -428,6 +428,9 @@ class Executive:
     # ------------------------------------------------------------------
 
     def _rebuild(self) -> None:
+        # behavior indices change: remember the previous winners by node
+        old: list[_Node] = getattr(self, "_behaviors", [])
+        prev: dict[str, _Node] = {r: old[b] for r, b in self._prev_winners.items()}
         nodes: list[_Node] = []
         stack = [self._root]
         while stack:
@@ -495,6 +498,10 @@ class Executive:
         self._sh_t = np.zeros(n_t + 1)
         self._mu = self._t_beh + self._m_a * self._a_t[self._btidx]
         self._candidates_cache: tuple[str, ...] | None = None
+        self._prev_winners = {
+            r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn
+        }
+        self._winner_idx = {"": -1}  # never equal to a real leader map: refresh the names
 
     def _full_eval(self) -> None:
         w = self._world
@@ -831,7 +838,7 @@ class Executive:
         lo = self._live_open
         changed = False
         for n in self._live_check:
-            v = n.enabled and not n.done and not n.anc_done
+            v = n.enabled and not n.done
             if lo[n.bidx] != v:
                 lo[n.bidx] = v
                 changed = True
@@ -956,7 +963,11 @@ class Executive:
             return True
         f = obs.human_force
         fn = math.sqrt(float(f[0]) ** 2 + float(f[1]) ** 2 + float(f[2]) ** 2)
-        if fn >= self._g_force and fn == fn:
+        if not math.isfinite(fn):
+            raise ObservationError(
+                f"human_force must be a finite (3,) vector in newtons, got {np.asarray(f).tolist()}"
+            )
+        if fn >= self._g_force:
             if self._force_since is None:
                 self._force_since = float(obs.time)
             return float(obs.time) - self._force_since >= self._g_time

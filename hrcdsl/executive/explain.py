@@ -234,12 +234,19 @@ def _activation_line(
 
 def _lost_line(ex: Executive, n: _Node, r: str, winner: str | None, mu: float) -> str:
     if winner is None:
-        spec = n.spec
-        assert spec is not None
-        others = [q for q in spec.resources if q != r]
+        lead = _leader(ex, r)
+        if lead == n.id:
+            spec = n.spec
+            assert spec is not None
+            missed = [q for q in spec.resources if q != r and _leader(ex, q) != n.id]
+            by = ", ".join(f"{q} led by {_leader(ex, q)}" for q in missed)
+            return (
+                f"leads {r} but not every resource it needs ({by}); a behavior needing "
+                f"several resources wins only if it leads all, so nobody holds {r} this tick."
+            )
         return (
-            f"lost {r}: nobody holds it this tick; its leader also needs "
-            f"{', '.join(others) or 'another resource'} and does not lead there."
+            f"lost {r}: nobody holds it this tick; its leader {lead} does not lead every "
+            "resource it needs."
         )
     wv = ex.view(winner)
     if wv.mu > mu:
@@ -256,6 +263,17 @@ def _lost_line(ex: Executive, n: _Node, r: str, winner: str | None, mu: float) -
         f"lost {r} to {winner} (μ = {wv.mu:.4f}), which keeps it by the hysteresis margin "
         f"{ex._hyst:g} or because {n.id} does not lead every resource it needs."
     )
+
+
+def _leader(ex: Executive, r: str) -> str | None:
+    """The competitor of ``r`` with the highest μ (ties: allocation order)."""
+    best: str | None = None
+    best_mu = -float("inf")
+    for c in ex.competitors(r):
+        mu = ex.view(c).mu
+        if mu > best_mu:
+            best, best_mu = c, mu
+    return best
 
 
 def _no_drive_reason(ex: Executive, n: _Node) -> str:

@@ -35,7 +35,9 @@ SPLITS: tuple[tuple[str, float], ...] = (
 KEYS = tuple(f"wp({i})" for i in range(1, 6))
 
 
-def _ramp(peak: float, start: int = 30, end: int = 50, base: float = 0.2) -> list[tuple[float, float]]:
+def _ramp(
+    peak: float, start: int = 30, end: int = 50, base: float = 0.2
+) -> list[tuple[float, float]]:
     return [(start / RATE, base), (end / RATE, peak)]
 
 

@@ -40,6 +40,7 @@ dataset case). This module is numpy only (no torch).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -80,6 +81,10 @@ class PackedPaths:
     b: FloatArray  # (K, S, 3)
     valid: npt.NDArray[np.bool_]  # (K, S)
     single: npt.NDArray[np.bool_]  # (K,)
+    ab: FloatArray  # (K, S, 3): b - a
+    inv_len2: FloatArray  # (K, S): 1/|ab|², 0 for zero-length segments
+    unit: FloatArray  # (K, S, 3): unit tangent, 0 for zero-length segments
+    pad: FloatArray  # (K, S): 0 for real segments, inf for padding
 
 
 def _clean(path: npt.ArrayLike) -> FloatArray:
@@ -129,7 +134,12 @@ def pack_paths(paths: Sequence[npt.ArrayLike]) -> PackedPaths:
             a[i, :n] = p[:-1]
             b[i, :n] = p[1:]
             valid[i, :n] = True
-    return PackedPaths(a, b, valid, single)
+    ab = b - a
+    len2 = np.einsum("ksj,ksj->ks", ab, ab)
+    inv_len2 = np.divide(1.0, len2, out=np.zeros_like(len2), where=len2 > 0)
+    unit = ab * np.sqrt(inv_len2)[..., None]
+    pad = np.where(valid, 0.0, np.inf)
+    return PackedPaths(a, b, valid, single, ab, inv_len2, unit, pad)
 
 
 def _closest(
@@ -211,13 +221,44 @@ def snapshots(
     k = len(packed.single)
     if k == 0:
         return np.zeros((0, 3))
-    x, f, x_ok = _sanitize(ee_position, human_force)
-    xs = np.repeat(x, k, axis=0)
-    fs = np.repeat(f, k, axis=0)
-    _, direction, dist = _closest(xs, packed, np.arange(k))
-    angle, fnorm = _angle(fs, direction, force_eps)
-    dist = np.where(np.repeat(x_ok, k), dist, DIST_CLIP * DIST_SCALE)
-    return np.stack([angle, dist, fnorm], axis=1)
+    x = np.asarray(ee_position, dtype=np.float64).reshape(-1)
+    f = np.asarray(human_force, dtype=np.float64).reshape(-1)
+    if x.shape != (3,) or f.shape != (3,):
+        raise ValueError(f"position and force must have 3 components, got {x.shape} and {f.shape}")
+    x_ok = math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])
+    if not x_ok:
+        x = np.zeros(3)
+    fn = math.sqrt(float(f @ f))
+    if not math.isfinite(fn):
+        fn = 0.0
+    # Closest point of every segment (lean version of _closest for one point).
+    ap = x - packed.a  # (K, S, 3)
+    t = np.clip(np.einsum("ksj,ksj->ks", ap, packed.ab) * packed.inv_len2, 0.0, 1.0)
+    diff = ap - t[..., None] * packed.ab  # x - q
+    d2 = np.einsum("ksj,ksj->ks", diff, diff) + packed.pad
+    seg = d2.argmin(axis=1)
+    rows = np.arange(k)
+    dist = np.sqrt(d2[rows, seg])
+    direction = packed.unit[rows, seg]
+    if packed.single.any():
+        to_point = -diff[rows, seg]
+        to_norm = np.sqrt(np.einsum("kj,kj->k", to_point, to_point))
+        ok = packed.single & (to_norm > _POINT_DIR_MIN)
+        direction = np.where(packed.single[:, None], 0.0, direction)
+        direction[ok] = to_point[ok] / to_norm[ok, None]
+    if fn > force_eps:
+        cos = (direction @ f) / fn
+        has_dir = np.einsum("kj,kj->k", direction, direction) > 0.0
+        angle = np.where(has_dir, np.arccos(np.clip(cos, -1.0, 1.0)), np.pi / 2)
+    else:
+        angle = np.full(k, np.pi / 2)
+    if not x_ok:
+        dist = np.full(k, DIST_CLIP * DIST_SCALE)
+    out = np.empty((k, 3))
+    out[:, 0] = angle
+    out[:, 1] = dist
+    out[:, 2] = fn
+    return out
 
 
 def sequence_snapshots(

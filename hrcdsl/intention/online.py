@@ -160,11 +160,13 @@ class LstmIntention:
         if keys:
             h = normalise(snapshots(obs.ee_position, force, packed))
             probs = self._step(h)
+            rows = probs.tolist()
+            c0, c1 = SCORE_CLASSES
             for i, k in enumerate(keys):
-                y = probs[i]
-                self._probs[k] = y
+                y = rows[i]
+                self._probs[k] = probs[i]
                 self._rules[k].update(y)
-                s = float(y[SCORE_CLASSES[0]] + y[SCORE_CLASSES[1]])
+                s = y[c0] + y[c1]
                 out[k] = min(1.0, max(0.0, s)) if math.isfinite(s) else 0.0
         self._scores = out
         return dict(out)

@@ -108,9 +108,9 @@ class RuleState:
 
     def update(self, y: npt.ArrayLike) -> int | None:
         """Advance one step with scores ``y`` (n_classes,); returns :attr:`current`."""
-        vals = np.asarray(y, dtype=np.float64).reshape(-1)
-        if vals.shape[0] != self.n_classes:
-            raise ValueError(f"expected {self.n_classes} scores, got {vals.shape[0]}")
+        vals = y if isinstance(y, list) else np.asarray(y, dtype=np.float64).reshape(-1).tolist()
+        if len(vals) != self.n_classes:
+            raise ValueError(f"expected {self.n_classes} scores, got {len(vals)}")
         lam, delta = self.lam, self.delta
         current: int | None = None
         for c in range(self.n_classes):

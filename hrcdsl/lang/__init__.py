@@ -15,9 +15,10 @@ index the language server uses), :mod:`~hrcdsl.lang.printer`.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Severity
 from hrcdsl.errors import ProgramError, UsageError
@@ -49,7 +50,16 @@ class CheckResult:
     """The compiled program; ``None`` when there are errors."""
     modules: Mapping[str, ast.Module]
     """File path -> AST for the root file and every include that parsed."""
-    symbols: SymbolIndex
+    symbol_source: SymbolIndex | Callable[[], SymbolIndex] = field(
+        default_factory=SymbolIndex, repr=False, compare=False
+    )
+    """The symbol index, or a function building it on first use of :attr:`symbols`."""
+
+    @functools.cached_property
+    def symbols(self) -> SymbolIndex:
+        """Definitions and references (:mod:`hrcdsl.lang.symbols`), built on first access."""
+        src = self.symbol_source
+        return src if isinstance(src, SymbolIndex) else src()
 
     @property
     def ok(self) -> bool:
@@ -112,12 +122,14 @@ def check_source(
                 robot=t.robot.name.name if t.robot is not None else None,
                 files=tuple(loaded.modules),
             )
-    symbols = build_index(
-        loaded.modules.values(),
-        [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs],
-        t.var_types,
-    )
-    return CheckResult(_sorted(diags), program, dict(loaded.modules), symbols)
+    modules = dict(loaded.modules)
+    refs = [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs]
+    var_types = dict(t.var_types)
+
+    def symbols() -> SymbolIndex:
+        return build_index(modules.values(), refs, var_types)
+
+    return CheckResult(_sorted(diags), program, modules, symbols)
 
 
 def check_file(path: str | os.PathLike[str]) -> CheckResult:

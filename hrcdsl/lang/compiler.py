@@ -47,12 +47,14 @@ from hrcdsl.ltm import (
     Expr,
     Not,
     Or,
+    Primitive,
     Ref,
     Subtask,
     TaskInstance,
     Term,
     Value,
     VarType,
+    expr_deps,
 )
 
 MAX_EXPANSION_DEPTH = 256
@@ -125,13 +127,49 @@ def parse_key(key: str) -> Term | int | str | None:
     return out if pos == len(toks) else None
 
 
+@dataclass(frozen=True, slots=True)
+class _GCond:
+    """A grounded condition not yet compiled (text printed on demand)."""
+
+    expr: Expr
+    src: ast.Expr | None
+    env: Mapping[str, GVal]
+    span: Span | None
+    text: str = ""
+
+    def source_text(self) -> str:
+        return self.text if self.src is None else print_expr(self.src, self.env)
+
+
+@dataclass(frozen=True, slots=True)
+class _GInst:
+    """A grounded instance: what :meth:`CompiledLibrary.instantiate` compiles."""
+
+    term: Term
+    span: Span
+    subtasks: tuple[tuple[Term, _GCond, float, Span], ...]
+    post: _GCond | None
+    behavior: (
+        tuple[Primitive, Term | None, tuple[str, ...], _GCond | None, tuple[Effect, ...]] | None
+    )
+
+
 @dataclass
 class CompiledLibrary:
-    """The schema library of a checked program (implements :class:`~hrcdsl.ltm.SchemaLibrary`)."""
+    """The schema library of a checked program (implements :class:`~hrcdsl.ltm.SchemaLibrary`).
+
+    Two stages per task term, both cached: *grounding* (match a clause,
+    substitute, expand quantifiers, fold parameters, resolve every key -- the
+    check-time expansion does this for the whole tree, reporting any error)
+    and *compiling* (one :class:`~hrcdsl.ltm.Condition`, i.e. one Python
+    function, per releaser/postcondition), done by :meth:`instantiate`.
+    """
 
     tables: Tables
+    _ground: dict[Term, _GInst] = field(default_factory=dict)
     _instances: dict[Term, TaskInstance] = field(default_factory=dict)
     _depth: dict[Term, int] = field(default_factory=dict)
+    _derived_ground: dict[str, _GCond | None] = field(default_factory=dict)
     _derived: dict[str, Condition] = field(default_factory=dict)
     _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(default_factory=dict)
     _budget: int = MAX_CONDITION_SIZE
@@ -147,19 +185,21 @@ class CompiledLibrary:
         inst = self._instances.get(term)
         if inst is not None:
             return inst
-        clause, env = self._match(term)
-        depth = self._depth.setdefault(term, 0)
-        if depth > MAX_EXPANSION_DEPTH:
-            raise _fail(
-                "E308",
-                f"expansion deeper than {MAX_EXPANSION_DEPTH} levels at '{term}'",
-                clause.head.span,
+        g = self.ground_instance(term)
+        c = self._compile
+        behavior = None
+        if g.behavior is not None:
+            prim, target, resources, completion, effects = g.behavior
+            behavior = BehaviorSpec(
+                prim, target, resources, None if completion is None else c(completion), effects
             )
-        inst = self._build(term, clause, env)
-        for st in inst.subtasks:
-            d = self._depth.get(st.term)
-            if d is None or d > depth + 1:
-                self._depth[st.term] = depth + 1
+        inst = TaskInstance(
+            term,
+            tuple(Subtask(t, c(r), w, sp) for t, r, w, sp in g.subtasks),
+            None if g.post is None else c(g.post),
+            behavior,
+            g.span,
+        )
         self._instances[term] = inst
         return inst
 
@@ -168,6 +208,40 @@ class CompiledLibrary:
         cond = self._derived.get(key)
         if cond is not None:
             return cond
+        g = self.derived_ground(key)
+        if g is None:
+            return None
+        cond = self._compile(g)
+        self._derived[key] = cond
+        return cond
+
+    # --- grounding -------------------------------------------------------------------
+
+    def ground_instance(self, term: Term) -> _GInst:
+        """The grounded (not yet compiled) instance of ``term``; see :meth:`instantiate`."""
+        g = self._ground.get(term)
+        if g is not None:
+            return g
+        clause, env = self._match(term)
+        depth = self._depth.setdefault(term, 0)
+        if depth > MAX_EXPANSION_DEPTH:
+            raise _fail(
+                "E308",
+                f"expansion deeper than {MAX_EXPANSION_DEPTH} levels at '{term}'",
+                clause.head.span,
+            )
+        g = self._build(term, clause, env)
+        for st in g.subtasks:
+            d = self._depth.get(st[0])
+            if d is None or d > depth + 1:
+                self._depth[st[0]] = depth + 1
+        self._ground[term] = g
+        return g
+
+    def derived_ground(self, key: str) -> _GCond | None:
+        """The grounded body of derived-predicate key ``key`` (``None`` if not derived)."""
+        if key in self._derived_ground:
+            return self._derived_ground[key]
         parsed = parse_key(key)
         if isinstance(parsed, str):
             parsed = Term(parsed)
@@ -183,9 +257,18 @@ class CompiledLibrary:
             expr = self.ground(d.body, env)
         finally:
             self._budget = saved
-        cond = self._condition(expr, print_expr(d.body, env), d.body.span)
-        self._derived[key] = cond
-        return cond
+        g = _GCond(expr, d.body, env, d.body.span)
+        self._derived_ground[key] = g
+        return g
+
+    def _compile(self, g: _GCond) -> Condition:
+        text = g.source_text()
+        key = (g.expr, text, g.span)
+        c = self._conditions.get(key)
+        if c is None:
+            c = Condition(g.expr, text, g.span)
+            self._conditions[key] = c
+        return c
 
     # --- matching -------------------------------------------------------------------
 
@@ -212,9 +295,9 @@ class CompiledLibrary:
 
     # --- building instances --------------------------------------------------------
 
-    def _build(self, term: Term, clause: TaskDecl, env: dict[str, GVal]) -> TaskInstance:
+    def _build(self, term: Term, clause: TaskDecl, env: dict[str, GVal]) -> _GInst:
         if isinstance(clause, ast.SchemaDecl):
-            subtasks: list[Subtask] = []
+            subtasks: list[tuple[Term, _GCond, float, Span]] = []
             for en in clause.entries:
                 if isinstance(en, ast.ForEach):
                     lo, hi = self._range(en.range, env)
@@ -223,10 +306,10 @@ class CompiledLibrary:
                 else:
                     subtasks.append(self._subtask(en, env))
             post = self._cond(clause.postcondition, env)
-            return TaskInstance(term, tuple(subtasks), post, None, clause.head.span)
-        return TaskInstance(term, (), None, self._behavior(clause, env), clause.head.span)
+            return _GInst(term, clause.head.span, tuple(subtasks), post, None)
+        return _GInst(term, clause.head.span, (), None, self._behavior(clause, env))
 
-    def _subtask(self, st: ast.Subtask, env: dict[str, GVal]) -> Subtask:
+    def _subtask(self, st: ast.Subtask, env: dict[str, GVal]) -> tuple[Term, _GCond, float, Span]:
         t = self.term(st.task, env)
         weight = 1.0
         if st.weight is not None:
@@ -236,21 +319,21 @@ class CompiledLibrary:
                     "E505", f"edge weight {w:g} must be a finite number >= 0", st.weight.span
                 )
             weight = float(w)
-        return Subtask(t, self._cond(st.releaser, env), weight, st.span)
+        return (t, self._cond(st.releaser, env), weight, st.span)
 
-    def _behavior(self, b: ast.BehaviorDecl, env: dict[str, GVal]) -> BehaviorSpec:
+    def _behavior(
+        self, b: ast.BehaviorDecl, env: dict[str, GVal]
+    ) -> tuple[Primitive, Term | None, tuple[str, ...], _GCond | None, tuple[Effect, ...]]:
         target: Term | None = None
         if b.target is not None:
             target = self._target(b.target, env)
+        completion: _GCond | None = None
         if b.until is not None:
-            completion: Condition | None = self._cond(b.until, env)
+            completion = self._cond(b.until, env)
         elif b.primitive == "reach" and target is not None:
             key = f"reached({target})"
-            completion = self._condition(
-                Ref(key, "bool"), key, b.target.span if b.target else b.span
-            )
-        else:
-            completion = None
+            span = b.target.span if b.target is not None else b.span
+            completion = _GCond(Ref(key, "bool"), None, {}, span, key)
         effects: list[Effect] = []
         for ef in b.effects:
             key = self._var_key(ef.target, env)
@@ -263,15 +346,11 @@ class CompiledLibrary:
                     ef.value.span,
                 )
             effects.append(Effect(key, v))
-        return BehaviorSpec(
-            b.primitive, target, tuple(r.name for r in b.resources), completion, tuple(effects)
-        )
+        return (b.primitive, target, tuple(r.name for r in b.resources), completion, tuple(effects))
 
-    # --- grounding -------------------------------------------------------------------
-
-    def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> Condition:
+    def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> _GCond:
         self._budget = MAX_CONDITION_SIZE
-        return self._condition(self.ground(e, env), print_expr(e, env), e.span)
+        return _GCond(self.ground(e, env), e, env, e.span)
 
     def _spend(self, n: int, span: Span) -> None:
         """Charge ``n`` nodes to the grounding budget of the current condition."""
@@ -284,21 +363,6 @@ class CompiledLibrary:
                 f"(more than {MAX_CONDITION_SIZE} terms); use fewer or smaller ranges",
                 span,
             )
-
-    def _condition(self, expr: Expr, text: str, span: Span | None) -> Condition:
-        key = (expr, text, span)
-        c = self._conditions.get(key)
-        if c is None:
-            if _size(expr) > MAX_CONDITION_SIZE:
-                raise _fail(
-                    "E308",
-                    "condition too large after expanding quantifiers "
-                    f"(more than {MAX_CONDITION_SIZE} terms)",
-                    span or Span("<input>", 1, 1, 1, 2),
-                )
-            c = Condition(expr, text, span)
-            self._conditions[key] = c
-        return c
 
     def _range(self, r: ast.Range, env: Mapping[str, GVal]) -> tuple[int, int]:
         lo = self._int(self.ground(r.lo, env), r.lo.span)
@@ -403,9 +467,10 @@ class CompiledLibrary:
         if key in t.defines:
             k = str(self.term(e, env))
             ty = t.define_types.get(key, "any")
-            if self.derived(k) is None:  # pragma: no cover - the define exists
+            g = self.derived_ground(k)
+            if g is None:  # pragma: no cover - the define exists
                 raise _fail("E203", f"undefined predicate '{k}'", e.span)
-            dty = _expr_type(self._derived[k].expr)
+            dty = _expr_type(g.expr)
             vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
             return Ref(k, vt)
         if e.name in BUILTINS and e.arity == 1:
@@ -507,10 +572,10 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             seen_diag.add(k)
             diags.append(d)
 
-    def deps(c: Condition | None) -> None:
+    def deps(c: _GCond | None) -> None:
         if c is None:
             return
-        pending = list(c.deps)
+        pending = list(expr_deps(c.expr))
         while pending:
             k = pending.pop()
             usage.reads.add(k)
@@ -519,14 +584,14 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             if k in derived_done:
                 continue
             try:
-                dc = lib.derived(k)
+                dc = lib.derived_ground(k)
             except GroundError as exc:
                 note(exc.diag)
                 derived_done.add(k)
                 continue
             derived_done.add(k)
             if dc is not None:
-                pending.extend(dc.deps)
+                pending.extend(expr_deps(dc.expr))
 
     while queue:
         term, span = queue.popleft()
@@ -542,7 +607,7 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             )
             break
         try:
-            inst = lib.instantiate(term)
+            inst = lib.ground_instance(term)
         except KeyError:
             clauses = lib.tables.tasks.get((term.name, len(term.args)), [])
             heads = ", ".join(print_expr(c.head) for c in clauses)
@@ -568,19 +633,19 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             note(d)
             continue
         usage.tasks.add((term.name, len(term.args)))
-        deps(inst.postcondition)
+        deps(inst.post)
         if inst.behavior is not None:
-            b = inst.behavior
-            deps(b.completion)
-            if b.target is not None:
-                usage.targets.add(str(b.target))
-            usage.resources.update(b.resources)
-            usage.writes.update(e.key for e in b.effects)
-        for st in inst.subtasks:
-            deps(st.releaser)
-            if st.term not in queued:
-                queued.add(st.term)
-                queue.append((st.term, st.span))
+            _prim, target, resources, completion, effects = inst.behavior
+            deps(completion)
+            if target is not None:
+                usage.targets.add(str(target))
+            usage.resources.update(resources)
+            usage.writes.update(e.key for e in effects)
+        for sub, releaser, _w, sub_span in inst.subtasks:
+            deps(releaser)
+            if sub not in queued:
+                queued.add(sub)
+                queue.append((sub, sub_span))
     return usage, diags
 
 
@@ -673,19 +738,3 @@ def _expr_type(e: Expr) -> VarType:
     if isinstance(e, Arith):
         return "number"
     return "bool"
-
-
-def _size(e: Expr) -> int:
-    n = 0
-    stack: list[Expr] = [e]
-    while stack:
-        x = stack.pop()
-        n += 1
-        if isinstance(x, Not):
-            stack.append(x.operand)
-        elif isinstance(x, And | Or):
-            stack.extend(x.operands)
-        elif isinstance(x, Compare | Arith):
-            stack.append(x.left)
-            stack.append(x.right)
-    return n

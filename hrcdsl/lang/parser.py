@@ -19,16 +19,16 @@ are rejected (``E103``).
 from __future__ import annotations
 
 import contextlib
-import contextvars
 import functools
 import importlib.resources
 import re
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+import threading
+from collections.abc import Iterator, Sequence
 from typing import Any, cast
 
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.lexer import Lexer
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
@@ -73,14 +73,87 @@ _BINOPS = frozenset(
 )
 
 
+class _ContextualLexer(Lexer):
+    """lark's contextual lexing, specialised to this grammar (about 2x faster).
+
+    One master regular expression scans the text; a word that spells a keyword
+    is that keyword only when the parser's current state accepts it, and a
+    name otherwise -- exactly the rule of lark's ``lexer="contextual"``
+    (``tap`` is a primitive after a behavior head, an atom in ``tool == tap``).
+    Spans are 1-based, end exclusive; tokens never span lines.
+    """
+
+    __future_interface__ = 2
+
+    def __init__(self, conf: Any) -> None:
+        self._keywords: dict[str, str] = {}
+        punct: dict[str, str] = {}
+        for t in conf.terminals:
+            if t.pattern.type == "str":
+                if t.pattern.value.isalpha():
+                    self._keywords[t.pattern.value] = t.name
+                else:
+                    punct[t.pattern.value] = t.name
+        self._punct = punct
+        alts = "|".join(re.escape(p) for p in sorted(punct, key=len, reverse=True))
+        self._re = re.compile(
+            r"(?P<ws>[ \t\f\r\n]+)|(?P<c>%[^\n]*)"
+            r"|(?P<NUMBER>[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?)"
+            r"|(?P<NAME>[a-z][A-Za-z0-9_]*)|(?P<VAR>[A-Z_][A-Za-z0-9_]*)"
+            r'|(?P<STRING>"[^"\n]*")|(?P<p>' + alts + ")"
+        )
+
+    def lex(self, lexer_state: Any, parser_state: Any) -> Iterator[Token]:
+        """Tokens of ``lexer_state.text``, keywords resolved against ``parser_state``."""
+        ts = lexer_state.text
+        text: str = ts.text
+        pos: int = ts.start
+        end: int = ts.end
+        line = text.count("\n", 0, pos) + 1
+        line_start = text.rfind("\n", 0, pos) + 1
+        match = self._re.match
+        keywords = self._keywords
+        punct = self._punct
+        states = parser_state.parse_conf.states
+        while pos < end:
+            m = match(text, pos, end)
+            if m is None:
+                accepts = {k for k in states[parser_state.position] if k.isupper()}
+                raise UnexpectedCharacters(
+                    text, pos, line, pos - line_start + 1, allowed=accepts, state=parser_state
+                )
+            kind = m.lastgroup
+            stop = m.end()
+            if kind == "ws" or kind == "c":
+                nl = text.count("\n", pos, stop)
+                if nl:
+                    line += nl
+                    line_start = text.rfind("\n", pos, stop) + 1
+                pos = stop
+                continue
+            value = m.group()
+            if kind == "p":
+                ttype = punct[value]
+            elif kind == "NAME":
+                kw = keywords.get(value)
+                ttype = kw if kw is not None and kw in states[parser_state.position] else "NAME"
+            else:
+                ttype = kind  # type: ignore[assignment]
+            col = pos - line_start + 1
+            tok = Token(ttype, value, pos, line, col, line, col + (stop - pos), stop)
+            pos = stop
+            yield tok
+
+
 @functools.cache
-def _parser() -> tuple[Lark, dict[str, str]]:
+def _parser() -> tuple[Lark, dict[str, str], _Builder]:
     text = (importlib.resources.files("hrcdsl") / "grammar" / "hrc.lark").read_text("utf-8")
+    builder = _Builder()
     lark = Lark(
         text,
         parser="lalr",
-        lexer="contextual",
-        transformer=_Builder(),
+        lexer=_ContextualLexer,
+        transformer=builder,
         maybe_placeholders=True,
     )
     names: dict[str, str] = {}
@@ -89,19 +162,13 @@ def _parser() -> tuple[Lark, dict[str, str]]:
         if pat.type == "str":
             names[term.name] = f"'{pat.value}'"
     names.update(_READABLE)
-    return lark, names
+    return lark, names, builder
 
 
 # --- AST construction -------------------------------------------------------------
 
 
-@dataclass
-class _State:
-    file: str
-    depth: dict[int, int] = field(default_factory=dict)
-
-
-_STATE: contextvars.ContextVar[_State] = contextvars.ContextVar("hrcdsl_parse_state")
+_PARSE_LOCK = threading.Lock()
 
 
 class _TooDeep(Exception):
@@ -149,43 +216,45 @@ def _sem(children: Sequence[object]) -> list[Any]:
 class _Builder(Transformer[Token, Any]):
     """Inline transformer: builds AST nodes bottom-up during the LALR parse."""
 
-    # helpers
-    def _st(self) -> _State:
-        return _STATE.get()
+    def __init__(self) -> None:
+        super().__init__()
+        self.file = "<input>"
+        self.depth: dict[int, int] = {}
+        """Nesting depth of each expression node built in the current parse (by id)."""
 
     def _node(self, node: Any, kids: Sequence[object]) -> Any:
-        st = self._st()
+        depth = self.depth
         d = 1
         for k in kids:
             if k is not None and not isinstance(k, Token):
-                d = max(d, st.depth.get(id(k), 1) + 1)
+                d = max(d, depth.get(id(k), 1) + 1)
         if d > MAX_DEPTH:
             sp = node.span
             raise _TooDeep(Span(sp.file, sp.line, sp.column, sp.line, sp.column + 1))
-        st.depth[id(node)] = d
+        depth[id(node)] = d
         return node
 
     def _ident(self, t: Token) -> ast.Ident:
-        return ast.Ident(str(t), _tok_span(self._st().file, t))
+        return ast.Ident(str(t), _tok_span(self.file, t))
 
     # expressions
     def number(self, c: list[Any]) -> ast.Num:
         t: Token = c[0]
         s = str(t)
         value: int | float = float(s) if ("." in s or "e" in s or "E" in s) else int(s)
-        return ast.Num(value, _tok_span(self._st().file, t))
+        return ast.Num(value, _tok_span(self.file, t))
 
     def true(self, c: list[Any]) -> ast.Bool:
-        return ast.Bool(True, _tok_span(self._st().file, c[0]))
+        return ast.Bool(True, _tok_span(self.file, c[0]))
 
     def false(self, c: list[Any]) -> ast.Bool:
-        return ast.Bool(False, _tok_span(self._st().file, c[0]))
+        return ast.Bool(False, _tok_span(self.file, c[0]))
 
     def var(self, c: list[Any]) -> ast.Var:
-        return ast.Var(str(c[0]), _tok_span(self._st().file, c[0]))
+        return ast.Var(str(c[0]), _tok_span(self.file, c[0]))
 
     def term(self, c: list[Any]) -> ast.Call:
-        f = self._st().file
+        f = self.file
         name: Token = c[0]
         args = tuple(x for x in _sem(c[1:]) if not isinstance(x, Token))
         node = ast.Call(str(name), args, _span_of(f, c), _tok_span(f, name))
@@ -195,14 +264,14 @@ class _Builder(Transformer[Token, Any]):
         return self.term(c)
 
     def not_(self, c: list[Any]) -> ast.Not:
-        return cast(ast.Not, self._node(ast.Not(c[1], _span_of(self._st().file, c)), c))
+        return cast(ast.Not, self._node(ast.Not(c[1], _span_of(self.file, c)), c))
 
     def neg(self, c: list[Any]) -> ast.Neg:
-        return cast(ast.Neg, self._node(ast.Neg(c[1], _span_of(self._st().file, c)), c))
+        return cast(ast.Neg, self._node(ast.Neg(c[1], _span_of(self.file, c)), c))
 
     def _boolop(self, op: str, c: list[Any]) -> ast.BoolOp:
         operands = tuple(x for x in c if not isinstance(x, Token))
-        node = ast.BoolOp(op, operands, _span_of(self._st().file, c))  # type: ignore[arg-type]
+        node = ast.BoolOp(op, operands, _span_of(self.file, c))  # type: ignore[arg-type]
         return cast(ast.BoolOp, self._node(node, operands))
 
     def or_expr(self, c: list[Any]) -> ast.BoolOp:
@@ -212,19 +281,19 @@ class _Builder(Transformer[Token, Any]):
         return self._boolop("and", c)
 
     def compare(self, c: list[Any]) -> ast.Compare:
-        node = ast.Compare(str(c[1]), c[0], c[2], _span_of(self._st().file, c))  # type: ignore[arg-type]
+        node = ast.Compare(str(c[1]), c[0], c[2], _span_of(self.file, c))  # type: ignore[arg-type]
         return cast(ast.Compare, self._node(node, c))
 
     def arith(self, c: list[Any]) -> ast.Arith:
-        node = ast.Arith(str(c[1]), c[0], c[2], _span_of(self._st().file, c))  # type: ignore[arg-type]
+        node = ast.Arith(str(c[1]), c[0], c[2], _span_of(self.file, c))  # type: ignore[arg-type]
         return cast(ast.Arith, self._node(node, c))
 
     def range(self, c: list[Any]) -> ast.Range:
         s = _sem(c)
-        return cast(ast.Range, self._node(ast.Range(s[0], s[-1], _span_of(self._st().file, c)), s))
+        return cast(ast.Range, self._node(ast.Range(s[0], s[-1], _span_of(self.file, c)), s))
 
     def quantifier(self, c: list[Any]) -> ast.Quant:
-        f = self._st().file
+        f = self.file
         kind, var = c[0], c[1]
         rng = next(x for x in c if isinstance(x, ast.Range))
         body = c[-1]
@@ -239,67 +308,67 @@ class _Builder(Transformer[Token, Any]):
         return cast(Token, c[0])
 
     def robot_decl(self, c: list[Any]) -> ast.RobotDecl:
-        return ast.RobotDecl(self._ident(c[1]), _span_of(self._st().file, c))
+        return ast.RobotDecl(self._ident(c[1]), _span_of(self.file, c))
 
     def balance_decl(self, c: list[Any]) -> ast.BalanceDecl:
-        return ast.BalanceDecl(c[1], _span_of(self._st().file, c))
+        return ast.BalanceDecl(c[1], _span_of(self.file, c))
 
     def mode_decl(self, c: list[Any]) -> ast.ModeDecl:
-        return ast.ModeDecl(self._ident(c[1]), _span_of(self._st().file, c))
+        return ast.ModeDecl(self._ident(c[1]), _span_of(self.file, c))
 
     def param_decl(self, c: list[Any]) -> ast.ParamDecl:
         s = _sem(c)
-        return ast.ParamDecl(self._ident(s[1]), s[-1], _span_of(self._st().file, c))
+        return ast.ParamDecl(self._ident(s[1]), s[-1], _span_of(self.file, c))
 
     def target_decl(self, c: list[Any]) -> ast.TargetDecl:
         s = [x for x in _sem(c) if not isinstance(x, Token)]
         area = s[5] if len(s) > 5 else None
-        return ast.TargetDecl(s[0], (s[1], s[2], s[3]), s[4], area, _span_of(self._st().file, c))
+        return ast.TargetDecl(s[0], (s[1], s[2], s[3]), s[4], area, _span_of(self.file, c))
 
     def resource_decl(self, c: list[Any]) -> ast.ResourceDecl:
         names = tuple(self._ident(t) for t in _sem(c[1:]))
-        return ast.ResourceDecl(names, _span_of(self._st().file, c))
+        return ast.ResourceDecl(names, _span_of(self.file, c))
 
     def var_decl(self, c: list[Any]) -> ast.VarDecl:
         s = _sem(c)
         name = self._ident(s[1])
         indices = tuple(x for x in s[2:-1] if not isinstance(x, Token))
-        return ast.VarDecl(name, indices, s[-1], _span_of(self._st().file, c))
+        return ast.VarDecl(name, indices, s[-1], _span_of(self.file, c))
 
     def define_decl(self, c: list[Any]) -> ast.DefineDecl:
         s = _sem(c)
         name = self._ident(s[1])
         params = tuple(self._ident(t) for t in s[2:-1] if isinstance(t, Token) and t.type == "VAR")
-        return ast.DefineDecl(name, params, s[-1], _span_of(self._st().file, c))
+        return ast.DefineDecl(name, params, s[-1], _span_of(self.file, c))
 
     def include_decl(self, c: list[Any]) -> ast.IncludeDecl:
-        return ast.IncludeDecl(str(c[1])[1:-1], _span_of(self._st().file, c))
+        return ast.IncludeDecl(str(c[1])[1:-1], _span_of(self.file, c))
 
     def root_decl(self, c: list[Any]) -> ast.RootDecl:
-        return ast.RootDecl(c[1], _span_of(self._st().file, c))
+        return ast.RootDecl(c[1], _span_of(self.file, c))
 
     def subtask(self, c: list[Any]) -> ast.Subtask:
         s = [x for x in _sem(c) if not isinstance(x, Token)]
         weight = s[2] if len(s) > 2 else None
-        return ast.Subtask(s[0], s[1], weight, _span_of(self._st().file, c))
+        return ast.Subtask(s[0], s[1], weight, _span_of(self.file, c))
 
     def foreach(self, c: list[Any]) -> ast.ForEach:
         s = _sem(c)
         var = next(t for t in s if isinstance(t, Token) and t.type == "VAR")
         rng = next(x for x in s if isinstance(x, ast.Range))
-        return ast.ForEach(self._ident(var), rng, s[-1], _span_of(self._st().file, c))
+        return ast.ForEach(self._ident(var), rng, s[-1], _span_of(self.file, c))
 
     def schema_decl(self, c: list[Any]) -> ast.SchemaDecl:
         s = [x for x in _sem(c) if not isinstance(x, Token)]
         entries = tuple(s[1:-1])
-        return ast.SchemaDecl(s[0], entries, s[-1], _span_of(self._st().file, c))
+        return ast.SchemaDecl(s[0], entries, s[-1], _span_of(self.file, c))
 
     def effect(self, c: list[Any]) -> ast.Effect:
         s = [x for x in _sem(c) if not isinstance(x, Token)]
-        return ast.Effect(s[0], s[-1], _span_of(self._st().file, c))
+        return ast.Effect(s[0], s[-1], _span_of(self.file, c))
 
     def behavior_decl(self, c: list[Any]) -> ast.BehaviorDecl:
-        f = self._st().file
+        f = self.file
         s = _sem(c)
         head: ast.Call = s[1]
         prim: Token = s[2]
@@ -338,6 +407,8 @@ def _found(tok: Token, names: dict[str, str]) -> str:
     if tok.type == "$END":
         return "end of file"
     text = _printable(str(tok))
+    if tok.type == "NAME" and f"'{tok}'" in names.values():
+        return f"keyword '{text}'"
     if tok.type in ("NAME", "VAR", "NUMBER", "STRING"):
         return f"{_READABLE[tok.type].removeprefix('a ').removeprefix('an ')} '{text}'"
     if tok.type.isupper() and str(tok).isalpha():
@@ -432,13 +503,17 @@ def _blank(text: str, start: int, end: int) -> str:
 
 
 def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
-    lark, _ = _parser()
+    lark, _, builder = _parser()
     region = text if (start == 0 and end >= len(text)) else _blank(text, start, end)
-    token = _STATE.set(_State(file))
-    try:
-        return cast(list[ast.Decl], lark.parse(region))
-    finally:
-        _STATE.reset(token)
+    # the inline transformer keeps per-parse state (file name, depths), so one
+    # parse runs at a time (the language server may check from several threads)
+    with _PARSE_LOCK:
+        builder.file = file
+        builder.depth = {}
+        try:
+            return cast(list[ast.Decl], lark.parse(region))
+        finally:
+            builder.depth = {}
 
 
 def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Diagnostic]]:
@@ -457,7 +532,7 @@ def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Dia
             )
         )
         return None, diags
-    _, names = _parser()
+    _, names, _ = _parser()
     starts = [
         m.start() + len(m.group(0)) - len(m.group(0).lstrip()) for m in _ITEM_START.finditer(text)
     ]

@@ -2,7 +2,7 @@
 
 Document sync is incremental. Every open, change or save schedules a check
 of the document (and of every open document that includes it); checks run
-one at a time on a worker thread so the server keeps answering while a big
+one at a time on a daemon worker thread so the server keeps answering while a big
 file is checked, and edits that arrive during a check are coalesced: only
 the newest version of each document is checked next. Diagnostics carry the
 document version they belong to, so a client (or test) can wait for
@@ -17,10 +17,11 @@ down.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
 import logging
+import threading
 from collections.abc import Callable, Generator
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeVar, cast
 
 from lsprotocol import types as lsp
@@ -38,6 +39,7 @@ from hrcdsl.lsp.positions import Encoding
 logger = logging.getLogger("hrcdsl.lsp")
 
 F = TypeVar("F", bound=Callable[..., Any])
+T = TypeVar("T")
 
 
 class HrcProtocol(LanguageServerProtocol):
@@ -74,6 +76,35 @@ class HrcProtocol(LanguageServerProtocol):
         yield from self._forward(lsp.TEXT_DOCUMENT_DID_CLOSE, params)
 
 
+def _in_daemon_thread(loop: asyncio.AbstractEventLoop, fn: Callable[[], T]) -> asyncio.Future[T]:
+    """Run ``fn`` on a fresh daemon thread; its result as a future of ``loop``.
+
+    A daemon thread (not an executor's worker) so that ``exit`` ends the
+    process at once even while a check of a huge file is still running.
+    """
+    fut: asyncio.Future[T] = loop.create_future()
+
+    def settle(ok: bool, value: object) -> None:
+        if fut.done():
+            return
+        if ok:
+            fut.set_result(cast(T, value))
+        else:
+            fut.set_exception(cast(BaseException, value))
+
+    def work() -> None:
+        try:
+            result: object = fn()
+            ok = True
+        except BaseException as exc:
+            result, ok = exc, False
+        with contextlib.suppress(RuntimeError):  # the loop is closed: the server is exiting
+            loop.call_soon_threadsafe(settle, ok, result)
+
+    threading.Thread(target=work, name="hrcdsl-check", daemon=True).start()
+    return fut
+
+
 def _path_of(uri: str) -> str:
     """The file path a document URI stands for (the URI itself when not a file)."""
     try:
@@ -100,8 +131,9 @@ class HrcLanguageServer(LanguageServer):
         self.documents = DocumentStore()
         self.analyses: dict[str, Analysis] = {}
         self._dirty: dict[str, None] = {}
+        self.shut_down = False
+        """Set by the ``shutdown`` request; ``exit`` without it is an unclean end (code 1)."""
         self._drain_task: asyncio.Task[None] | None = None
-        self._checker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hrcdsl-check")
 
     @property
     def encoding(self) -> Encoding:
@@ -144,7 +176,7 @@ class HrcLanguageServer(LanguageServer):
                 analysis.analyze, doc.uri, doc.path, version, text, buffers, self.encoding
             )
             try:
-                an = await loop.run_in_executor(self._checker, job)
+                an = await _in_daemon_thread(loop, job)
             except Exception:
                 logger.exception("checking %s failed", uri)
                 continue
@@ -170,11 +202,6 @@ class HrcLanguageServer(LanguageServer):
         """The latest finished check of an open document."""
         return self.analyses.get(uri)
 
-    def shutdown(self) -> None:
-        """Stop the checker thread, then pygls."""
-        self._checker.shutdown(wait=False, cancel_futures=True)
-        super().shutdown()
-
 
 def _guarded(default: Callable[[], object]) -> Callable[[F], F]:
     """Log and swallow any exception of a handler, answering ``default()``."""
@@ -196,6 +223,10 @@ def _guarded(default: Callable[[], object]) -> Callable[[F], F]:
 def build_server(*, debounce: float = 0.0) -> HrcLanguageServer:
     """A server with every feature registered (not yet started)."""
     server = HrcLanguageServer(debounce=debounce)
+
+    @server.feature(lsp.SHUTDOWN)
+    def shutdown(ls: HrcLanguageServer, params: None) -> None:
+        ls.shut_down = True
 
     @server.feature(lsp.TEXT_DOCUMENT_DID_OPEN)
     @_guarded(lambda: None)

@@ -18,10 +18,11 @@ The model (all quantities SI; defaults in :class:`OperatorParams`):
   lets go when it heads their way *on its own*: it has been driving
   autonomously to their target (``robot_goal``; as in the study, the person
   sees where the robot goes) for ``confirm_time`` with its velocity pointing
-  there. Motion the person causes
-  themselves therefore keeps them pushing (no stop-and-go when the robot is
-  passive), and a robot that drives elsewhere is corrected. Once let go, they stay let go while the robot keeps heading
-  their way (hysteresis: speed above ``speed_off`` and ``cos > heading_off``).
+  there. Motion the person causes themselves therefore keeps them pushing
+  (no stop-and-go when the robot is passive), and a robot that drives
+  elsewhere is corrected. Once let go, they stay let go while the robot keeps
+  heading their way (hysteresis: speed above ``speed_off`` and
+  ``cos > heading_off``).
   They also let go while the robot taps at their target and once the end
   effector is within ``hold_radius`` of it (waiting for the tap).
 * **Re-plans.** When the robot stops heading their way, or after a tap of
@@ -79,7 +80,7 @@ class OperatorParams:
     heading_off: float = 0.7
     speed_on: float = 0.03
     speed_off: float = 0.015
-    confirm_time: float = 0.3
+    confirm_time: float = 0.15
     hold_radius: float | None = None
 
     def __post_init__(self) -> None:

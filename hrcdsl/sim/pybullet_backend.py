@@ -26,6 +26,7 @@ and would need a gravity/inertia compensation a real F/T sensor does not.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections import deque
 from collections.abc import Sequence
@@ -91,8 +92,8 @@ class PybulletBackend:
 
     urdf_path: str | Path
     ee_link: str
-    tau_max: Sequence[float] | float = 300.0
-    q0: Sequence[float] | None = None
+    tau_max: Sequence[float] | Vec | float = 300.0
+    q0: Sequence[float] | Vec | None = None
     dt: float = 1e-3
     gui: bool = False
     sensor: SensorModel = field(default_factory=SensorModel)
@@ -201,7 +202,7 @@ class PybulletBackend:
 
     @property
     def client_id(self) -> int:
-        """This instance's pybullet physics client id (for scene building)."""
+        """The pybullet physics client id of this instance (for scene building)."""
         self._check()
         return self._cid
 
@@ -261,15 +262,13 @@ class PybulletBackend:
         """Disconnect this instance's pybullet client (idempotent)."""
         if not getattr(self, "_closed", True):
             self._closed = True
-            try:
+            with contextlib.suppress(self._pb.error):  # already gone
                 self._pb.disconnect(physicsClientId=self._cid)
-            except self._pb.error:  # already gone
-                pass
 
     # --- ForceInjector ----------------------------------------------------------------
 
     def apply_external_force(self, force: Vec) -> None:
-        """Apply ``force`` (3,) N in the world frame at the end-effector origin from the next step."""
+        """Apply ``force`` (3,) N, world frame, at the end-effector origin from the next step."""
         self._check()
         f = np.asarray(force, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):

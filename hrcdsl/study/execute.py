@@ -16,6 +16,7 @@ target out of reach or an unknown robot), :func:`run_study` raises it.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -193,20 +194,29 @@ def execute_run(task: RunTask) -> RunRecord:
 
 
 def _init_worker() -> None:
-    """One compute thread per worker (set before torch or BLAS start); stdout silenced.
+    """One compute thread per worker (set before torch or BLAS start); no pybullet banner.
 
-    pybullet prints its build banner to the process's stdout on import; a
-    worker has nothing to say on stdout (errors come back in the records,
-    stderr is kept), so its fd 1 goes to the null device.
+    pybullet prints its build banner on stderr when imported; a worker imports
+    it here with fd 2 briefly pointed at the null device (it keeps stderr
+    for anything else) and has fd 1 on the null device (a worker has nothing to
+    say on stdout: results and errors come back in the records).
     """
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
     try:
         null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(null, 1)
-        os.close(null)
+        saved = os.dup(2)
     except OSError:  # pragma: no cover - keep the banner rather than fail
-        pass
+        return
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        with contextlib.suppress(ImportError):  # the run will report it
+            import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 def study_tasks(file: str, config: StudyConfig, people: Sequence[Person],

@@ -121,3 +121,28 @@ def test_step_without_reset_synchronises_with_the_measured_joints() -> None:
     out = ctl.step(0.0, q, np.zeros(7), np.zeros(3), None)
     assert np.allclose(out.q_cmd, q, atol=1e-4)  # only the slow posture pull moves it
     assert np.allclose(out.x_cmd, kin.fk(q), atol=1e-6)
+
+
+def test_controller_admittance_is_the_admittance_class() -> None:
+    """The float-unrolled tick integrates exactly what Admittance.step integrates."""
+    from hrcdsl.control.admittance import Admittance
+    from hrcdsl.control.shared import shared_force
+
+    ctl, _ = make()
+    cfg = ctl.cfg
+    ref_adm = Admittance(cfg.M, cfg.D, cfg.K, DT, ctl.admittance.x.copy())
+    rng = np.random.default_rng(2)
+    q = ctl.q_cmd.copy()
+    dq = np.zeros(7)
+    goal = ref_adm.x + np.array([0.05, -0.05, -0.05])
+    for k in range(400):
+        f = rng.normal(size=3) * 4.0
+        x_d, v_d = goal, np.zeros(3)
+        out = ctl.step(k * DT, q, dq, f, (x_d, v_d))
+        f_a = shared_force(ctl.Kp, ctl.Kd, x_d, v_d, ref_adm.x, ref_adm.v)
+        assert np.allclose(out.f_a, f_a, atol=1e-9)
+        ref_adm.step(out.f_h + f_a)
+        assert np.allclose(out.x_cmd, ref_adm.x, atol=1e-12)
+        assert np.allclose(out.v_cmd, ref_adm.v, atol=1e-12)
+        q, dq = out.q_cmd, out.dq_cmd
+    assert not out.q_cmd.flags.writeable

@@ -63,7 +63,7 @@ def test_same_seed_same_trace(program, tmp_path):
 
     r1, t1 = traced("a.jsonl", 4)
     r2, t2 = traced("b.jsonl", 4)
-    r3, t3 = traced("c.jsonl", 5)
+    _, t3 = traced("c.jsonl", 5)
     assert t1 == t2 and r1.effort == r2.effort
     assert t1 != t3  # other seed: other sensor and hand noise
     lines = t1.splitlines()

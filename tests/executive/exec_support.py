@@ -98,6 +98,14 @@ def reference(
             mark(c, anc or n.done)
 
     mark(root, False)
+    # the intention source is asked only about candidates: targets of enabled, not
+    # accomplished behaviors outside accomplished subtrees; other targets score 0
+    cand = {
+        str(n.spec.target)
+        for n in nodes.values()
+        if n.spec is not None and n.spec.target is not None
+        and n.enabled and not n.done and not n.anc_done
+    }
     mu: dict[str, float] = {}
     for n in nodes.values():
         if n.spec is None:
@@ -107,7 +115,7 @@ def reference(
             key = str(n.spec.target)
             d = (path_lengths or {}).get(key, w[f"distance({key})"])
             a = max(0.0, (d_max - d) / d_max)
-            s = sh.get(key, 0.0)
+            s = sh.get(key, 0.0) if key in cand else 0.0
             s = 0.0 if math.isnan(s) else min(1.0, max(0.0, s))
             h = max(0.0, s - lam) / (1.0 - lam)
             c = m_h * h + (1.0 - m_h) * a

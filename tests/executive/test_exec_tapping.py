@@ -18,7 +18,7 @@ from hrcdsl.executive import (
     ScriptedIntention,
     UnknownNodeError,
 )
-from hrcdsl.executive.programs import HOLES, T, ProgramBuilder, cond, tapping_program, var
+from hrcdsl.executive.programs import HOLES, ProgramBuilder, T, cond, tapping_program, var
 
 ABOVE1 = (0.50, -0.25, 0.35)  # above hole 1, outside every area
 FAR = (0.2, 0.6, 0.6)
@@ -65,7 +65,8 @@ def test_whole_task_accomplished_after_five_taps():
     ex = ex_()
     for i in range(1, 6):
         ex.tick(obs(i, HOLES[i - 1]))
-        d = ex.tick(obs(i + 0.5, HOLES[i - 1], primitive_done=frozenset({node("executeTapping", i)})))
+        done = frozenset({node("executeTapping", i)})
+        d = ex.tick(obs(i + 0.5, HOLES[i - 1], primitive_done=done))
     assert d.accomplished
     assert d.winners == {"arm": None} and d.drive is None and d.candidates == ()
     assert "tapping" in d.newly_accomplished
@@ -141,7 +142,7 @@ def test_passive_mode_drives_only_inside_the_target_area():
     ex = ex_("passive")
     d = ex.tick(obs(0, ABOVE1))
     assert d.winners["arm"] == node("approach", 1) and d.drive is None
-    near = np.array(HOLES[0]) + [0.0, 0.0, 0.05]  # inside the 0.06 m area, not reached
+    near = np.add(HOLES[0], (0.0, 0.0, 0.05))  # inside the 0.06 m area, not reached
     d = ex.tick(obs(1, near))
     # inside the area: busy, approaches disabled, nothing to do until reached
     assert d.drive is None
@@ -189,6 +190,11 @@ def test_guided_waits_for_force_guidance_then_again_after_each_subtask():
     assert ex.tick(obs(0.85, HOLES[0], human_force=push)).drive is None
 
 
+def test_guided_nan_force_is_a_clear_error():
+    with pytest.raises(ObservationError, match="human_force"):
+        ex_("guided").tick(obs(0, ABOVE1, human_force=np.array([math.nan, 0.0, 0.0])))
+
+
 def test_guided_intention_counts_as_guidance():
     src = ScriptedIntention({"hole(1)": [(0.0, 0.9)]})
     d = ex_("guided", intention=src).tick(obs(0, ABOVE1))
@@ -229,6 +235,21 @@ def test_allocate_and_remove_while_running():
         ex.remove("root/nope")
     with pytest.raises(ExecutiveError, match="root"):
         ex.remove("root")
+
+
+def test_winner_names_stay_right_when_indices_shift():
+    b = ProgramBuilder(T("root"))
+    b.resource("arm")
+    b.target(T("p", 1), (0.1, 0, 0))
+    b.target(T("p", 2), (0.3, 0, 0))
+    b.schema(T("root"), [(T("r", 1), cond(True)), (T("r", 2), cond(True))])
+    for i in (1, 2):
+        b.behavior(T("r", i), "reach", T("p", i), ["arm"], cond(False))
+    ex = Executive(b.build(balance=0.0), hysteresis=0.05)
+    assert ex.tick(obs(0, (0, 0, 0))).winners["arm"] == "root/r(1)"
+    ex.remove("root/r(1)")  # r(2) takes r(1)'s array slot
+    d = ex.tick(obs(1, (0, 0, 0)))
+    assert d.winners["arm"] == "root/r(2)" and d.drive.node == "root/r(2)"
 
 
 def test_allocation_guard_against_self_containing_schema():
@@ -300,7 +321,7 @@ def test_same_inputs_same_trace():
         ex = ex_(intention=ScriptedIntention({"hole(3)": [(0.0, 0.2), (1.0, 0.9)]}))
         out = []
         for k in range(30):
-            p = np.array(ABOVE1) + [0.005 * k, 0.01 * k, -0.004 * k]
+            p = np.add(ABOVE1, (0.005 * k, 0.01 * k, -0.004 * k))
             ex.tick(obs(k / 30, p))
             out.append(json.dumps(ex.record(), sort_keys=True))
         return out
@@ -382,5 +403,7 @@ def test_multi_resource_behavior_wins_only_if_it_leads_all():
     ex = Executive(b.build(balance=0.0))
     d = ex.tick(obs(0, (0, 0, 0)))  # armonly leads arm; both leads gripper but not arm
     assert d.winners == {"arm": "root/armonly", "gripper": None}
+    text = str(ex.explain("root/both"))
+    assert "leads gripper but not every resource it needs (arm led by root/armonly)" in text
     d = ex.tick(obs(1, (0.1, 0, 0)))  # now both leads both resources
     assert d.winners == {"arm": "root/both", "gripper": "root/both"}

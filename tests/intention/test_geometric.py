@@ -15,9 +15,9 @@ class Obs:
 
 X0 = np.array([0.5, 0.0, 0.3])
 PATHS = {
-    "a": np.array([X0, [*X0, 0.3, 0, 0]]),
-    "b": np.array([X0, [*X0, 0, 0.3, 0]]),
-    "c": np.array([X0, [*X0, -0.3, 0, 0]]),
+    "a": np.array([X0, X0 + np.array([0.3, 0, 0])]),
+    "b": np.array([X0, X0 + np.array([0, 0.3, 0])]),
+    "c": np.array([X0, X0 + np.array([-0.3, 0, 0])]),
 }
 
 

@@ -181,3 +181,19 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LspSession]:
     finally:
         if s.alive:
             s.close()
+
+
+@pytest.fixture
+def new_session(tmp_path: Path) -> Iterator[type[LspSession]]:
+    """A factory for extra sessions (``new_session(log_path)``); each is killed at teardown."""
+    started: list[LspSession] = []
+
+    def start(log_file: Path) -> LspSession:
+        s = LspSession(log_file)
+        started.append(s)
+        return s
+
+    yield start  # type: ignore[misc]
+    for s in started:
+        if s.alive:
+            s.process.kill()  # type: ignore[union-attr]

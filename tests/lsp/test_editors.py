@@ -2,8 +2,12 @@
 
 import json
 import re
+import shutil
+import subprocess
 import tomllib
 from pathlib import Path
+
+import pytest
 
 from hrcdsl.lsp import analysis
 
@@ -69,3 +73,16 @@ def test_neovim_and_emacs_start_hrcdsl_lsp():
     assert 'cmd = { "hrcdsl", "lsp" }' in lua and "vim.lsp.start" in lua
     el = (EDITORS / "emacs" / "hrc-mode.el").read_text("utf-8")
     assert '(hrc-mode . ("hrcdsl" "lsp"))' in el
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="node is not installed")
+def test_vscode_extension_script_parses_and_postinstall_copies_the_grammar(tmp_path):
+    ext = tmp_path / "editors" / "vscode"
+    shutil.copytree(EDITORS / "vscode", ext)
+    shutil.copy(EDITORS / "hrc.tmLanguage.json", tmp_path / "editors")
+    subprocess.run(["node", "--check", "extension.js"], cwd=ext, check=True, timeout=60)
+    pkg = json.loads((ext / "package.json").read_text("utf-8"))
+    script = pkg["scripts"]["postinstall"]
+    subprocess.run(script, shell=True, cwd=ext, check=True, timeout=60)
+    copied = ext / "syntaxes" / "hrc.tmLanguage.json"
+    assert copied.read_bytes() == (EDITORS / "hrc.tmLanguage.json").read_bytes()

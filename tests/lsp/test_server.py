@@ -10,6 +10,7 @@ import json
 import random
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from lsprotocol import types as lsp
@@ -316,6 +317,18 @@ def test_bad_command_line_is_a_one_line_error():
     assert out.stderr.strip() == "hrcdsl lsp: error: --debounce must be >= 0 milliseconds, got -5.0"
 
 
+def test_stdin_closed_without_shutdown_exits_with_1():
+    out = subprocess.run(
+        [sys.executable, "-m", "hrcdsl.cli", "lsp"],
+        capture_output=True,
+        timeout=120,
+        check=False,
+        stdin=subprocess.DEVNULL,
+    )
+    assert out.returncode == 1
+    assert out.stdout == b""  # nothing but protocol messages ever goes to stdout
+
+
 def test_close_clears_diagnostics(session, tmp_path):
     uri = _uri(tmp_path, "closing.hrc")
     assert session.open(uri, BAD)
@@ -327,3 +340,20 @@ def test_close_clears_diagnostics(session, tmp_path):
 def test_shutdown_and_exit(session):
     assert session.close() == 0
     assert not session.alive
+
+
+def test_exit_is_prompt_even_during_a_long_check(new_session, tmp_path):
+    """A check still running on a huge file does not keep the process alive after exit."""
+    s = new_session(tmp_path / "server.log")
+    # many seconds of checking (about 15 s on the 2-core development machine)
+    huge = "".join(f"var v{i} = false\n" for i in range(200_000))
+    s.notify(
+        "text_document_did_open",
+        lsp.DidOpenTextDocumentParams(
+            lsp.TextDocumentItem(_uri(tmp_path, "huge.hrc"), "hrc", 1, huge)
+        ),
+    )
+    s.request("text_document_hover", lsp.HoverParams(_doc("file:///x.hrc"), lsp.Position(0, 0)))
+    t0 = time.monotonic()
+    assert s.close() == 0
+    assert time.monotonic() - t0 < 10

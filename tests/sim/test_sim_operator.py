@@ -98,6 +98,32 @@ def test_stops_pushing_while_the_robot_heads_its_way_and_resumes_when_it_turns_a
     assert float(pushes[-1] @ u) > 0
 
 
+def test_lets_go_once_the_robot_drives_to_its_target_on_its_own_but_not_elsewhere():
+    p = OperatorParams(noise_std=0.0, confirm_time=0.15)
+    x, v = np.zeros(3), np.zeros(3)
+
+    def pushing_operator():
+        op = SimulatedOperator(TARGETS, ["a"], params=p, seed=0)
+        op.force(0.0, x, v)
+        op.force(0.3, x, v)
+        assert op.state is OperatorState.PUSHING
+        return op
+
+    toward = np.array([0.1, 0.0, 0.0])
+    op = pushing_operator()
+    for t in np.arange(0.3, 1.0, DT):  # heading its way, but driving to the other target
+        f = op.force(t, x, toward, robot_goal=TARGETS["b"])
+    assert op.state is OperatorState.PUSHING and np.linalg.norm(f) > 0
+    op = pushing_operator()
+    released_at = None
+    for t in np.arange(0.3, 1.0, DT):
+        f = op.force(t, x, toward, robot_goal=TARGETS["a"])
+        if released_at is None and op.state is OperatorState.RELEASED:
+            released_at = t
+    assert released_at is not None and released_at == pytest.approx(0.45, abs=2 * DT)
+    assert np.all(f == 0)
+
+
 def test_keeps_pushing_a_robot_it_moves_itself():
     """Motion the person causes is not 'heading on its own': no stop-and-go in passive mode."""
     _, _, forces = point_mass_run(SimulatedOperator(TARGETS, ["a"], params=OperatorParams(

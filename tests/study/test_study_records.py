@@ -157,7 +157,7 @@ def test_trace_reading_plotting_and_csv(tmp_path):
 def test_malformed_trace_names_the_line(tmp_path):
     p = tmp_path / "bad.jsonl"
     p.write_text('{"time": 0.0}\nnot json\n', encoding="utf-8")
-    with pytest.raises(HrcError, match="bad.jsonl:2"):
+    with pytest.raises(HrcError, match=r"bad\.jsonl:2"):
         read_trace(p)
     with pytest.raises(HrcError, match="cannot read"):
         read_trace(tmp_path / "missing.jsonl")
