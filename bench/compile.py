@@ -56,13 +56,31 @@ def program(n: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def median_time(fn, runs: int) -> float:
-    times = []
+def median_time(fn, runs: int) -> tuple[float, float]:
+    """Median wall-clock and CPU (process) seconds of ``fn()`` over ``runs`` runs."""
+    wall, cpu = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def instantiate_all(text: str) -> int:
+    """Check, then compile every instance of the tree (what the executive allocates)."""
+    result = check_source(text, "bench.hrc")
+    program = result.program
+    assert program is not None
+    stack, seen = [program.root], set()
+    while stack:
+        term = stack.pop()
+        if term in seen:
+            continue
+        seen.add(term)
+        inst = program.instantiate(term)
+        stack.extend(s.term for s in inst.subtasks)
+    return len(seen)
 
 
 def main() -> None:
@@ -73,27 +91,39 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10000])
     args = ap.parse_args()
     parse("schema(a, [(b, true)], true).\n")  # build the parser once (cached)
-    print(f"{'schemas':>8} {'KiB':>7} {'parse s':>9} {'check s':>9} {'instances':>10}")
+    print("median seconds, wall (cpu = process time; the machine may be shared)")
+    print(
+        f"{'schemas':>8} {'KiB':>6} {'parse':>14} {'check':>14} {'check+instantiate':>18}"
+        f" {'instances':>9}"
+    )
     rows = []
     for n in args.sizes:
         text = program(n)
         result = check_source(text, "bench.hrc")
         assert result.ok, result.diagnostics[:3]
-        inst = len(result.program.library._instances)  # type: ignore[attr-defined]
         tp = median_time(lambda: parse(text, "bench.hrc"), args.runs)
         tc = median_time(lambda: check_source(text, "bench.hrc"), args.runs)
-        rows.append((n, tp, tc))
-        print(f"{n:>8} {len(text) / 1024:>7.0f} {tp:>9.3f} {tc:>9.3f} {inst:>10}")
-    for (n0, p0, c0), (n1, p1, c1) in zip(rows, rows[1:], strict=False):
+        ti = median_time(lambda: instantiate_all(text), max(1, args.runs // 2))
+        inst = instantiate_all(text)
+        rows.append((n, tp, tc, ti))
+
+        def fmt(t: tuple[float, float]) -> str:
+            return f"{t[0]:.3f} ({t[1]:.3f})"
+
+        print(
+            f"{n:>8} {len(text) / 1024:>6.0f} {fmt(tp):>14} {fmt(tc):>14} {fmt(ti):>18} {inst:>9}"
+        )
+    for (n0, p0, c0, i0), (n1, p1, c1, i1) in zip(rows, rows[1:], strict=False):
         f = n1 / n0
         print(
-            f"{n0:>6} -> {n1:<6} x{f:g}: parse x{p1 / p0:.2f}, check x{c1 / c0:.2f} "
-            f"(linear = x{f:g})"
+            f"{n0:>6} -> {n1:<6} x{f:g} (linear = x{f:g}): parse x{p1[0] / p0[0]:.2f},"
+            f" check x{c1[0] / c0[0]:.2f}, check+instantiate x{i1[0] / i0[0]:.2f} (wall)"
         )
     if rows and rows[-1][0] >= 10000:
+        wall, cpu = rows[-1][2]
+        verdict = "met" if wall < 2.0 else "NOT met"
         print(
-            f"goal 10 000 schemas < 2 s: {'met' if rows[-1][2] < 2.0 else 'NOT met'} "
-            f"({rows[-1][2]:.2f} s)"
+            f"goal: 10 000 schemas checked in < 2 s: {verdict} ({wall:.2f} s wall, {cpu:.2f} s cpu)"
         )
 
 

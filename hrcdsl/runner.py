@@ -535,9 +535,10 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
                    and drive_target == operator.target)
         f_h = operator.force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
         if injector is not None:
-            if np.all(np.isfinite(f_h)):
+            f2 = float(f_h @ f_h)
+            if math.isfinite(f2):
                 injector.apply_external_force(f_h)
-                effort += math.sqrt(float(f_h @ f_h)) * dt
+                effort += math.sqrt(f2) * dt
                 sensor_bad = False
             else:
                 injector.apply_external_force(zero3)

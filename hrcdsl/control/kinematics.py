@@ -93,16 +93,15 @@ class Kinematics:
         self._e = np.zeros(6)
         self._e_lin = self._e[:3]
         self._e_rot = self._e[3:]
-        self._row_w = np.array([1.0, 1.0, 1.0] + [self._w_rot] * 3)[:, None]
-        self._Jw = np.zeros((6, self.nq))
         self._tmp_q = np.zeros(self.nq)
         self._z = np.zeros(self.nq)
         self._posture_gain = float(cfg.posture_gain)
         self._log3 = pin.log3
         self._q_lo_list = self._q_lo.tolist()
         self._q_hi_list = self._q_hi.tolist()
-        self._lam2_eye6 = self._lam2 * np.eye(6)
-        self._lam2_eye3 = self._lam2 * np.eye(3)
+        self._damp3 = self._lam2 * np.eye(3)
+        self._damp6 = np.eye(6)
+        self._set_orientation_weight(self._w_rot)
         from scipy.linalg import lapack
 
         self._dposv = lapack.dposv
@@ -206,15 +205,19 @@ class Kinematics:
             # error never starves the position task.
             n = math.sqrt(float(rot.dot(rot)))
             cap = ROT_RATE * dt
-            np.multiply(rot, w if n <= cap else w * cap / n, out=self._e_rot)
-            Jt = self._Jw
-            np.multiply(J, self._row_w, out=Jt)
+            if n <= cap:
+                self._e_rot[:] = rot
+            else:
+                np.multiply(rot, cap / n, out=self._e_rot)
+            # Row weights W = diag(1, 1, 1, w, w, w) on the task are the same as the
+            # damping λ²·W⁻² on J Jᵀ: Jᵀ W (W J Jᵀ W + λ² I)⁻¹ W e = Jᵀ (J Jᵀ + λ² W⁻²)⁻¹ e.
+            Jt = J
             task = e
-            lam2 = self._lam2_eye6
+            lam2 = self._damp6
         else:
             Jt = J[:3]
             task = e_lin
-            lam2 = self._lam2_eye3
+            lam2 = self._damp3
         if dt != self._cached_dt:
             self._inv_vmax(dt)
         z = self._z
@@ -249,7 +252,7 @@ class Kinematics:
     def _solve_task(self, Jt: FloatArray, rhs: FloatArray) -> FloatArray:
         """``Jtᵀ (Jt Jtᵀ + λ² I)⁻¹ rhs`` by a Cholesky solve (LAPACK ``dposv``)."""
         A = Jt.dot(Jt.T)
-        A += self._lam2_eye6 if A.shape[0] == 6 else self._lam2_eye3
+        A += self._damp6 if A.shape[0] == 6 else self._damp3
         _, y, info = self._dposv(A, rhs)
         if info != 0:  # not positive definite (cannot happen with λ > 0 unless NaN)
             y = np.linalg.lstsq(A, rhs, rcond=None)[0]
@@ -265,16 +268,6 @@ class Kinematics:
             self._cached_inv_vmax = 1.0 / (self._dq_max * dt)
             self._cached_vmax_list = (self._dq_max * dt).tolist()
         return self._cached_inv_vmax
-
-    def _scale(self, dq: FloatArray, inv_vmax: FloatArray) -> FloatArray:
-        """Scale ``dq`` (in place) uniformly so that no joint exceeds its velocity limit."""
-        tmp = self._tmp_q
-        np.abs(dq, out=tmp)
-        tmp *= inv_vmax
-        ratio = float(tmp.max())
-        if ratio > 1.0:
-            dq /= ratio
-        return dq
 
     def _clamp_resolve(
         self,
@@ -305,7 +298,9 @@ class Kinematics:
             zf = np.where(free, z, 0.0)  # z is the posture step (scratch: copy on entry)
             rhs = task - Jt @ fixed - Jf @ zf
             dq = np.where(free, zf + self._solve_task(Jf, rhs), fixed)
-            self._scale(dq, inv_vmax)
+            ratio = float(np.max(np.abs(dq) * inv_vmax))
+            if ratio > 1.0:
+                dq /= ratio
         return q + dq
 
     def solve_ik(
@@ -349,7 +344,8 @@ class Kinematics:
 
     def _set_orientation_weight(self, weight: float) -> None:
         self._w_rot = float(weight)
-        self._row_w[3:] = self._w_rot
+        rot_damp = self._lam2 / self._w_rot**2 if self._w_rot > 0 else 1.0
+        self._damp6 = np.diag([self._lam2] * 3 + [rot_damp] * 3)
 
     def reachable(self, x: FloatArray | tuple[float, float, float]) -> bool:
         """Cheap geometric test: ``x`` (m) is inside the workspace box and reach sphere."""

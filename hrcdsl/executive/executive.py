@@ -838,7 +838,7 @@ class Executive:
         lo = self._live_open
         changed = False
         for n in self._live_check:
-            v = n.enabled and not n.done
+            v = n.enabled and not n.done and not n.anc_done
             if lo[n.bidx] != v:
                 lo[n.bidx] = v
                 changed = True

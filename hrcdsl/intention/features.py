@@ -142,6 +142,11 @@ def pack_paths(paths: Sequence[npt.ArrayLike]) -> PackedPaths:
     return PackedPaths(a, b, valid, single, ab, inv_len2, unit, pad)
 
 
+def _first_min(d2: FloatArray) -> npt.NDArray[np.intp]:
+    """Per row, the first segment within 1e-12 m² of the minimum (ties: the earlier one)."""
+    return np.argmax(d2 <= d2.min(axis=1, keepdims=True) + 1e-12, axis=1)
+
+
 def _closest(
     points: FloatArray, packed: PackedPaths, index: npt.NDArray[np.intp]
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -162,7 +167,7 @@ def _closest(
     q = a + t[..., None] * ab
     d2 = np.einsum("msk,msk->ms", points[:, None, :] - q, points[:, None, :] - q)
     d2 = np.where(valid, d2, np.inf)
-    seg = np.argmin(d2, axis=1)
+    seg = _first_min(d2)
     rows = np.arange(len(points))
     closest = q[rows, seg]
     dist = np.sqrt(d2[rows, seg])
@@ -236,7 +241,7 @@ def snapshots(
     t = np.clip(np.einsum("ksj,ksj->ks", ap, packed.ab) * packed.inv_len2, 0.0, 1.0)
     diff = ap - t[..., None] * packed.ab  # x - q
     d2 = np.einsum("ksj,ksj->ks", diff, diff) + packed.pad
-    seg = d2.argmin(axis=1)
+    seg = _first_min(d2)
     rows = np.arange(k)
     dist = np.sqrt(d2[rows, seg])
     direction = packed.unit[rows, seg]

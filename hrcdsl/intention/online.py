@@ -24,8 +24,10 @@ target; all of ours share the trained weights, so a "network instance" is its
    updated with ``y_i``; :meth:`LstmIntention.classes` gives the current class.
 
 States are created (zero) when a candidate appears and dropped when it
-disappears. The networks were trained at 100 Hz: if :meth:`scores` is called
-faster (``obs.time`` advanced by less than half a period), the previous scores
+disappears (a path array is assumed not to be modified in place once passed;
+pass a new array when a path is re-planned). The networks were trained at
+100 Hz: if :meth:`scores` is called faster (``obs.time`` advanced by less than
+half a period), the previous scores
 are returned without stepping. A NaN/inf force counts as zero force; a
 malformed path gives that candidate a score of 0; no NaN ever leaves.
 """
@@ -41,13 +43,24 @@ import numpy.typing as npt
 import torch
 
 from hrcdsl.intention.errors import ModelFileError
-from hrcdsl.intention.features import PackedPaths, normalise, pack_paths, snapshots
+from hrcdsl.intention.features import (
+    FEATURE_CLIP,
+    FEATURE_SCALES,
+    PackedPaths,
+    pack_paths,
+    snapshots,
+)
 from hrcdsl.intention.geometric import ObservationLike
 from hrcdsl.intention.models import LstmNet, load_model
 from hrcdsl.intention.rule import CLASSES, DEFAULT_DELTA, DEFAULT_LAMBDA, RuleState
 
+_INV_SCALES = 1.0 / np.asarray(FEATURE_SCALES)
 SCORE_CLASSES: tuple[int, ...] = (CLASSES.index("C"), CLASSES.index("DC"))
 """Classes whose probabilities sum to ``s_h``: C and DC (the operator keeps this target)."""
+
+
+_PackCache = tuple[list[str], list[object], list[npt.NDArray[np.float64]], list[str], PackedPaths]
+"""(candidate keys, the path objects seen, their copies, valid keys, packed paths)."""
 
 
 class LstmIntention:
@@ -102,9 +115,7 @@ class LstmIntention:
         self._time: float | None = None
         self._force = 0.0
         self._contact = False
-        self._pack_cache: (
-            tuple[list[str], list[npt.NDArray[np.float64]], list[str], PackedPaths] | None
-        ) = None
+        self._pack_cache: _PackCache | None = None
 
     # --- queries -------------------------------------------------------------------
 
@@ -158,7 +169,7 @@ class LstmIntention:
         self._sync(keys)
         out = {c: 0.0 for c in candidates}
         if keys:
-            h = normalise(snapshots(obs.ee_position, force, packed))
+            h = np.minimum(snapshots(obs.ee_position, force, packed) * _INV_SCALES, FEATURE_CLIP)
             probs = self._step(h)
             rows = probs.tolist()
             c0, c1 = SCORE_CLASSES
@@ -192,11 +203,11 @@ class LstmIntention:
             cache is not None
             and cache[0] == keys
             and all(
-                a is b or (np.shape(a) == np.shape(b) and np.array_equal(a, b))
-                for a, b in zip(cache[1], paths, strict=True)
+                a is b or (np.shape(c) == np.shape(b) and np.array_equal(c, b))
+                for a, c, b in zip(cache[1], cache[2], paths, strict=True)
             )
         ):
-            return cache[2], cache[3]
+            return cache[3], cache[4]
         try:
             packed = pack_paths(paths)
             valid = list(keys)
@@ -204,7 +215,8 @@ class LstmIntention:
             ok = [i for i, p in enumerate(paths) if _valid_path(p)]
             valid = [keys[i] for i in ok]
             packed = pack_paths([paths[i] for i in ok])
-        self._pack_cache = (keys, [np.array(p, dtype=np.float64) for p in paths], valid, packed)
+        copies = [np.array(p, dtype=np.float64) for p in paths]
+        self._pack_cache = (keys, list(paths), copies, valid, packed)
         return valid, packed
 
     def _sync(self, keys: list[str]) -> None:

@@ -158,6 +158,10 @@ class Analysis:
         )
 
 
+def _unbom(text: str) -> str:
+    return " " + text[1:] if text.startswith("\ufeff") else text
+
+
 def analyze(
     uri: str,
     path: str,
@@ -173,20 +177,24 @@ def analyze(
     ``open_buffers`` maps path keys of other open documents to ``(uri, text)``;
     an include of one of them reads the buffer, not the disk. Never raises:
     a checker crash becomes :attr:`Analysis.internal_error`.
+
+    A buffer that starts with a byte-order mark is checked with a space in
+    its place: ``hrcdsl check`` drops the BOM when it decodes a file, and a
+    space keeps every column where the editor has it.
     """
     texts: dict[str, str] = {path_key(path): text}
     uris: dict[str, str] = {k: u for k, (u, _) in open_buffers.items()}
 
     def read(p: str) -> str:
         key = path_key(p)
-        t = open_buffers[key][1] if key in open_buffers else read_file(p)
+        t = _unbom(open_buffers[key][1]) if key in open_buffers else read_file(p)
         texts[key] = t
         return t
 
     try:
         from hrcdsl.lang import check_source
 
-        result: CheckResult | None = check_source(text, path, read=read)
+        result: CheckResult | None = check_source(_unbom(text), path, read=read)
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback

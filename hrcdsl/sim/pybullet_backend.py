@@ -27,6 +27,7 @@ and would need a gravity/inertia compensation a real F/T sensor does not.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 from collections import deque
 from collections.abc import Sequence
@@ -180,6 +181,8 @@ class PybulletBackend:
             positionGains=self._kp, velocityGains=self._kd, physicsClientId=cid,
         )
         self._rng = np.random.default_rng(self.seed)
+        self._noise = self._draw_noise()
+        self._noise_i = 0
         self._bias_f = np.asarray(self.sensor.bias_force, dtype=float)
         self._force = np.zeros(3)
         self._force_list = [0.0, 0.0, 0.0]
@@ -214,22 +217,26 @@ class PybulletBackend:
         """Joint positions (rad) and velocities (rad/s) from pybullet."""
         self._check()
         states = self._pb.getJointStates(self._robot, self._joints, physicsClientId=self._cid)
-        q = np.fromiter((s[0] for s in states), float, len(states))
-        dq = np.fromiter((s[1] for s in states), float, len(states))
-        return JointState(q, dq)
+        return JointState(np.array([s[0] for s in states]), np.array([s[1] for s in states]))
 
     def wrench(self) -> Vec:
         """The simulated F/T reading (6,) in N and N·m, world frame (module docstring)."""
         self._check()
-        s = self.sensor
-        out = np.empty(6)
-        out[:3] = self._applied[0] + self._bias_f
-        out[3:] = 0.0
-        if s.noise_force > 0:
-            out[:3] += self._rng.normal(0.0, s.noise_force, 3)
-        if s.noise_torque > 0:
-            out[3:] += self._rng.normal(0.0, s.noise_torque, 3)
+        k = self._noise_i
+        if k >= len(self._noise):
+            self._noise = self._draw_noise()
+            k = 0
+        self._noise_i = k + 1
+        out = self._noise[k].copy()
+        out[:3] += self._applied[0]
+        out[:3] += self._bias_f
         return out
+
+    def _draw_noise(self, n: int = 1024) -> Vec:
+        """A block of ``n`` seeded sensor-noise samples (n, 6), drawn ahead for speed."""
+        s = self.sensor
+        scale = np.array([s.noise_force] * 3 + [s.noise_torque] * 3)
+        return np.asarray(self._rng.standard_normal((n, 6)) * scale, dtype=float)
 
     def command(self, q: Vec, dq: Vec) -> None:
         """Position targets ``q`` (rad) with velocity targets ``dq`` (rad/s), forces ≤ tau_max."""
@@ -237,11 +244,13 @@ class PybulletBackend:
         n = len(self._joints)
         if len(q) != n or len(dq) != n:
             raise BackendError(f"command needs {n} joint positions and velocities")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        ql = np.asarray(q, dtype=float).tolist()
+        dql = np.asarray(dq, dtype=float).tolist()
+        if not math.isfinite(math.fsum(ql) + math.fsum(dql)):
             raise BackendError("refusing a non-finite joint command")
         self._pb.setJointMotorControlArray(
             self._robot, self._joints, self._pb.POSITION_CONTROL,
-            targetPositions=list(q), targetVelocities=list(dq), forces=self._forces,
+            targetPositions=ql, targetVelocities=dql, forces=self._forces,
             positionGains=self._kp, velocityGains=self._kd, physicsClientId=self._cid,
         )
 
@@ -270,11 +279,14 @@ class PybulletBackend:
     def apply_external_force(self, force: Vec) -> None:
         """Apply ``force`` (3,) N, world frame, at the end-effector origin from the next step."""
         self._check()
-        f = np.asarray(force, dtype=float)
-        if f.shape != (3,) or not np.all(np.isfinite(f)):
+        f = np.array(force, dtype=float)
+        if f.shape != (3,):
             raise BackendError("the external force must be 3 finite numbers (N)")
-        self._force = f.copy()
-        self._force_list = [float(f[0]), float(f[1]), float(f[2])]
+        fl = f.tolist()
+        if not math.isfinite(fl[0] + fl[1] + fl[2]):
+            raise BackendError("the external force must be 3 finite numbers (N)")
+        self._force = f
+        self._force_list = fl
 
     # --- extras for tests and scenes ---------------------------------------------------
 

@@ -28,9 +28,9 @@ def program():
 
 @pytest.fixture(scope="module")
 def results(program):
+    """The three modes with the default operator of seed 0 (order 3, 5, 4, 1, 2)."""
     return {
-        mode: run(program, RunConfig(mode=mode, operator=ORDER, seed=0, intention="geometric",
-                                     duration=120.0))
+        mode: run(program, RunConfig(mode=mode, seed=0, intention="geometric", duration=120.0))
         for mode in ("passive", "guided", "proactive")
     }
 
@@ -40,10 +40,20 @@ def results(program):
 def test_every_mode_taps_all_five_holes_in_the_operators_order(results, mode):
     r = results[mode]
     assert r.accomplished, r
-    assert r.order == ORDER_KEYS
+    assert sorted(r.order) == [f"hole({i})" for i in range(1, 6)]
+    assert r.order == r.operator_order
     assert r.protective_stops == 0 and r.faults == 0
     assert 5.0 < r.execution_time < 120.0
     assert r.effort > 0.0
+
+
+@pytest.mark.slow
+def test_an_order_the_robot_never_proposes_is_still_followed(program):
+    """1,3,5,2,4 is never the nearest next hole: every proactive proposal is corrected."""
+    r = run(program, RunConfig(mode="proactive", operator=ORDER, seed=0, intention="geometric",
+                               duration=120.0))
+    assert r.accomplished and r.order == ORDER_KEYS
+    assert r.wrong_approaches >= 4
 
 
 @pytest.mark.slow
@@ -76,8 +86,8 @@ def test_same_seed_same_trace(program, tmp_path):
 class NanOperator(SimulatedOperator):
     """A person whose force reading turns to NaN for a while (a failed sensor)."""
 
-    def force(self, t, x, v, robot_tapping=False):
-        f = super().force(t, x, v, robot_tapping)
+    def force(self, t, x, v, robot_tapping=False, robot_goal=None):
+        f = super().force(t, x, v, robot_tapping, robot_goal)
         return np.full(3, np.nan) if 1.0 <= t < 1.5 else f
 
 

@@ -26,7 +26,12 @@ TIMEOUT = 60.0
 class LspSession:
     """One server process and a client connected to it."""
 
-    def __init__(self, log_file: Path, *extra: str) -> None:
+    def __init__(
+        self,
+        log_file: Path,
+        *extra: str,
+        capabilities: lsp.ClientCapabilities | None = None,
+    ) -> None:
         self.loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self.loop.run_forever, daemon=True)
         self._thread.start()
@@ -57,7 +62,7 @@ class LspSession:
                 lsp.InitializeParams(
                     process_id=None,
                     root_uri=None,
-                    capabilities=lsp.ClientCapabilities(),
+                    capabilities=capabilities or lsp.ClientCapabilities(),
                 )
             )
         )
@@ -188,8 +193,8 @@ def new_session(tmp_path: Path) -> Iterator[type[LspSession]]:
     """A factory for extra sessions (``new_session(log_path)``); each is killed at teardown."""
     started: list[LspSession] = []
 
-    def start(log_file: Path) -> LspSession:
-        s = LspSession(log_file)
+    def start(log_file: Path, **kw: Any) -> LspSession:
+        s = LspSession(log_file, **kw)
         started.append(s)
         return s
 

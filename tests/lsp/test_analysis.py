@@ -43,6 +43,12 @@ def test_clean_program_has_no_diagnostics_and_an_outline():
     ]
 
 
+def test_a_byte_order_mark_is_ignored_as_hrcdsl_check_ignores_it():
+    an = _an("\ufeff" + PROGRAM.replace("(go,", "(og,"))
+    (d,) = analysis.diagnostics(an)
+    assert d.code == "E201" and d.range.start == lsp.Position(3, 15)
+
+
 def test_diagnostic_in_a_nested_include_is_reported_on_the_top_level_include(tmp_path):
     (tmp_path / "a.hrc").write_text('include "sub/b.hrc"\n', encoding="utf-8")
     (tmp_path / "sub").mkdir()

@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from lsprotocol import types as lsp
 
 from hrcdsl.lsp.positions import LineIndex
@@ -304,9 +305,16 @@ def test_save_rechecks_with_the_saved_text(session, tmp_path):
     assert session.wait_next(uri, n) == []
 
 
-def test_bad_command_line_is_a_one_line_error():
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--debounce", "-5"], "--debounce must be >= 0 milliseconds, got -5.0"),
+        (["--log-file", "/nonexistent-dir/x.log"], "cannot open log file '/nonexistent-dir/x.log'"),
+    ],
+)
+def test_bad_command_line_is_a_one_line_error(args, message):
     out = subprocess.run(
-        [sys.executable, "-m", "hrcdsl.cli", "lsp", "--debounce", "-5"],
+        [sys.executable, "-m", "hrcdsl.cli", "lsp", *args],
         capture_output=True,
         text=True,
         timeout=120,
@@ -314,7 +322,8 @@ def test_bad_command_line_is_a_one_line_error():
         stdin=subprocess.DEVNULL,
     )
     assert out.returncode == 2
-    assert out.stderr.strip() == "hrcdsl lsp: error: --debounce must be >= 0 milliseconds, got -5.0"
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith(f"hrcdsl lsp: error: {message}")
 
 
 def test_stdin_closed_without_shutdown_exits_with_1():
@@ -357,3 +366,26 @@ def test_exit_is_prompt_even_during_a_long_check(new_session, tmp_path):
     t0 = time.monotonic()
     assert s.close() == 0
     assert time.monotonic() - t0 < 10
+
+
+def test_utf8_positions_when_the_client_offers_them(new_session, tmp_path):
+    caps = lsp.ClientCapabilities(
+        general=lsp.GeneralClientCapabilities(
+            position_encodings=[lsp.PositionEncodingKind.Utf8, lsp.PositionEncodingKind.Utf16]
+        )
+    )
+    s = new_session(tmp_path / "server.log", capabilities=caps)
+    assert s.init.capabilities.position_encoding == lsp.PositionEncodingKind.Utf8
+    text = GOOD + 'include "é😋.hrc"\n'
+    (d,) = s.open(_uri(tmp_path, "utf8.hrc"), text)
+    assert d.code == "E401"
+    line = text.split("\n")[d.range.end.line]
+    assert d.range.end.character == len(line.encode("utf-8"))  # bytes, not code points
+    # an edit in UTF-8 units: replace the include by nothing
+    fixed = s.change(
+        _uri(tmp_path, "utf8.hrc"),
+        2,
+        [lsp.TextDocumentContentChangePartial(d.range, "")],
+    )
+    assert fixed == []
+    assert s.close() == 0
