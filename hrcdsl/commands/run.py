@@ -45,7 +45,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")
-    parser.add_argument("--intention", choices=("lstm", "geometric", "none"),
+    parser.add_argument("--intention", choices=("geometric", "lstm", "none"),
                         help="intention estimator (default: geometric)")
     parser.add_argument("--gui", action="store_true",
                         help="open pybullet's window (needs a display) and run in real time")

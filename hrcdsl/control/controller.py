@@ -264,6 +264,9 @@ class CartesianController:
             # The joints cannot follow: keep the virtual point within reach of the arm.
             k = self.lag_limit / lag
             xs = [c0 + k * l0, c1 + k * l1, c2 + k * l2]
+            safety.reach_limit(t, True, lag)
+        elif safety.is_active("reach_limit"):
+            safety.reach_limit(t, False, lag)
         adm.x[:] = xs
         adm.v[:] = vs
         q_new = kin.dls(q_prev, x_ach, R_ach, J, adm.x, dt=dt, R_des=self.R_hold)
@@ -273,7 +276,7 @@ class CartesianController:
         dq_cmd *= self._inv_dt
         self.q_cmd = q_new
         return ControlOutput(
-            q_cmd=q_new, dq_cmd=dq_cmd, x_cmd=np.array(xs), v_cmd=np.array(vs),
+            q_cmd=q_new, dq_cmd=dq_cmd, x_cmd=adm.x.copy(), v_cmd=adm.v.copy(),
             f_a=np.array((a0, a1, a2)), f_h=np.array((h0, h1, h2)), events=safety.drain(),
             stopped=False, held=False,
         )

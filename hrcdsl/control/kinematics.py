@@ -11,9 +11,14 @@ The differential IK (:meth:`Kinematics.ik_step`) is a damped least-squares
 step with a posture task in the (damped) null space::
 
     z  = k_post·dt·(q_post − q)                         # posture / null-space task
-    dq = z + Jᵀ (J Jᵀ + λ² I)⁻¹ (e − J z)               # e = [x_des − x ; w·log(R_des Rᵀ)]
+    dq = z + Jᵀ (J Jᵀ + Λ)⁻¹ (e − J z)                  # e = [x_des − x ; log(R_des Rᵀ)]
 
-then scaled uniformly so that ``|dq_i| ≤ dq_max_i·dt`` and, when a joint would
+with ``Λ = λ²·diag(1, 1, 1, w⁻², w⁻², w⁻²)``, which is exactly DLS on the
+task weighted by ``W = diag(1, 1, 1, w, w, w)`` (``w`` the config's
+``orientation_weight`` in m/rad; ``w = 0`` drops the orientation rows). The
+orientation correction is capped at ``ROT_RATE`` rad/s so a large orientation
+error never starves the position task. The step is
+scaled uniformly so that ``|dq_i| ≤ dq_max_i·dt`` and, when a joint would
 leave its limits, that joint is frozen at its limit and the step re-solved
 without it (clamp and re-solve). The numpy DLS step was chosen over pin-pink
 by measurement (see docs/control.md): the issue measured pink+daqp at ≈ 77 µs per
@@ -70,11 +75,14 @@ class Kinematics:
                 q_ref[full.joints[jid].idx_q] = locked_values[jname]
         model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
         names = tuple(model.names[1:])
-        if names != cfg.joint_names or model.nq != model.nv:
+        if model.nq != model.nv:
+            raise UrdfError(str(cfg.urdf_path),
+                            "continuous joints are not supported: give them <limit> bounds")
+        if names != cfg.joint_names:
             raise UrdfError(
                 str(cfg.urdf_path),
-                f"joints {names} (nq={model.nq}) do not match the config's {cfg.joint_names}; "
-                "continuous joints are not supported, give them limits",
+                f"Pinocchio orders the joints {list(names)}, the config {list(cfg.joint_names)}; "
+                "list them in Pinocchio's order in the robot file's [joints] names",
             )
         if not model.existFrame(cfg.ee_frame):
             raise FrameNotFound(cfg.ee_frame, [f.name for f in model.frames], str(cfg.urdf_path))
@@ -93,7 +101,6 @@ class Kinematics:
         self._e = np.zeros(6)
         self._e_lin = self._e[:3]
         self._e_rot = self._e[3:]
-        self._tmp_q = np.zeros(self.nq)
         self._z = np.zeros(self.nq)
         self._posture_gain = float(cfg.posture_gain)
         self._log3 = pin.log3
@@ -358,7 +365,7 @@ def measure_workspace(cfg: RobotConfig) -> RobotConfig:
     The shoulder is the second movable joint's origin at the home posture (the
     first if there is only one); the reach is the summed length of the joint
     origins' chain from there to the end-effector frame; the box is the
-    reach cube around the shoulder, cut at the base's height; ``d_max`` is
+    reach cube around the shoulder, cut at z = 0 (the base); ``d_max`` is
     twice the reach.
     """
     import dataclasses
@@ -375,7 +382,7 @@ def measure_workspace(cfg: RobotConfig) -> RobotConfig:
                                                             strict=False)))
     reach = max(reach, 0.05)
     box_min = shoulder - reach
-    box_min[2] = max(box_min[2], float(origins[0][2]) - 0.05) if origins else box_min[2]
+    box_min[2] = max(box_min[2], 0.0)  # not below the base's mounting plane
     ws = Workspace(
         center=_ro(shoulder),
         reach=reach,

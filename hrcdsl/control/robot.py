@@ -231,16 +231,15 @@ def _parse_urdf(path: Path) -> tuple[list[str], list[_UrdfJoint]]:
     by_parent: dict[str, list[_UrdfJoint]] = {}
     for j in joints:
         by_parent.setdefault(j.parent, []).append(j)
+    # Depth first, each joint before its child's subtree (Pinocchio's order for chains;
+    # Kinematics checks the order and says how to fix it for a branching tree).
     ordered: list[_UrdfJoint] = []
-    stack = [roots[0]]
+    stack = list(reversed(by_parent.get(roots[0], [])))
     while stack:
-        link = stack.pop()
-        kids = by_parent.get(link, [])
-        for j in kids:
-            if j.kind in ("revolute", "continuous", "prismatic"):
-                ordered.append(j)
-        stack.extend(j.child for j in reversed(kids))
-    # Depth-first with a stack visits the first child's subtree first, like Pinocchio.
+        j = stack.pop()
+        if j.kind in ("revolute", "continuous", "prismatic"):
+            ordered.append(j)
+        stack.extend(reversed(by_parent.get(j.child, [])))
     return links, ordered
 
 

@@ -15,6 +15,8 @@ human force       ‖f_ext‖ > ``force_limit`` (N) continuously for            
 Cartesian speed   ‖ẋ_cmd‖ ≤ ``cartesian_speed_limit`` (m/s), scaled down      ``speed_limit``
 workspace         x_cmd inside ``box_min``…``box_max`` and within ``reach`` of  ``workspace_limit``
                   ``center`` (m); the outward velocity is removed
+kinematic reach   the commanded point stays within the controller's            ``reach_limit``
+                  ``lag_limit`` of what the joints achieve
 joint limits      q_min ≤ q_cmd ≤ q_max (rad) and |Δq| ≤ dq_max·dt (rad/s)    ``joint_limit``
 ================  =========================================================  ===============
 """
@@ -32,7 +34,8 @@ from hrcdsl.control.robot import RobotConfig
 FloatArray = NDArray[np.float64]
 
 EVENT_KINDS = (
-    "fault", "protective_stop", "speed_limit", "workspace_limit", "joint_limit", "reset",
+    "fault", "protective_stop", "speed_limit", "workspace_limit", "reach_limit", "joint_limit",
+    "reset",
 )
 
 
@@ -230,6 +233,12 @@ class SafetyMonitor:
         elif "workspace_limit" in self._active:
             self._active.discard("workspace_limit")
         return hit
+
+    def reach_limit(self, t: float, active: bool, lag: float) -> None:
+        """Report (rising edge) that the joints cannot follow the commanded point."""
+        self._edge("reach_limit", active, t,
+                   f"commanded point {lag * 1000:.0f} mm beyond what the joints reach: "
+                   "held at the arm's kinematic limit")
 
     def limit_joints(self, t: float, q_cmd: FloatArray, q_prev: FloatArray) -> bool:
         """Clamp ``q_cmd`` (rad, in place) to the joint limits and to |Δq| ≤ dq_max·dt.

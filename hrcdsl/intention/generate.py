@@ -61,6 +61,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.errors import HrcError
 from hrcdsl.intention.dataset import Dataset, InteractionSequence
 from hrcdsl.intention.rule import CLASSES
 
@@ -400,7 +401,10 @@ def _goal(
         g = x0 + float(rng.uniform(0.20, 0.35)) * d
         if inside(g) and inside(x0 + 0.5 * (g - x0)):
             return np.asarray(g, dtype=np.float64)
-    raise RuntimeError("could not find a reachable goal around the home pose")
+    raise HrcError(
+        "could not find a reachable goal 0.20-0.35 m around the robot's home pose; "
+        "check the robot's workspace settings"
+    )
 
 
 def record_sequence(

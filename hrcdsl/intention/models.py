@@ -99,10 +99,14 @@ class LstmNet(nn.Module):
         """An :class:`~torch.nn.LSTMCell` holding a copy of this LSTM's weights."""
         cell = nn.LSTMCell(N_FEATURES, self.hidden)
         sd = self.lstm.state_dict()
-        cell.load_state_dict({
-            "weight_ih": sd["weight_ih_l0"], "weight_hh": sd["weight_hh_l0"],
-            "bias_ih": sd["bias_ih_l0"], "bias_hh": sd["bias_hh_l0"],
-        })
+        cell.load_state_dict(
+            {
+                "weight_ih": sd["weight_ih_l0"],
+                "weight_hh": sd["weight_hh_l0"],
+                "bias_ih": sd["bias_ih_l0"],
+                "bias_hh": sd["bias_hh_l0"],
+            }
+        )
         return cell
 
 

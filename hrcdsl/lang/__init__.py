@@ -26,6 +26,7 @@ from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
 from hrcdsl.lang.compiler import CompiledLibrary, expand, usage_warnings
 from hrcdsl.lang.loader import decode, load_program
+from hrcdsl.lang.parser import gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
 from hrcdsl.ltm import Program
 
@@ -93,6 +94,11 @@ def check_source(
     disk as UTF-8). Never raises for a user's mistake: every problem is a
     diagnostic.
     """
+    with gc_paused():
+        return _check(text, file, read)
+
+
+def _check(text: str, file: str, read: Callable[[str], str] | None) -> CheckResult:
     loaded = load_program(text, file, read)
     diags = list(loaded.diags)
     checker = Checker(loaded.order if loaded.order else [ast.Module(file, ())])

@@ -277,8 +277,7 @@ class Checker:
             self.error(
                 "E203",
                 f"'{e.name}' is not a parameter; {what} must be a number "
-                "or a 'param' declared before it"
-                + _suggest(e.name, self.t.params),
+                "or a 'param' declared before it" + _suggest(e.name, self.t.params),
                 e.span,
             )
             return None
@@ -443,9 +442,9 @@ class Checker:
                 d.area.span if d.area is not None else d.span,
             )
             return
-        t.targets[key] = TargetDef(
-            term, np.array(xyz, dtype=np.float64), float(radius), float(area), d.term.span
-        )
+        position = np.array(xyz, dtype=np.float64)
+        position.setflags(write=False)  # shared by every consumer of the Program
+        t.targets[key] = TargetDef(term, position, float(radius), float(area), d.term.span)
 
     def _collect_var(self, d: ast.VarDecl) -> None:
         t = self.t

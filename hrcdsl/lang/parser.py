@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import gc
 import importlib.resources
 import re
 import threading
@@ -516,11 +517,33 @@ def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
             builder.depth = {}
 
 
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while a check builds its (acyclic) trees.
+
+    The AST, tables and instances are many small objects and no cycles; with the
+    collector running, its repeated full passes over the growing heap made large
+    checks about 2x slower (bench/compile.py). Nesting is fine; the previous state is restored.
+    """
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse ``text``; returns the module (``None`` if nothing could be parsed) and diagnostics.
 
     Never raises for any input string.
     """
+    with gc_paused():
+        return _parse(text, file)
+
+
+def _parse(text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     if len(text) > MAX_FILE_CHARS:
         diags.append(

@@ -14,6 +14,7 @@ All span conversions go through :class:`~hrcdsl.lsp.positions.LineIndex`.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -124,25 +125,42 @@ class Analysis:
     texts: Mapping[str, str]
     uris: Mapping[str, str]
     internal_error: str | None = None
+    root_uri: str | None = None
+    """Set on a :func:`view_as` of an including document's check (``None``: checked alone)."""
     _indexes: dict[str, LineIndex] = field(default_factory=dict, repr=False, compare=False)
+
+    @functools.cached_property
+    def _self_key(self) -> str:
+        return path_key(self.path)
+
+    @functools.cached_property
+    def checker_file(self) -> str:
+        """The document's file name as the checker spelled it in spans.
+
+        An include's resolved path may differ from the URI's path (symlinks, case).
+        """
+        if self.result is not None and self.path not in self.result.modules:
+            for name in self.result.modules:
+                if path_key(name) == self._self_key:
+                    return name
+        return self.path
 
     @property
     def deps(self) -> frozenset[str]:
         """Path keys of the files this snapshot depends on (excluding itself)."""
-        return frozenset(self.texts) - {path_key(self.path)}
+        return frozenset(self.texts) - {self._self_key}
 
     def index(self, file: str) -> LineIndex:
         """The line index of ``file``'s text as the checker saw it (empty if unknown)."""
-        key = path_key(file) if file not in self._indexes else file
-        idx = self._indexes.get(key)
+        idx = self._indexes.get(file)
         if idx is None:
-            idx = LineIndex(self.texts.get(key, ""), self.encoding)
-            self._indexes[key] = idx
+            idx = LineIndex(self.texts.get(path_key(file), ""), self.encoding)
+            self._indexes[file] = idx
         return idx
 
     def is_self(self, file: str) -> bool:
         """Whether a span's file is this document."""
-        return file == self.path or path_key(file) == path_key(self.path)
+        return file == self.path or path_key(file) == self._self_key
 
     def uri_of(self, file: str) -> str:
         """The URI of a span's file: the open buffer's URI, else a ``file://`` URI."""
@@ -158,7 +176,8 @@ class Analysis:
         )
 
 
-def _unbom(text: str) -> str:
+def checked_text(text: str) -> str:
+    """The text the checker is given for a buffer: a leading BOM becomes a space."""
     return " " + text[1:] if text.startswith("\ufeff") else text
 
 
@@ -187,14 +206,14 @@ def analyze(
 
     def read(p: str) -> str:
         key = path_key(p)
-        t = _unbom(open_buffers[key][1]) if key in open_buffers else read_file(p)
+        t = checked_text(open_buffers[key][1]) if key in open_buffers else read_file(p)
         texts[key] = t
         return t
 
     try:
         from hrcdsl.lang import check_source
 
-        result: CheckResult | None = check_source(_unbom(text), path, read=read)
+        result: CheckResult | None = check_source(checked_text(text), path, read=read)
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback
@@ -306,7 +325,30 @@ def diagnostics(an: Analysis) -> list[lsp.Diagnostic]:
             )
         ]
     diags = an.result.diagnostics if an.result is not None else ()
+    if an.root_uri is not None:  # a view: only what the root's check found in this file
+        diags = tuple(d for d in diags if an.is_self(d.span.file))
     return [to_lsp_diagnostic(an, d) for d in diags]
+
+
+def view_as(root: Analysis, uri: str, path: str, version: int | None) -> Analysis:
+    """The check of ``root`` seen from a file it includes (an open library buffer).
+
+    A library file checked on its own would report what only its includer
+    provides (no schema, names declared by the includer); seen through the
+    includer's check it gets exactly the diagnostics located in it, and its
+    hover, definition and references resolve in the includer's context.
+    """
+    return Analysis(
+        uri,
+        path,
+        version,
+        root.encoding,
+        root.result,
+        root.texts,
+        {**root.uris, path_key(root.path): root.uri},
+        root.internal_error,
+        root_uri=root.uri,
+    )
 
 
 # --- symbol queries --------------------------------------------------------------
@@ -317,10 +359,10 @@ def _lookup(an: Analysis, position: lsp.Position) -> Symbol | Reference | None:
         return None
     symbols = an.result.symbols
     line, column = an.index(an.path).from_lsp(position)
-    found = symbols.at(an.path, line, column)
+    found = symbols.at(an.checker_file, line, column)
     if found is None and column > 1:
         # the cursor just past the end of a name (where editors put it) still counts
-        found = symbols.at(an.path, line, column - 1)
+        found = symbols.at(an.checker_file, line, column - 1)
     return found
 
 
@@ -388,7 +430,7 @@ def document_symbols(an: Analysis) -> list[lsp.DocumentSymbol]:
     if an.result is None:
         return []
     symbols = an.result.symbols
-    module = an.result.modules.get(an.path)
+    module = an.result.modules.get(an.checker_file)
     decls: dict[Span, ast.Decl] = {d.span: d for d in module.items} if module else {}
     idx = an.index(an.path)
     out = []

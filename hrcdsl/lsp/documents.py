@@ -86,6 +86,10 @@ class DocumentStore:
         """The open document standing for this file path, if any."""
         return self._by_path.get(path_key(path))
 
+    def by_path_key(self, key: str) -> Document | None:
+        """The open document whose :func:`path_key` is ``key``, if any."""
+        return self._by_path.get(key)
+
     def all(self) -> list[Document]:
         """A snapshot list of the open documents."""
         return list(self._by_uri.values())

@@ -158,6 +158,19 @@ class HrcLanguageServer(LanguageServer):
         if self._drain_task is None or self._drain_task.done():
             self._drain_task = asyncio.ensure_future(self._drain())
 
+    def _includer_of(self, doc: Document) -> str | None:
+        """An open document whose latest own check read ``doc`` (it includes it), if any."""
+        key = path_key(doc.path)
+        for uri, an in self.analyses.items():
+            if (
+                uri != doc.uri
+                and an.root_uri is None
+                and key in an.deps
+                and self.documents.get(uri) is not None
+            ):
+                return uri
+        return None
+
     async def _drain(self) -> None:
         loop = asyncio.get_running_loop()
         while self._dirty:
@@ -167,6 +180,12 @@ class HrcLanguageServer(LanguageServer):
             del self._dirty[uri]
             doc = self.documents.get(uri)
             if doc is None:
+                continue
+            includer = self._includer_of(doc)
+            if includer is not None:
+                # an included library is checked through its includer (see analysis.view_as)
+                if includer not in self._dirty:
+                    self._dirty[includer] = None
                 continue
             text, version = doc.text, doc.version  # a snapshot: the buffer may change meanwhile
             buffers = {
@@ -187,6 +206,24 @@ class HrcLanguageServer(LanguageServer):
                 logger.error("checker crashed on %s:\n%s", uri, an.internal_error)
             self.analyses[uri] = an
             self._publish(an)
+            self._publish_included(an)
+
+    def _publish_included(self, root: Analysis) -> None:
+        """Publish the open buffers ``root`` included, seen through its check."""
+        for key in root.deps:
+            doc = self.documents.by_path_key(key)
+            if doc is None or doc.uri == root.uri:
+                continue
+            if root.texts.get(key) != analysis.checked_text(doc.text):
+                continue  # edited since the root was checked: that edit re-checks the root
+            view = analysis.view_as(root, doc.uri, doc.path, doc.version)
+            self.analyses[doc.uri] = view
+            self._publish(view)
+        # a buffer this root no longer includes goes back to being checked on its own
+        for uri, an in list(self.analyses.items()):
+            if an.root_uri == root.uri and path_key(an.path) not in root.deps:
+                del self.analyses[uri]
+                self.schedule(uri)
 
     def _publish(self, an: Analysis) -> None:
         try:

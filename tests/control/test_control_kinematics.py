@@ -173,3 +173,30 @@ def test_ik_step_near_a_joint_limit_uses_the_other_joints(iiwa_kin) -> None:
     q1 = iiwa_kin.ik_step(q, target, dt=1e-3, R_des=iiwa_kin.fk_pose(q)[1])
     assert q1[3] == cfg.q_min[3]
     assert np.linalg.norm(iiwa_kin.fk(q1) - target) < np.linalg.norm(x - target)
+
+
+def test_ik_step_is_the_weighted_damped_least_squares_solution(iiwa_kin) -> None:
+    """dq minimises ‖W(J dq − e)‖² + λ²‖dq − z‖² (z the posture step), W = diag(1,1,1,w,w,w)."""
+    kin = iiwa_kin
+    cfg = kin.cfg
+    q = np.array(cfg.home_q) + np.array([0.05, -0.03, 0.02, 0.04, -0.02, 0.03, 0.01])
+    x, R = kin.fk_pose(q)
+    J = kin.jacobian(q)
+    x_des = x + np.array([1e-4, -5e-5, 8e-5])
+    dt = 1e-3
+    dq = kin.ik_step(q, x_des, dt=dt) - q
+    from pinocchio import log3
+
+    rot = log3(kin.home_rotation @ R.T)
+    cap = 1.0 * dt
+    rot = rot * min(1.0, cap / np.linalg.norm(rot))
+    e = np.concatenate([x_des - x, rot])
+    w = cfg.orientation_weight
+    W = np.diag([1, 1, 1, w, w, w])
+    z = cfg.posture_gain * dt * (cfg.home_q - q)
+    lam = cfg.ik_damping
+    # Stack the least-squares problem in u = dq − z.
+    A = np.vstack([W @ J, lam * np.eye(7)])
+    b = np.concatenate([W @ (e - J @ z), np.zeros(7)])
+    u = np.linalg.lstsq(A, b, rcond=None)[0]
+    assert np.allclose(dq, z + u, atol=1e-12)

@@ -197,6 +197,10 @@ def test_joint_limit_trips_in_the_closed_loop() -> None:
     assert max(o.q_cmd[0] for o in outs) <= 0.05
     assert outs[-1].q_cmd[0] == pytest.approx(0.05)
     assert "joint_limit" in kinds(outs)
+    # The pinned joint leaves the arm unable to follow the push: the commanded point is
+    # held within the controller's lag limit (1 cm) of what the joints reach, and said so.
+    assert "reach_limit" in kinds(outs)
+    assert all(np.linalg.norm(KIN.fk(o.q_cmd) - o.x_cmd) <= 0.0105 for o in outs[-200:])
 
 
 @settings(max_examples=15, deadline=None)

@@ -98,3 +98,57 @@ def test_pybullet_generation_matches_the_kinematic_plant():
     hp, hk = pb.snapshots(), kin.snapshots()
     assert np.max(np.abs(hp[:, 1] - hk[:, 1])) < 0.005  # d_h within 5 mm
     assert abs(np.median(hp[:, 2]) - np.median(hk[:, 2])) < 1.0  # N
+
+
+def test_cli_generate_and_report(tiny, tmp_path, capsys):
+    out = tmp_path / "gen"
+    argv = [
+        "dataset",
+        "generate",
+        "--out",
+        str(out),
+        "--sequences",
+        "2",
+        "--seed",
+        "3",
+        "--backend",
+        "kinematic",
+        "--physics-hz",
+        "500",
+        "--quiet",
+    ]
+    assert cli.main(argv) == 0
+    assert (out / "samples.csv").is_file() and (out / "meta.json").is_file()
+    assert "wrote 2 sequences (kinematic" in capsys.readouterr().out
+    d, _ = tiny
+    held = tmp_path / "held"
+    save_dataset(
+        held, generate(8, seed=11, preset="heldout", backend="kinematic", physics_hz=500.0)
+    )
+    figs, md = tmp_path / "figs", tmp_path / "report.md"
+    argv = [
+        "train",
+        "--data",
+        str(d),
+        "--epochs",
+        "1",
+        "--hidden",
+        "4",
+        "--quiet",
+        "--report",
+        "--heldout",
+        str(held),
+        "--figures",
+        str(figs),
+        "--report-out",
+        str(md),
+    ]
+    assert cli.main(argv) == 0
+    text = md.read_text()
+    assert "| LSTM |" in text and "| FF |" in text and "spikes/s" in text
+    assert (figs / "fig5_lstm_classification.png").stat().st_size > 1000
+    assert (figs / "fig6_lstm_vs_ff.png").stat().st_size > 1000
+    # the same operators in both sets are refused
+    argv = ["train", "--data", str(d), "--epochs", "1", "--quiet", "--report", "--heldout", str(d)]
+    assert cli.main(argv) == 2
+    assert "held-out operators also appear" in capsys.readouterr().err

@@ -224,3 +224,28 @@ def test_diagnostics_sorted():
     r = check_source("schema(main, [(x, true), (y, true)], done).\n" + OK_TAIL, "f.hrc")
     keys = [(d.span.file, d.span.line, d.span.column) for d in r.diagnostics]
     assert keys == sorted(keys)
+
+
+def test_gc_state_is_restored():
+    import gc
+
+    assert gc.isenabled()
+    check_source("schema(main, [(b, true)], done).\n" + OK_TAIL, "g.hrc")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        check_source("garbage (", "g.hrc")
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+
+
+def test_target_positions_are_read_only():
+    r = check_source(
+        "resource arm\ntarget a at (0.5, 0, 0.2) radius 0.02\nvar done = false\n"
+        "schema(main, [(g, true)], done).\nbehavior g reach a on arm then done := true\n",
+        "t.hrc",
+    )
+    pos = r.program.targets["a"].position
+    with pytest.raises(ValueError):
+        pos[0] = 1.0

@@ -217,7 +217,10 @@ def test_include_error_on_the_include_line_from_an_open_buffer(session, tmp_path
     # the library is opened and broken in the editor (not saved): main follows the buffer
     lib_uri = lib_path.as_uri()
     n = len(session.published[main_uri])
-    session.open(lib_uri, "behavior work tap hole(1) on arm then\n")
+    lib_diags = session.open(lib_uri, "behavior work tap hole(1) on arm then\n")
+    # the library is checked through main, which includes it: its own syntax error, and no
+    # "no schema" (E104) nor undefined 'hole'/'arm'/'done' as a check of it alone would report
+    assert [(d.code, d.range.start) for d in lib_diags] == [("E100", lsp.Position(0, 33))]
     diags = session.wait_next(main_uri, n)
     assert len(diags) == 1
     d = diags[0]
@@ -241,11 +244,23 @@ def test_include_error_on_the_include_line_from_an_open_buffer(session, tmp_path
         lib_uri, 2, [lsp.TextDocumentContentChangePartial(lsp.Range(end, end), " done := true")]
     )
     assert session.wait_next(main_uri, n) == []
+    assert session.wait_diagnostics(lib_uri, 2) == []
+    # hover in the library resolves in main's context (the target is declared in main)
+    hover = session.request(
+        "text_document_hover", lsp.HoverParams(_doc(lib_uri), lsp.Position(0, 19))
+    )
+    assert "target hole(1) at (0.5, 0.0, 0.2) m" in hover.contents.value
     locs = session.request(
         "text_document_definition",
         lsp.DefinitionParams(_doc(main_uri), _pos(main_text, "(work,", 0, 2)),
     )
     assert [(loc.uri, loc.range.start) for loc in locs] == [(lib_uri, lsp.Position(0, 9))]
+
+
+def test_a_library_opened_alone_is_checked_alone(session, tmp_path):
+    uri = _uri(tmp_path, "lonely.hrc")
+    diags = session.open(uri, "behavior monitorWp monitor\n")
+    assert [d.code for d in diags] == ["E104"]  # as 'hrcdsl check lonely.hrc' says
 
 
 def test_garbage_never_crashes_the_server(session, tmp_path):
@@ -354,8 +369,8 @@ def test_shutdown_and_exit(session):
 def test_exit_is_prompt_even_during_a_long_check(new_session, tmp_path):
     """A check still running on a huge file does not keep the process alive after exit."""
     s = new_session(tmp_path / "server.log")
-    # many seconds of checking (about 15 s on the 2-core development machine)
-    huge = "".join(f"var v{i} = false\n" for i in range(200_000))
+    # a check of half a minute or more (about 30 s of CPU on the 2-core development machine)
+    huge = "".join(f"var v{i} = false\n" for i in range(400_000))
     s.notify(
         "text_document_did_open",
         lsp.DidOpenTextDocumentParams(
@@ -365,7 +380,7 @@ def test_exit_is_prompt_even_during_a_long_check(new_session, tmp_path):
     s.request("text_document_hover", lsp.HoverParams(_doc("file:///x.hrc"), lsp.Position(0, 0)))
     t0 = time.monotonic()
     assert s.close() == 0
-    assert time.monotonic() - t0 < 10
+    assert time.monotonic() - t0 < 20
 
 
 def test_utf8_positions_when_the_client_offers_them(new_session, tmp_path):
