@@ -18,6 +18,8 @@ and prints the median of several runs per size and the growth per 10x
 from __future__ import annotations
 
 import argparse
+import functools
+import itertools
 import statistics
 import time
 
@@ -101,9 +103,9 @@ def main() -> None:
         text = program(n)
         result = check_source(text, "bench.hrc")
         assert result.ok, result.diagnostics[:3]
-        tp = median_time(lambda: parse(text, "bench.hrc"), args.runs)
-        tc = median_time(lambda: check_source(text, "bench.hrc"), args.runs)
-        ti = median_time(lambda: instantiate_all(text), max(1, args.runs // 2))
+        tp = median_time(functools.partial(parse, text, "bench.hrc"), args.runs)
+        tc = median_time(functools.partial(check_source, text, "bench.hrc"), args.runs)
+        ti = median_time(functools.partial(instantiate_all, text), max(1, args.runs // 2))
         inst = instantiate_all(text)
         rows.append((n, tp, tc, ti))
 
@@ -113,7 +115,7 @@ def main() -> None:
         print(
             f"{n:>8} {len(text) / 1024:>6.0f} {fmt(tp):>14} {fmt(tc):>14} {fmt(ti):>18} {inst:>9}"
         )
-    for (n0, p0, c0, i0), (n1, p1, c1, i1) in zip(rows, rows[1:], strict=False):
+    for (n0, p0, c0, i0), (n1, p1, c1, i1) in itertools.pairwise(rows):
         f = n1 / n0
         print(
             f"{n0:>6} -> {n1:<6} x{f:g} (linear = x{f:g}): parse x{p1[0] / p0[0]:.2f},"

@@ -84,24 +84,27 @@ def main(argv: list[str] | None = None) -> int:
     program = load(ROOT / "examples" / "tapping.hrc")
     print(f"\nfull headless run of examples/tapping.hrc, operator {args.operator}, "
           f"seed {args.seed}:")
-    print(f"{'mode':<10} {'sim s':>7} {'wall s':>7} {'x real time':>11} {'effort N*s':>10} "
-          f"{'taps':>4} {'in order':>8} intention")
+    print(f"{'mode':<10} {'sim s':>6} {'wall s':>7} {'x real':>7} {'cpu s':>6} {'x cpu':>6} "
+          f"{'effort N*s':>10} {'taps':>4} {'in order':>8} intention")
     ok = True
     for mode in ("passive", "guided", "proactive"):
-        walls, res = [], None
+        walls, cpus, res = [], [], None
         for _ in range(args.repeat):
             cfg = RunConfig(mode=mode, seed=args.seed, operator=args.operator,  # type: ignore[arg-type]
                             intention=args.intention, duration=200.0)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run(program, cfg)
             walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
         assert res is not None
-        wall = statistics.median(walls)
-        rtf = res.sim_time / wall
+        wall, cpu = statistics.median(walls), statistics.median(cpus)
+        rtf, rtf_cpu = res.sim_time / wall, res.sim_time / cpu
         ok &= rtf >= 15
-        print(f"{mode:<10} {res.sim_time:7.1f} {wall:7.2f} {rtf:10.1f}x {res.effort:10.1f} "
-              f"{len(res.order):4d} {'yes' if res.in_operator_order else 'NO':>8} {res.intention}")
-    print(f"\nreal-time goal (>= 15x for the full stack): {'ok' if ok else 'MISSED'}")
+        print(f"{mode:<10} {res.sim_time:6.1f} {wall:7.2f} {rtf:6.1f}x {cpu:6.2f} {rtf_cpu:5.1f}x "
+              f"{res.effort:10.1f} {len(res.order):4d} "
+              f"{'yes' if res.in_operator_order else 'NO':>8} {res.intention}")
+    print(f"\nreal-time goal (>= 15x wall for the full stack): {'ok' if ok else 'MISSED'}"
+          " (on a shared machine the 'x cpu' column, simulated s per CPU s, is the steadier figure)")
     return 0
 
 

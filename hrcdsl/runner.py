@@ -223,35 +223,49 @@ def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
 
 
 class _Paths:
-    """The kept planned path per target and Eq. 4's remaining length ``d(i)``."""
+    """The kept planned path per target and Eq. 4's remaining length ``d(i)``.
+
+    Paths are straight, so the remaining length from ``x`` is computed for all
+    targets at once: the distance to the closest path point plus the rest of
+    the path beyond it.
+    """
 
     def __init__(self, targets: Mapping[str, Vec], n_points: int) -> None:
-        self.targets = targets
+        self.keys = list(targets)
+        self.goals = np.array([targets[k] for k in self.keys], dtype=float).reshape(-1, 3)
         self.n = n_points
-        self.paths: dict[str, MinJerkPath] = {}
         self.polylines: dict[str, Vec] = {}
+        self._start = np.zeros_like(self.goals)
+        self._dir = np.zeros_like(self.goals)
+        self._len = np.zeros(len(self.keys))
+        self._have = np.zeros(len(self.keys), dtype=bool)
 
     def clear(self) -> None:
-        self.paths.clear()
+        """Forget every path (after an accomplishment): re-planned at the next update."""
         self.polylines.clear()
+        self._have[:] = False
 
     def set(self, key: str, path: MinJerkPath) -> None:
-        self.paths[key] = path
+        """Keep ``path`` as the planned path of target ``key``."""
+        i = self.keys.index(key)
+        self._start[i] = path.start
+        self._dir[i] = path.direction
+        self._len[i] = path.length
+        self._have[i] = True
         self.polylines[key] = path.points(self.n)
 
     def update(self, x: Vec) -> dict[str, float]:
-        from hrcdsl.control.trajectory import MinJerkPath
+        """Plan the missing paths from ``x`` (m); ``d(i)`` (m) per target key."""
+        if not self._have.all():
+            from hrcdsl.control.trajectory import MinJerkPath
 
-        lengths: dict[str, float] = {}
-        for key, goal in self.targets.items():
-            p = self.paths.get(key)
-            if p is None:
-                p = MinJerkPath(x, goal)
-                self.set(key, p)
-            closest, s = p.closest(x)
-            off = x - closest
-            lengths[key] = math.sqrt(float(off @ off)) + (p.length - s)
-        return lengths
+            for i in np.flatnonzero(~self._have).tolist():
+                self.set(self.keys[i], MinJerkPath(x, self.goals[i]))
+        s = np.einsum("ij,ij->i", x - self._start, self._dir)
+        np.clip(s, 0.0, self._len, out=s)
+        off = x - (self._start + s[:, None] * self._dir)
+        d = np.sqrt(np.einsum("ij,ij->i", off, off)) + (self._len - s)
+        return dict(zip(self.keys, d.tolist(), strict=True))
 
 
 class _Warp:

@@ -101,7 +101,10 @@ def _generate(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     data.meta["command"] = (
-        " ".join(["hrcdsl", "dataset", *sys.argv[2:]]) if len(sys.argv) > 2 else ""
+        f"hrcdsl dataset generate --out {args.out} --sequences {args.sequences} "
+        f"--seed {args.seed} --operators {args.operators} --backend {args.backend} "
+        f"--physics-hz {args.physics_hz:g} --robot {args.robot}"
+        + (f" --people {args.people}" if args.people is not None else "")
     )
     save_dataset(args.out, data)
     win = slice_windows(data.sequences)

@@ -19,7 +19,6 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -124,12 +123,35 @@ def run(args: argparse.Namespace) -> int:
     return _train_one(args, cfg, tr, te)
 
 
+def _command(args: argparse.Namespace) -> str:
+    """The training command line, rebuilt from the parsed arguments."""
+    parts = ["hrcdsl train", f"--data {args.data}"]
+    for opt in (
+        "kind",
+        "hidden",
+        "steps",
+        "epochs",
+        "patience",
+        "lr",
+        "batch",
+        "seed",
+        "window",
+        "delta",
+        "lam",
+        "out",
+    ):
+        v = getattr(args, opt)
+        if v is not None:
+            parts.append(f"--{opt} {v}")
+    return " ".join(parts)
+
+
 def _meta(args: argparse.Namespace, cfg: TrainConfig, res: TrainResult) -> dict[str, Any]:
     from dataclasses import asdict
 
     best = res.best
     return {
-        "command": "hrcdsl train " + " ".join(sys.argv[2:]),
+        "command": _command(args),
         "config": asdict(cfg),
         "best_epoch": res.best_epoch,
         "test_accuracy": best.accuracy,

@@ -155,7 +155,7 @@ def _parser() -> tuple[Lark, dict[str, str], _Builder]:
         parser="lalr",
         lexer=_ContextualLexer,
         transformer=builder,
-        maybe_placeholders=True,
+        maybe_placeholders=False,
     )
     names: dict[str, str] = {}
     for term in lark.terminals:

@@ -240,6 +240,8 @@ class SimulatedOperator:
         self._noise = np.zeros(3)
         self._last_t: float | None = None
         self._confirmed_at: float | None = None
+        self._white = np.zeros((0, 3))
+        self._white_i = 0
         self.replans = 0
         """Number of hand plans started so far."""
 
@@ -326,8 +328,12 @@ class SimulatedOperator:
         f = p.stiffness * (xh - x) + p.damping * (vh - v)
         if p.noise_std > 0 and dt_n > 0:
             a = math.exp(-dt_n / p.noise_tau)
-            self._noise = a * self._noise + math.sqrt(1 - a * a) * p.noise_std * (
-                self._rng.standard_normal(3))
+            k = self._white_i
+            if k >= len(self._white):
+                self._white = self._rng.standard_normal((512, 3))
+                k = 0
+            self._white_i = k + 1
+            self._noise = a * self._noise + math.sqrt(1 - a * a) * p.noise_std * self._white[k]
             f = f + self._noise
         n = math.sqrt(float(f @ f))
         if n > p.max_force:
@@ -348,4 +354,5 @@ class SimulatedOperator:
         self._plan_x0 = x.copy()
         self._plan_dx = goal - x
         self.state = OperatorState.PUSHING
+        self._confirmed_at = None
         self.replans += 1

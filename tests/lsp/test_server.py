@@ -257,6 +257,11 @@ def test_include_error_on_the_include_line_from_an_open_buffer(session, tmp_path
     assert [(loc.uri, loc.range.start) for loc in locs] == [(lib_uri, lsp.Position(0, 9))]
 
 
+def test_an_unsaved_untitled_buffer_is_checked(session):
+    diags = session.open("untitled:Untitled-1", BAD)
+    assert [d.code for d in diags] == ["E201"]
+
+
 def test_a_library_opened_alone_is_checked_alone(session, tmp_path):
     uri = _uri(tmp_path, "lonely.hrc")
     diags = session.open(uri, "behavior monitorWp monitor\n")
