@@ -61,37 +61,20 @@ def bench_steps(n: int = 5000) -> tuple[float, float]:
     return c_us, p_us
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--intention", default=None, choices=("lstm", "geometric", "none"))
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--operator", default="1,3,5,2,4")
-    args = ap.parse_args(argv)
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
-    from hrcdsl.lang import load
+def _table(program, operator: str | None, seed: int, intention: str | None,
+           repeat: int) -> bool:
     from hrcdsl.runner import RunConfig, run
 
-    c_us, p_us = bench_steps()
-    print(f"control step (filter + Eq. 7 + admittance + IK), median: {c_us:7.1f} us "
-          f"(goal < 30 us: {'ok' if c_us < 30 else 'MISSED'})")
-    print(f"physics step (pybullet, 1 kHz iiwa), median:           {p_us:7.1f} us")
-    program = load(ROOT / "examples" / "tapping.hrc")
-    print(f"\nfull headless run of examples/tapping.hrc, operator {args.operator}, "
-          f"seed {args.seed}:")
+    print(f"\nfull headless run of examples/tapping.hrc, operator "
+          f"{operator or 'default (seed permutation)'}, seed {seed}:")
     print(f"{'mode':<10} {'sim s':>6} {'wall s':>7} {'x real':>7} {'cpu s':>6} {'x cpu':>6} "
           f"{'effort N*s':>10} {'taps':>4} {'in order':>8} intention")
     ok = True
     for mode in ("passive", "guided", "proactive"):
         walls, cpus, res = [], [], None
-        for _ in range(args.repeat):
-            cfg = RunConfig(mode=mode, seed=args.seed, operator=args.operator,  # type: ignore[arg-type]
-                            intention=args.intention, duration=200.0)
+        for _ in range(repeat):
+            cfg = RunConfig(mode=mode, seed=seed, operator=operator,  # type: ignore[arg-type]
+                            intention=intention, duration=200.0)  # type: ignore[arg-type]
             t0, c0 = time.perf_counter(), time.process_time()
             res = run(program, cfg)
             walls.append(time.perf_counter() - t0)
@@ -100,11 +83,54 @@ def main(argv: list[str] | None = None) -> int:
         wall, cpu = statistics.median(walls), statistics.median(cpus)
         rtf, rtf_cpu = res.sim_time / wall, res.sim_time / cpu
         ok &= rtf >= 15
+        order = ",".join(k.strip("hole()") for k in res.operator_order)
         print(f"{mode:<10} {res.sim_time:6.1f} {wall:7.2f} {rtf:6.1f}x {cpu:6.2f} {rtf_cpu:5.1f}x "
               f"{res.effort:10.1f} {len(res.order):4d} "
-              f"{'yes' if res.in_operator_order else 'NO':>8} {res.intention}")
+              f"{'yes' if res.in_operator_order else 'NO':>8} {res.intention} ({order})")
+    return ok
+
+
+def _seeds(program, n: int, intention: str | None) -> None:
+    from hrcdsl.runner import RunConfig, run
+
+    print(f"\nmean over seeds 0..{n - 1} (each its own operator order and noise):")
+    for mode in ("passive", "guided", "proactive"):
+        res = [run(program, RunConfig(mode=mode, seed=s, intention=intention,  # type: ignore[arg-type]
+                                      duration=200.0)) for s in range(n)]
+        eff = [r.effort for r in res]
+        t = [r.execution_time for r in res]
+        good = sum(r.accomplished and r.in_operator_order for r in res)
+        print(f"{mode:<10} effort {statistics.mean(eff):6.1f} ± {statistics.pstdev(eff):5.1f} N*s"
+              f"   time {statistics.mean(t):5.1f} ± {statistics.pstdev(t):4.1f} s"
+              f"   in order {good}/{n}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--intention", default=None, choices=("lstm", "geometric", "none"))
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, default=0, help="also average over this many seeds")
+    args = ap.parse_args(argv)
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    from hrcdsl.lang import load
+
+    c_us, p_us = bench_steps()
+    print(f"control step (filter + Eq. 7 + admittance + IK), median: {c_us:7.1f} us "
+          f"(goal < 30 us: {'ok' if c_us < 30 else 'MISSED'})")
+    print(f"physics step (pybullet, 1 kHz iiwa), median:           {p_us:7.1f} us")
+    program = load(ROOT / "examples" / "tapping.hrc")
+    ok = _table(program, None, args.seed, args.intention, args.repeat)
+    ok &= _table(program, "1,3,5,2,4", args.seed, args.intention, args.repeat)
+    if args.seeds:
+        _seeds(program, args.seeds, args.intention)
     print(f"\nreal-time goal (>= 15x wall for the full stack): {'ok' if ok else 'MISSED'}"
-          " (on a shared machine the 'x cpu' column, simulated s per CPU s, is the steadier figure)")
+          " (on a shared machine 'x cpu', simulated s per CPU s, is the steadier figure)")
     return 0
 
 

@@ -52,16 +52,23 @@ def main() -> int:
         if not rows:
             continue
         per_run = statistics.median(r.wall_time for r in rows)
-        per_sim = statistics.median(r.wall_time / max(r.execution_time, 1e-9) for r in rows)
-        print(f"  {mode:9s}: median {per_run:6.2f} s wall per run, "
-              f"{per_sim * 1e3:6.1f} ms wall per simulated s ({1 / per_sim:5.1f}x real time), "
+        per_cpu = statistics.median(r.cpu_time for r in rows)
+        per_sim = statistics.median(r.cpu_time / max(r.execution_time, 1e-9) for r in rows)
+        print(f"  {mode:9s}: median {per_run:6.2f} s wall, {per_cpu:6.2f} s CPU per run, "
+              f"{per_sim * 1e3:6.1f} ms CPU per simulated s ({1 / per_sim:5.1f}x real time), "
               f"median execution time {statistics.median(r.execution_time for r in rows):.1f} s")
     run_wall = sum(r.wall_time for r in res.records)
+    run_cpu = sum(r.cpu_time for r in res.records)
     overhead = wall - run_wall / res.workers
-    print(f"  sum of run wall times {run_wall:.1f} s; pool overhead ≈ {overhead:.1f} s")
+    print(f"  sum over runs: {run_wall:.1f} s wall, {run_cpu:.1f} s CPU "
+          f"(CPU/wall {run_cpu / max(run_wall, 1e-9):.2f}: below 1 means the cores were shared); "
+          f"pool overhead ≈ {overhead:.1f} s")
+    est_cpu = run_cpu / n * 120 / res.workers + max(overhead, 0.0)
+    print(f"  40-person study on {res.workers} idle cores, from the CPU time per run: "
+          f"≈ {est_cpu:.0f} s")
     if args.people != 40:
         est = run_wall / n * 120 / res.workers + max(overhead, 0.0)
-        print(f"  extrapolated 40-person study on {res.workers} workers: {est:.0f} s")
+        print(f"  extrapolated 40-person study at this run's wall time per run: {est:.0f} s")
     print()
     print(markdown_report(res.summaries, res.tests, report_header(res)))
     if out is not None:

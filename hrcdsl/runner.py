@@ -54,7 +54,6 @@ import math
 import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
@@ -374,6 +373,7 @@ def run(
         pb = PybulletBackend(
             rcfg.urdf_path, rcfg.ee_frame, tau_max=rcfg.tau_max, q0=rcfg.home_q, dt=dt,
             gui=cfg.gui, sensor=SensorModel(noise_force=cfg.sensor_noise), seed=cfg.seed,
+            joint_names=rcfg.joint_names, locked_joints=rcfg.locked_joints,
         )
         build_scene(pb.client_id, program.targets)
         backend = pb

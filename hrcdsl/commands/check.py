@@ -107,6 +107,10 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"no such file: {f}")
         if os.path.isdir(f):
             raise UsageError(f"{f} is a directory, not a task file")
+    # a terminal that cannot show a character of the source must not crash the check
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None:
+        reconfigure(errors="backslashreplace")
     diags: list[Diagnostic] = []
     for f in files:
         diags.extend(check_file(f).diagnostics)

@@ -52,7 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=150.0, metavar="S",
                         help="simulated seconds before a run gives up (default 150)")
     parser.add_argument("--intention", choices=("lstm", "geometric", "none"),
-                        help="intention estimator (default: lstm if shipped, else geometric)")
+                        help="intention estimator (default: the one `hrcdsl run` uses)")
     parser.add_argument("--robot", metavar="NAME|URDF", help="override the file's robot")
     parser.add_argument("--operator", metavar="ORDER",
                         help="one target order for everyone, e.g. 1,2,3,4,5 "

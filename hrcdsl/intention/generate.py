@@ -41,7 +41,7 @@ admittance, IK, joint limits), the recorded position is pybullet's flange
 position; ``kinematic`` — the same force filter, Eq. 7
 (:func:`hrcdsl.control.shared.shared_force`) and
 :class:`hrcdsl.control.admittance.Admittance` with the robot's gains, the end
-effector *being* the admittance point (no IK, no physics; about 20× cheaper;
+effector *being* the admittance point (no IK, no physics; about 10× cheaper;
 the CartesianController feeds Eq. 7 with that same admittance state, so the
 two differ only by pybullet's tracking error). The back end is recorded in
 ``meta.json``.

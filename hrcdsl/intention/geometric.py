@@ -16,7 +16,8 @@ For candidate ``i`` with planned path ``P_i`` (m), end-effector position ``x``
    ignores sensor noise and light touches;
 4. the raw score ``r_i = g · a_i`` is low-pass filtered with time constant
    ``tau`` (default 0.15 s, using ``obs.time``): ``s_i ← s_i + α (r_i − s_i)``,
-   ``α = 1 − exp(−Δt / tau)``.
+   ``α = 1 − exp(−Δt / tau)`` (the first call after :meth:`reset` starts
+   the filter at ``r_i``).
 
 ``scores`` returns ``s_h(i) = s_i ∈ [0, 1]``. A candidate without a planned
 path in ``obs.paths`` scores 0. NaN forces count as zero force (score decays).

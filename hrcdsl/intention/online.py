@@ -28,7 +28,8 @@ disappears (a path array is assumed not to be modified in place once passed;
 pass a new array when a path is re-planned). The networks were trained at
 100 Hz: if :meth:`scores` is called faster (``obs.time`` advanced by less than
 half a period), the previous scores
-are returned without stepping. A NaN/inf force counts as zero force; a
+are returned without stepping; if it goes backwards, everything is reset (a
+new run). A NaN/inf force counts as zero force; a
 malformed path gives that candidate a score of 0; no NaN ever leaves.
 """
 
@@ -137,6 +138,8 @@ class LstmIntention:
     def scores(self, obs: ObservationLike, candidates: Sequence[str]) -> dict[str, float]:
         """``s_h(i) = P_i(C) + P_i(DC)`` in [0, 1] per candidate target key."""
         t = float(obs.time)
+        if self._time is not None and math.isfinite(t) and t < self._time - 0.5 * self.period:
+            self.reset()  # time went backwards: a new run started without reset()
         if (
             self._time is not None
             and math.isfinite(t)

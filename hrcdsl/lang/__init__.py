@@ -6,9 +6,9 @@ syntax diagnostics), :mod:`~hrcdsl.lang.loader` (includes),
 (the schema library, ground checks), :mod:`~hrcdsl.lang.symbols` (the
 index the language server uses), :mod:`~hrcdsl.lang.printer`.
 
->>> r = check_source("schema(s, [(b, true)], done).\\n"
-...                  "behavior b monitor until done\\n"
-...                  "var done = false\\n")
+>>> r = check_source("schema(s, [(b, true)], done).\n"
+...                  "behavior b monitor until done\n"
+...                  "var done = false\n")
 >>> r.ok, str(r.program.root)
 (True, 's')
 """

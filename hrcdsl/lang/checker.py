@@ -709,7 +709,7 @@ class Checker:
         names = [n for (n, _a) in [*t.var_types, *t.defines]] + list(BUILTINS)
         self.error(
             "E203",
-            f"undefined predicate or variable '{show_key(key)}'; declare it with "
+            f"undefined predicate or variable '{print_expr(e)}'; declare it with "
             f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'" + _suggest(e.name, names),
             e.name_span,
         )

@@ -165,14 +165,16 @@ class CompiledLibrary:
     function, per releaser/postcondition), done by :meth:`instantiate`.
     """
 
-    tables: Tables
-    _ground: dict[Term, _GInst] = field(default_factory=dict)
-    _instances: dict[Term, TaskInstance] = field(default_factory=dict)
-    _depth: dict[Term, int] = field(default_factory=dict)
-    _derived_ground: dict[str, _GCond | None] = field(default_factory=dict)
-    _derived: dict[str, Condition] = field(default_factory=dict)
-    _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(default_factory=dict)
-    _budget: int = MAX_CONDITION_SIZE
+    tables: Tables = field(repr=False)
+    _ground: dict[Term, _GInst] = field(default_factory=dict, repr=False)
+    _instances: dict[Term, TaskInstance] = field(default_factory=dict, repr=False)
+    _depth: dict[Term, int] = field(default_factory=dict, repr=False)
+    _derived_ground: dict[str, _GCond | None] = field(default_factory=dict, repr=False)
+    _derived: dict[str, Condition] = field(default_factory=dict, repr=False)
+    _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(
+        default_factory=dict, repr=False
+    )
+    _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
 
     # --- SchemaLibrary ----------------------------------------------------------------
 

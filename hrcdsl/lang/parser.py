@@ -19,6 +19,7 @@ are rejected (``E103``).
 from __future__ import annotations
 
 import contextlib
+import difflib
 import functools
 import gc
 import importlib.resources
@@ -190,20 +191,29 @@ def _tok_span(file: str, t: Token) -> Span:
 
 
 def _span_of(file: str, items: Sequence[object]) -> Span:
+    """From the start of the first item (token or node) to the end of the last one."""
     first = last = None
     for it in items:
-        if it is not None and not isinstance(it, list):
+        if it is not None:
             first = it
             break
     for it in reversed(items):
-        if it is not None and not isinstance(it, list):
+        if it is not None:
             last = it
             break
     if first is None or last is None:
         return Span(file, 1, 1, 1, 1)
-    a = _tok_span(file, first) if isinstance(first, Token) else first.span  # type: ignore[attr-defined]
-    b = _tok_span(file, last) if isinstance(last, Token) else last.span  # type: ignore[attr-defined]
-    return Span(file, a.line, a.column, b.end_line, b.end_column)
+    if isinstance(first, Token):
+        line, col = first.line or 1, first.column or 1
+    else:
+        sp = first.span  # type: ignore[attr-defined]
+        line, col = sp.line, sp.column
+    if isinstance(last, Token):
+        end_line, end_col = last.end_line or line, last.end_column or col + 1
+    else:
+        sp = last.span  # type: ignore[attr-defined]
+        end_line, end_col = sp.end_line, sp.end_column
+    return Span(file, line, col, end_line, end_col)
 
 
 def _sem(children: Sequence[object]) -> list[Any]:
@@ -257,8 +267,11 @@ class _Builder(Transformer[Token, Any]):
     def term(self, c: list[Any]) -> ast.Call:
         f = self.file
         name: Token = c[0]
-        args = tuple(x for x in _sem(c[1:]) if not isinstance(x, Token))
-        node = ast.Call(str(name), args, _span_of(f, c), _tok_span(f, name))
+        nspan = _tok_span(f, name)
+        if len(c) == 1:  # a bare name: the most common node (depth 1 by default)
+            return ast.Call(str(name), (), nspan, nspan)
+        args = tuple(x for x in c[1:] if x is not None and not isinstance(x, Token))
+        node = ast.Call(str(name), args, _span_of(f, c), nspan)
         return cast(ast.Call, self._node(node, args))
 
     def head(self, c: list[Any]) -> ast.Call:
@@ -480,6 +493,10 @@ def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple
             msg = f"unexpected {_found(tok, names)}; expected {expected}"
             span = _tok_span(file, tok)
             pos = tok.start_pos if tok.start_pos is not None else pos
+        if tok.type == "NAME" and exp_set >= _DECL_TOKENS:
+            close = difflib.get_close_matches(str(tok), DECL_KEYWORDS, n=1, cutoff=0.6)
+            if close:
+                msg += f" (did you mean '{close[0]}'?)"
         if exp_set == {"DOT"}:
             msg += " (a schema ends with ').')"
     elif isinstance(err, UnexpectedCharacters):

@@ -88,7 +88,11 @@ class PybulletBackend:
     initial joint positions in rad (default zeros); ``dt`` physics period in
     s; ``gui`` opens pybullet's window (needs ``DISPLAY``); ``seed`` seeds
     the sensor noise; ``position_gain``/``velocity_gain`` pybullet's motor
-    gains (dimensionless, its ``positionGains``/``velocityGains``).
+    gains (dimensionless, its ``positionGains``/``velocityGains``);
+    ``joint_names`` the actuated joints in command order (default: every
+    revolute/prismatic joint in URDF order) and ``locked_joints``
+    ``(name, value)`` pairs of other joints held still (rad or m; the rest at
+    0), e.g. the panda's fingers.
     """
 
     urdf_path: str | Path
@@ -101,6 +105,8 @@ class PybulletBackend:
     seed: int = 0
     position_gain: float = 0.3
     velocity_gain: float = 1.0
+    joint_names: Sequence[str] | None = None
+    locked_joints: Sequence[tuple[str, float]] = ()
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0):
@@ -141,7 +147,7 @@ class PybulletBackend:
             )
         except pb.error as exc:
             raise BackendError(f"pybullet could not load {path}: {exc}") from exc
-        joints: list[int] = []
+        movable: dict[str, int] = {}
         ee: int | None = None
         names: list[str] = []
         for j in range(pb.getNumJoints(self._robot, physicsClientId=cid)):
@@ -149,15 +155,30 @@ class PybulletBackend:
             jname, jtype, link = info[1].decode(), info[2], info[12].decode()
             names.append(link)
             if jtype in (pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC):
-                joints.append(j)
+                movable[jname] = j
             if self.ee_link in (link, jname):
                 ee = j
         if ee is None:
             raise BackendError(
                 f"end-effector link {self.ee_link!r} not in {path.name}; links: {', '.join(names)}"
             )
+        if self.joint_names is None:
+            joints = list(movable.values())
+        else:
+            missing = [n for n in self.joint_names if n not in movable]
+            if missing:
+                raise BackendError(f"{path.name} has no movable joints {missing}")
+            joints = [movable[n] for n in self.joint_names]
         if not joints:
             raise BackendError(f"{path.name} has no actuated joints")
+        locked = dict(self.locked_joints)
+        for jname, j in movable.items():
+            if j in joints:
+                continue
+            value = float(locked.get(jname, 0.0))
+            pb.resetJointState(self._robot, j, value, 0.0, physicsClientId=cid)
+            pb.setJointMotorControl2(self._robot, j, pb.POSITION_CONTROL, targetPosition=value,
+                                     force=100.0, physicsClientId=cid)
         self._joints = joints
         self._ee = ee
         n = len(joints)

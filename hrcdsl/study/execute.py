@@ -171,9 +171,9 @@ def execute_run(task: RunTask) -> RunRecord:
             intention=task.intention,  # type: ignore[arg-type]
             trace=task.trace,
         )
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run(program, cfg)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     except HrcError as exc:
         return failed_record(p.index, task.mode, p.seed, task.balance, p.order, p.params,
                              BAD_INPUT + str(exc))
@@ -190,6 +190,7 @@ def execute_run(task: RunTask) -> RunRecord:
         ticks=int(res.ticks), stiffness=p.params.stiffness, damping=p.params.damping,
         plan_time=p.params.plan_time, reaction_delay=p.params.reaction_delay,
         max_force=p.params.max_force, noise_std=p.params.noise_std, wall_time=wall,
+        cpu_time=cpu,
     )
 
 

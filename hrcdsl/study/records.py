@@ -40,8 +40,9 @@ class RunRecord:
     parameters (``stiffness`` N/m, ``damping`` N·s/m, ``plan_time`` s per
     0.4 m, ``reaction_delay`` s, ``max_force`` N, ``noise_std`` N);
     ``error`` the message when the run crashed (then the metrics are NaN);
-    ``wall_time`` s of real time — the one field that differs between
-    repetitions, so it is left out of equality.
+    ``wall_time`` s of real time and ``cpu_time`` s of the worker's CPU
+    time for the run — the fields that differ between repetitions, so they
+    are left out of equality.
     """
 
     person: int
@@ -67,6 +68,7 @@ class RunRecord:
     noise_std: float
     error: str = ""
     wall_time: float = field(default=0.0, compare=False)
+    cpu_time: float = field(default=0.0, compare=False)
 
     @property
     def ok(self) -> bool:

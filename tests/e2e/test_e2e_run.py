@@ -101,11 +101,51 @@ def test_nan_operator_force_is_held_as_a_fault_and_the_run_goes_on(program):
     assert math.isfinite(r.effort)
 
 
+class ShoveOperator(SimulatedOperator):
+    """A person who shoves with 70 N for 0.3 s, then lets go."""
+
+    def force(self, t, x, v, robot_tapping=False, robot_goal=None):
+        return np.array([0.0, 70.0, 0.0]) if 0.5 <= t < 0.8 else np.zeros(3)
+
+
+def test_a_shove_trips_a_protective_stop_that_clears_after_the_hand_lets_go(program):
+    targets = {k: t.position for k, t in program.targets.items()}
+    op = ShoveOperator(targets, ["hole(2)"], seed=0)
+    r = run(program, RunConfig(mode="proactive", operator="2", seed=0, intention="geometric",
+                               duration=2.5), operator=op)
+    assert r.protective_stops == 1
+    kinds = [e.split()[2].rstrip(":") for e in r.events]
+    assert "protective_stop" in kinds and "reset" in kinds
+    assert kinds.index("protective_stop") < kinds.index("reset")
+    times = [float(e.split()[0][2:]) for e in r.events]
+    stop_t = times[kinds.index("protective_stop")]
+    reset_t = times[kinds.index("reset")]
+    assert stop_t == pytest.approx(0.6, abs=0.005)  # above 50 N for 100 ms
+    assert reset_t - 0.8 == pytest.approx(1.0, abs=0.1)  # 1 s below 2 N clears it
+
+
 def test_duration_must_be_positive():
     with pytest.raises(UsageError, match="duration"):
         RunConfig(duration=0.0)
     with pytest.raises(UsageError, match="duration"):
         RunConfig(duration=-3.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"balance": 1.5}, "balance"), ({"mode": "lazy"}, "mode"),
+     ({"control_rate": 1000.0, "executive_rate": 300.0}, "multiple"),
+     ({"intention": "psychic"}, "intention")],
+)
+def test_bad_run_config_is_a_usage_error(kwargs, match):
+    with pytest.raises(UsageError, match=match):
+        RunConfig(**kwargs)
+
+
+def test_cli_gui_without_display_exits_2(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    rc, _, err = _cli(str(TAPPING), "--gui", "--duration", "1", capsys=capsys)
+    assert rc == 2 and "DISPLAY" in err
 
 
 def test_unknown_robot_is_a_clear_error(program):
@@ -158,3 +198,12 @@ def test_cli_main_command_runs_headless_and_prints_the_summary(tmp_path):
     assert "hole(1), hole(3), hole(5), hole(2), hole(4)" in out.stdout
     assert "operator effort" in out.stdout and "protective stops" in out.stdout
     assert trace.read_text(encoding="utf-8").count("\n") > 100
+
+
+def test_runner_and_run_command_import_light():
+    code = (
+        "import sys, hrcdsl.runner, hrcdsl.commands.run, hrcdsl.sim, hrcdsl.sim.operator;"
+        "print(','.join(m for m in ('pybullet', 'torch', 'pinocchio') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""

@@ -99,9 +99,9 @@ def test_vectorised_equals_one_at_a_time_and_in_range(x, f, pts, n_paths):
     both = snapshots(x, f, paths)
     for k, p in enumerate(paths):
         one = snapshots(x, f, [p])
-        np.testing.assert_allclose(both[k], one[0], atol=1e-12)
+        np.testing.assert_allclose(both[k], one[0], atol=1e-6)  # arccos near 0/π amplifies rounding
         seq = sequence_snapshots([x, x], [f, f], p)
-        np.testing.assert_allclose(seq[1], one[0], atol=1e-12)
+        np.testing.assert_allclose(seq[1], one[0], atol=1e-6)
     assert np.all((both[:, 0] >= 0) & (both[:, 0] <= math.pi + 1e-12))
     assert np.all(both[:, 1] >= 0)
     # distance is to the closest point: never more than to any vertex

@@ -113,3 +113,12 @@ def test_shipped_default_model_loads_and_scores():
         s = src.scores(Obs(0.01 * i, X0, np.array([10.0, 0.0, 0.0]), PATHS), list(PATHS))
     # pushing along t0's path (+x): t0 is the operator's target, t4 (-x) is not
     assert s["t0"] > 0.5 > s["t4"]
+
+
+def test_time_going_backwards_resets():
+    src = LstmIntention(net())
+    for i, f in enumerate(forces(10)):
+        src.scores(Obs(1.0 + 0.01 * i, X0, f, PATHS), ["t0"])
+    assert src.in_contact and src._rules["t0"].steps > 0
+    s = src.scores(Obs(0.0, X0, forces(1)[0], PATHS), ["t0"])
+    assert s == {"t0": 0.0} and not src.in_contact  # a fresh run: gate closed again

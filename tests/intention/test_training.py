@@ -93,6 +93,9 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
 @pytest.mark.slow
 def test_pybullet_generation_matches_the_kinematic_plant():
     pb = generate(1, seed=9, backend="pybullet").sequences[0]
+    again = generate(1, seed=9, backend="pybullet").sequences[0]
+    np.testing.assert_array_equal(pb.force, again.force)  # deterministic per seed
+    np.testing.assert_array_equal(pb.position, again.position)
     kin = generate(1, seed=9, backend="kinematic").sequences[0]
     assert len(pb) == len(kin)
     hp, hk = pb.snapshots(), kin.snapshots()
@@ -152,3 +155,12 @@ def test_cli_generate_and_report(tiny, tmp_path, capsys):
     argv = ["train", "--data", str(d), "--epochs", "1", "--quiet", "--report", "--heldout", str(d)]
     assert cli.main(argv) == 2
     assert "held-out operators also appear" in capsys.readouterr().err
+
+
+def test_early_stopping_stops_patience_epochs_after_the_best(tiny):
+    _, data = tiny
+    tr, te = split(slice_windows(data.sequences), seed=0)
+    cfg = TrainConfig(hidden=4, train_steps=20, epochs=40, patience=2, batch_size=16, seed=1)
+    res = train(cfg, tr, te)
+    assert len(res.history) < 40
+    assert len(res.history) == res.best_epoch + 2

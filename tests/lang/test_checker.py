@@ -249,3 +249,25 @@ def test_target_positions_are_read_only():
     pos = r.program.targets["a"].position
     with pytest.raises(ValueError):
         pos[0] = 1.0
+
+
+def test_robot_without_workspace_is_a_warning(monkeypatch):
+    # no shipped config lacks [workspace]; stand one in for the lookup
+    from hrcdsl.lang import checker
+    from hrcdsl.lang.robots import RobotInfo
+
+    monkeypatch.setattr(checker, "robot_info", lambda name: RobotInfo(name, None))
+    r = check_source("robot bare\nschema(main, [(b, true)], done).\n" + OK_TAIL, "w.hrc")
+    assert [d.code for d in r.diagnostics] == ["W605"]
+    assert r.ok and r.program.params["d_max"] == 1.0
+
+
+def test_robot_workspace_reads_the_shipped_configs():
+    from hrcdsl.lang.robots import known_robots, robot_info
+
+    assert "iiwa" in known_robots()
+    ws = robot_info("iiwa").workspace
+    assert ws is not None and ws.reach == 0.88 and ws.d_max == 1.2
+    assert ws.violation((0.5, 0.0, 0.2)) is None
+    assert "beyond the robot's reach" in ws.violation((0.0, 0.0, 1.5))
+    assert robot_info("no_such_robot") is None

@@ -40,3 +40,12 @@ def test_python_example_runs(monkeypatch, capsys):
 def test_every_code_is_documented():
     for code in CODES:
         assert f"**{code}**" in DOC, code
+
+
+def test_package_docstring_example():
+    import doctest
+
+    import hrcdsl.lang
+
+    result = doctest.testmod(hrcdsl.lang)
+    assert result.attempted >= 2 and result.failed == 0

@@ -120,3 +120,19 @@ def test_missing_file_is_usage_error_exit_2(capsys):
 def test_warnings_only_exit_0(capsys):
     assert main(["check", "examples/errors/W601.hrc"]) == 0
     assert capsys.readouterr().out.endswith("0 errors, 5 warnings\n")
+
+
+def test_non_ascii_source_on_an_ascii_terminal(tmp_path):
+    f = tmp_path / "u.hrc"
+    f.write_text("schema(main, [(b, café(1))], true). % λ\nbehavior b monitor\n", "utf-8")
+    env = {**os.environ, "PYTHONIOENCODING": "ascii"}
+    out = subprocess.run(
+        [sys.executable, "-m", "hrcdsl.cli", "check", str(f)],
+        capture_output=True,
+        cwd=ROOT,
+        env=env,
+        check=False,
+    )
+    assert out.returncode == 1, out.stderr
+    assert b"Traceback" not in out.stderr
+    assert b"caf\\xe9(1)" in out.stdout

@@ -147,3 +147,18 @@ def test_non_finite_commands_and_forces_are_refused(backend):
         backend.apply_external_force(np.array([np.inf, 0.0, 0.0]))
     with pytest.raises(BackendError, match="7"):
         backend.command(np.zeros(3), np.zeros(3))
+
+
+def test_named_joints_and_locked_fingers_on_the_panda():
+    from hrcdsl.control.robot import load_robot
+
+    cfg = load_robot("panda")
+    with PybulletBackend(cfg.urdf_path, cfg.ee_frame, tau_max=cfg.tau_max, q0=cfg.home_q,
+                         joint_names=cfg.joint_names, locked_joints=cfg.locked_joints) as b:
+        assert b.n_joints == len(cfg.joint_names) == 7
+        for _ in range(50):
+            b.command(np.array(cfg.home_q), np.zeros(7))
+            b.step()
+        np.testing.assert_allclose(b.joint_state().q, cfg.home_q, atol=5e-3)
+    with pytest.raises(BackendError, match="no movable joints"):
+        PybulletBackend(cfg.urdf_path, cfg.ee_frame, joint_names=["elbow_of_nobody"])

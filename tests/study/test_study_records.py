@@ -36,7 +36,7 @@ records_st = st.builds(
     wrong_approaches=st.integers(0, 999), protective_stops=st.integers(0, 99),
     faults=st.integers(0, 99), ticks=st.integers(0, 10**6), stiffness=finite, damping=finite,
     plan_time=finite, reaction_delay=finite, max_force=finite, noise_std=finite,
-    error=st.text(max_size=30), wall_time=finite,
+    error=st.text(max_size=30), wall_time=finite, cpu_time=finite,
 )
 
 
@@ -47,7 +47,8 @@ def test_csv_round_trip_is_exact(tmp_path_factory, records):
     write_csv(records, path)
     back = read_csv(path)
     assert back == tuple(records)
-    assert [r.wall_time for r in back] == [r.wall_time for r in records]
+    assert [(r.wall_time, r.cpu_time) for r in back] == [
+        (r.wall_time, r.cpu_time) for r in records]
 
 
 def test_a_crashed_run_round_trips_with_nan_metrics(tmp_path):
