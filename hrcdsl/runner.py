@@ -434,7 +434,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     finished_at: float | None = None
     x_cmd = kin.fk(js.q)
     v_cmd = np.zeros(3)
-    f_h_filt = np.zeros(3)
+    f_h_filt = np.zeros(3)  # the observation's human force: the controller's filtered f_h (N)
     last_progress = -1.0
     pace = cfg.gui
     sensor_bad = False

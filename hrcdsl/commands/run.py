@@ -34,8 +34,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", help="the task file (.hrc)")
     parser.add_argument("--mode", choices=("passive", "guided", "proactive"),
                         help="interaction mode (default: the file's, else proactive)")
-    parser.add_argument("--balance", type=float, metavar="M_H",
-                        help="m_h of Eq. 3 in [0, 1] (default: the file's, else 0.5)")
+    parser.add_argument("--balance", type=_balance, metavar="M_H",
+                        help="m_h of Eq. 3 in [0, 1], or target-guided (0.15), balanced (0.4), "
+                             "human-guided (0.75) (default: the file's, else 0.5)")
     parser.add_argument("--robot", metavar="NAME|URDF",
                         help="iiwa, panda, ur5, a robot .toml or a .urdf (default: the file's)")
     parser.add_argument("--ee-frame", metavar="FRAME",
@@ -52,6 +53,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trace", metavar="FILE.jsonl",
                         help="write one JSON record per executive tick")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+PRESETS = {"target-guided": 0.15, "balanced": 0.4, "human-guided": 0.75}
+"""The balance presets of Fig. 4 (``hrcdsl.executive.PRESETS``; repeated to keep imports light)."""
+
+
+def _balance(text: str) -> float:
+    if text in PRESETS:
+        return PRESETS[text]
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is neither a number in [0, 1] nor one of {', '.join(PRESETS)}"
+        ) from None
 
 
 def _print_diagnostics(diags: tuple[object, ...]) -> None:
@@ -88,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         from tqdm import tqdm
 
         bar = tqdm(total=round(config.duration), unit="s", desc="simulating", file=sys.stderr,
-                   leave=False, bar_format="{desc}: {n:.0f}/{total:.0f} s sim {postfix}")
+                   leave=False, bar_format="{desc}: {n:.0f}/{total:.0f} s simulated{postfix}")
 
         def progress(t: float, n_done: int) -> None:
             assert bar is not None

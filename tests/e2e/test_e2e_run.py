@@ -207,3 +207,11 @@ def test_runner_and_run_command_import_light():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_balance_presets_match_the_executive():
+    from hrcdsl.commands.run import PRESETS, _balance
+    from hrcdsl.executive import PRESETS as EXEC_PRESETS
+
+    assert dict(EXEC_PRESETS) == PRESETS
+    assert _balance("human-guided") == 0.75 and _balance("0.3") == 0.3

@@ -173,3 +173,46 @@ def test_random_bytes_only_give_diagnostics(tmp_path_factory, data):
     f.write_bytes(data)
     r = check_file(f)
     assert not r.ok or r.program is not None
+
+
+def _reference_parser():
+    import importlib.resources
+
+    from lark import Lark
+
+    text = (importlib.resources.files("hrcdsl") / "grammar" / "hrc.lark").read_text()
+    return Lark(text, parser="lalr", lexer="contextual")
+
+
+REFERENCE = _reference_parser()
+
+
+def _lark_accepts(text):
+    from lark.exceptions import UnexpectedInput
+
+    try:
+        REFERENCE.parse(text)
+    except UnexpectedInput:
+        return False
+    return True
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(modules.map(print_module), mutated()))
+def test_our_lexer_accepts_exactly_what_larks_contextual_lexer_does(text):
+    _, diags = parse(text, "x.hrc")
+    ours = not any(d.code == "E100" for d in diags)
+    if any(d.code in ("E102", "E103") for d in diags):
+        return  # our depth/size limits, not syntax
+    assert ours == _lark_accepts(text), text
+
+
+def test_lexer_patterns_match_the_grammar():
+    # hrcdsl.lang.parser._ContextualLexer hard-codes these regular-expression terminals
+    pats = {t.name: t.pattern.value for t in REFERENCE.terminals if t.pattern.type == "re"}
+    assert set(pats) == {"WS", "NAME", "VAR", "NUMBER", "STRING", "COMMENT"}
+    assert pats["NAME"] == "[a-z][A-Za-z0-9_]*"
+    assert pats["VAR"] == "[A-Z_][A-Za-z0-9_]*"
+    assert pats["NUMBER"] == r"[0-9]+(\.[0-9]+)?([eE][+-]?[0-9]+)?"
+    assert pats["COMMENT"] in ("%[^\n]*", r"%[^\n]*")
+    assert pats["STRING"] in ('"[^"\n]*"', r'"[^"\n]*"')
