@@ -1,5 +1,5 @@
 # Two commands do all set-up on a fresh machine (see README):
-#   make demo   -- create .venv if needed, install, run the main job on examples/tapping.hrc
+#   make demo   -- create .venv if needed, install, check and run examples/tapping.hrc (headless)
 #   make test   -- create .venv if needed, install, run the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	$(VENV)/bin/hrcdsl check examples/tapping.hrc
+	$(VENV)/bin/hrcdsl run examples/tapping.hrc
 
 test: $(STAMP)
 	$(PY) -m ruff check hrcdsl tests bench
