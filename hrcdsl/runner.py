@@ -261,7 +261,7 @@ class _Paths:
             for i in np.flatnonzero(~self._have).tolist():
                 self.set(self.keys[i], MinJerkPath(x, self.goals[i]))
         s = np.einsum("ij,ij->i", x - self._start, self._dir)
-        np.clip(s, 0.0, self._len, out=s)
+        np.minimum(np.maximum(s, 0.0, out=s), self._len, out=s)  # np.clip, without its overhead
         off = x - (self._start + s[:, None] * self._dir)
         d = np.sqrt(np.einsum("ij,ij->i", off, off)) + (self._len - s)
         return dict(zip(self.keys, d.tolist(), strict=True))
@@ -439,11 +439,16 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     pace = cfg.gui
     sensor_bad = False
     warp = _Warp()
+    # Bound once: these run every control period (1 kHz).
+    read_joints, read_wrench = backend.joint_state, backend.wrench
+    send_command, step_physics = backend.command, backend.step
+    control_step, hand_force = controller.step, operator.force
+    safety = controller.safety
 
     for k in range(n_steps):
         t = k * dt
-        js = backend.joint_state()
-        wrench = backend.wrench()
+        js = read_joints()
+        wrench = read_wrench()
         f_meas = nan3 if sensor_bad else wrench[:3]
 
         if k % every == 0:
@@ -516,7 +521,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
         ref = prim.reference(t + warp.advance) if drive_key is not None else None
         if ref is not None and warp.waiting:
             ref = (ref[0], zero3)
-        out = controller.step(t, js.q, js.dq, f_meas, ref)
+        out = control_step(t, js.q, js.dq, f_meas, ref)
         for ev in out.events:
             events.append(str(ev))
             if ev.kind == "fault":
@@ -530,9 +535,9 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             f_h_filt = out.f_h
         else:
             f_h_filt = zero3
-        backend.command(out.q_cmd, out.dq_cmd)
+        send_command(out.q_cmd, out.dq_cmd)
 
-        if controller.stopped:
+        if safety.stopped:
             mag = float(np.linalg.norm(f_meas)) if np.all(np.isfinite(f_meas)) else math.inf
             if mag < cfg.stop_clear_force:
                 quiet_since = t if quiet_since is None else quiet_since
@@ -547,7 +552,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
         driving = ref is not None and not out.held
         tapping = (driving and drive_primitive == "tap" and drive_target is not None
                    and drive_target == operator.target)
-        f_h = operator.force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
+        f_h = hand_force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
         if injector is not None:
             f2 = float(f_h @ f_h)
             if math.isfinite(f2):
@@ -557,7 +562,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             else:
                 injector.apply_external_force(zero3)
                 sensor_bad = True
-        backend.step()
+        step_physics()
         if pace:
             lag = (k + 1) * dt - (_time.perf_counter() - wall0)
             if lag > 0:

@@ -182,6 +182,8 @@ class CartesianController:
             raise ControlConfigError(
                 f"q and dq must have shape {self._q_shape}, got {q.shape} and {dq.shape}"
             )
+        fl = f_ext.tolist()
+        total = sum(q.tolist()) + sum(dq.tolist()) + sum(fl)
         x_d = v_d = None
         if reference is not None:
             x_d = np.asarray(reference[0], dtype=np.float64)
@@ -191,12 +193,11 @@ class CartesianController:
                     "reference must be ((3,) position, (3,) velocity), "
                     f"got {x_d.shape}, {v_d.shape}"
                 )
-        fl = f_ext.tolist()
-        total = sum(q.tolist()) + sum(dq.tolist()) + sum(fl)
-        if x_d is not None and v_d is not None:
-            total += sum(x_d.tolist()) + sum(v_d.tolist())
+            xdl = x_d.tolist()  # reused by Eq. 7 below
+            vdl = v_d.tolist()
+            total += sum(xdl) + sum(vdl)
         # NaN/inf anywhere makes the sum non-finite; the monitor then names the culprit.
-        if (not math.isfinite(total) or safety.is_active("fault")) and not safety.inputs_ok(
+        if (not math.isfinite(total) or "fault" in safety._active) and not safety.inputs_ok(
             t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d
         ):
             return self._hold()
@@ -224,11 +225,11 @@ class CartesianController:
         adm = self.admittance
         x0, x1, x2 = adm.x.tolist()
         v0, v1, v2 = adm.v.tolist()
-        if x_d is None or v_d is None:
+        if x_d is None:
             a0 = a1 = a2 = 0.0
         else:
-            d0, d1, d2 = x_d.tolist()
-            e0, e1, e2 = v_d.tolist()
+            d0, d1, d2 = xdl
+            e0, e1, e2 = vdl
             kp, kd = self._kp, self._kd
             a0 = kp[0] * (d0 - x0) + kd[0] * (e0 - v0)
             a1 = kp[1] * (d1 - x1) + kd[1] * (e1 - v1)
@@ -265,18 +266,18 @@ class CartesianController:
             k = self.lag_limit / lag
             xs = [c0 + k * l0, c1 + k * l1, c2 + k * l2]
             safety.reach_limit(t, True, lag)
-        elif safety.is_active("reach_limit"):
+        elif "reach_limit" in safety._active:
             safety.reach_limit(t, False, lag)
-        adm.x[:] = xs
+        x_adm = adm.x
+        x_adm[:] = xs
         adm.v[:] = vs
-        q_new = kin.dls(q_prev, x_ach, R_ach, J, adm.x, dt=dt, R_des=self.R_hold)
+        q_new = kin.dls(q_prev, x_ach, R_ach, J, x_adm, dt=dt, R_des=self.R_hold)
         safety.limit_joints(t, q_new, q_prev)
         q_new.flags.writeable = False
         dq_cmd = q_new - q_prev
         dq_cmd *= self._inv_dt
         self.q_cmd = q_new
         return ControlOutput(
-            q_cmd=q_new, dq_cmd=dq_cmd, x_cmd=adm.x.copy(), v_cmd=adm.v.copy(),
-            f_a=np.array((a0, a1, a2)), f_h=np.array((h0, h1, h2)), events=safety.drain(),
-            stopped=False, held=False,
+            q_new, dq_cmd, np.array(xs), np.array(vs), np.array((a0, a1, a2)),
+            np.array((h0, h1, h2)), safety.drain() if safety.events else (), False, False,
         )

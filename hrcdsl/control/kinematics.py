@@ -104,6 +104,10 @@ class Kinematics:
         self._z = np.zeros(self.nq)
         self._posture_gain = float(cfg.posture_gain)
         self._log3 = pin.log3
+        # Bound once: the control loop calls these every tick (oMf is Pinocchio's
+        # frame-placement vector of ``data``; its elements update in place).
+        self._cfj = pin.computeFrameJacobian
+        self._oMf = self.data.oMf
         self._q_lo_list = self._q_lo.tolist()
         self._q_hi_list = self._q_hi.tolist()
         self._damp3 = self._lam2 * np.eye(3)
@@ -150,8 +154,8 @@ class Kinematics:
 
         The arrays are views of Pinocchio's buffers, valid until the next call.
         """
-        J = self._pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, self._lwa)
-        pose = self.data.oMf[self.frame_id]
+        J = self._cfj(self.model, self.data, q, self.frame_id, self._lwa)
+        pose = self._oMf[self.frame_id]
         return pose.translation, pose.rotation, J
 
     # ------------------------------------------------------------------ IK
@@ -230,12 +234,16 @@ class Kinematics:
         z = self._z
         np.subtract(self._post if posture is None else posture, q, out=z)
         z *= self._posture_gain * dt
-        A = Jt.dot(Jt.T)
+        JtT = Jt.T
+        A = Jt.dot(JtT)
         A += lam2
-        _, y, info = self._dposv(A, task - Jt.dot(z))
+        # A and the right-hand side are temporaries: let LAPACK factor/solve in place.
+        _, y, info = self._dposv(A, task - Jt.dot(z), 0, 1, 1)
         if info != 0:  # not positive definite: only with NaN input
+            A = Jt.dot(JtT)
+            A += lam2
             y = np.linalg.lstsq(A, task - Jt.dot(z), rcond=None)[0]
-        dq = Jt.T.dot(y)
+        dq = JtT.dot(y)
         dq += z
         # One pass over plain floats: the velocity-limit ratio and the position limits.
         ratio = 1.0

@@ -201,6 +201,15 @@ class SafetyMonitor:
     def limit_workspace_lists(self, t: float, x: list[float], v: list[float]) -> bool:
         """:meth:`limit_workspace` on plain 3-lists (the control loop's form), in place."""
         lo, hi = self._box_min, self._box_max
+        c = self._center
+        x0, x1, x2 = x
+        r0, r1, r2 = x0 - c[0], x1 - c[1], x2 - c[2]
+        if (lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and lo[2] <= x2 <= hi[2]
+                and r0 * r0 + r1 * r1 + r2 * r2 <= self._reach_sq):
+            # Fast path (the common case): inside the box and the sphere, nothing clamped.
+            if "workspace_limit" in self._active:
+                self._active.discard("workspace_limit")
+            return False
         hit = False
         for i in range(3):
             if x[i] < lo[i]:
@@ -213,7 +222,6 @@ class SafetyMonitor:
                 x[i] = hi[i]
                 if v[i] > 0.0:
                     v[i] = 0.0
-        c = self._center
         r0, r1, r2 = x[0] - c[0], x[1] - c[1], x[2] - c[2]
         dist_sq = r0 * r0 + r1 * r1 + r2 * r2
         if dist_sq > self._reach_sq:

@@ -115,7 +115,7 @@ class MinJerkPath:
         p = _point(x, "x")
         if self.length == 0.0:
             return self.goal.copy(), 0.0
-        s = float(np.clip((p - self.start) @ self.direction, 0.0, self.length))
+        s = min(max(float((p - self.start) @ self.direction), 0.0), self.length)  # clip
         return self.start + s * self.direction, s
 
     def __repr__(self) -> str:

@@ -77,6 +77,7 @@ class LstmIntention:
         contact_on: float = 2.0,
         contact_off: float = 1.0,
         force_tau: float = 0.05,
+        dc_weight: float = 1.0,
     ) -> None:
         if not isinstance(model, LstmNet):
             raise TypeError("LstmIntention needs an LstmNet")
@@ -94,6 +95,9 @@ class LstmIntention:
         self.contact_on = contact_on
         self.contact_off = contact_off
         self.force_tau = force_tau
+        if not (math.isfinite(dc_weight) and 0.0 <= dc_weight <= 1.0):
+            raise ValueError(f"dc_weight must lie in [0, 1], got {dc_weight}")
+        self.dc_weight = float(dc_weight)
         RuleState(delta, lam)  # validates Δ and λ
         self.reset()
 
@@ -176,11 +180,12 @@ class LstmIntention:
             probs = self._step(h)
             rows = probs.tolist()
             c0, c1 = SCORE_CLASSES
+            w = self.dc_weight
             for i, k in enumerate(keys):
                 y = rows[i]
                 self._probs[k] = probs[i]
                 self._rules[k].update(y)
-                s = y[c0] + y[c1]
+                s = y[c0] + w * y[c1]
                 out[k] = min(1.0, max(0.0, s)) if math.isfinite(s) else 0.0
         self._scores = out
         return dict(out)

@@ -26,12 +26,13 @@ from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
 from hrcdsl.lang.compiler import CompiledLibrary, expand, usage_warnings
 from hrcdsl.lang.loader import decode, load_program
-from hrcdsl.lang.parser import gc_paused
+from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
 from hrcdsl.ltm import Program
 
 __all__ = [
     "CheckResult",
+    "ParseCache",
     "Reference",
     "Symbol",
     "SymbolIndex",
@@ -86,20 +87,29 @@ def _sorted(diags: list[Diagnostic]) -> tuple[Diagnostic, ...]:
 
 
 def check_source(
-    text: str, file: str = "<input>", *, read: Callable[[str], str] | None = None
+    text: str,
+    file: str = "<input>",
+    *,
+    read: Callable[[str], str] | None = None,
+    cache: ParseCache | None = None,
 ) -> CheckResult:
     """Parse, check and compile the program whose root file ``file`` has text ``text``.
 
     ``read(path)`` returns the text of an included file (default: read it from
-    disk as UTF-8). Never raises for a user's mistake: every problem is a
-    diagnostic.
+    disk as UTF-8). ``cache`` (a :class:`ParseCache` kept between calls, as the
+    language server does) lets a re-check parse only the declarations that
+    changed since the previous check of each file; the result is the same as
+    without it (``None``: parse everything). Never raises for a user's
+    mistake: every problem is a diagnostic.
     """
     with gc_paused():
-        return _check(text, file, read)
+        return _check(text, file, read, cache)
 
 
-def _check(text: str, file: str, read: Callable[[str], str] | None) -> CheckResult:
-    loaded = load_program(text, file, read)
+def _check(
+    text: str, file: str, read: Callable[[str], str] | None, cache: ParseCache | None
+) -> CheckResult:
+    loaded = load_program(text, file, read, cache=cache)
     diags = list(loaded.diags)
     checker = Checker(loaded.order if loaded.order else [ast.Module(file, ())])
     checker.run()

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
-from hrcdsl.lang.parser import parse
+from hrcdsl.lang.parser import ParseCache, parse
 
 MAX_INCLUDE_DEPTH = 32
 """Longest chain of nested includes."""
@@ -74,16 +74,23 @@ class Loaded:
     diags: list[Diagnostic] = field(default_factory=list)
 
 
-def load_program(text: str, file: str, read: Reader | None = None) -> Loaded:
-    """Parse ``text`` (the root file ``file``) and, recursively, its includes."""
+def load_program(
+    text: str, file: str, read: Reader | None = None, *, cache: ParseCache | None = None
+) -> Loaded:
+    """Parse ``text`` (the root file ``file``) and, recursively, its includes.
+
+    ``cache`` is passed to :func:`~hrcdsl.lang.parser.parse` for every file.
+    """
     reader = read or read_disk
     out = Loaded()
-    _load(text, file, reader, out, [file])
+    _load(text, file, reader, out, [file], cache)
     return out
 
 
-def _load(text: str, file: str, reader: Reader, out: Loaded, stack: list[str]) -> None:
-    module, diags = parse(text, file)
+def _load(
+    text: str, file: str, reader: Reader, out: Loaded, stack: list[str], cache: ParseCache | None
+) -> None:
+    module, diags = parse(text, file, cache)
     out.diags.extend(diags)
     if module is None:
         return
@@ -157,5 +164,5 @@ def _load(text: str, file: str, reader: Reader, out: Loaded, stack: list[str]) -
                 Diagnostic("E401", Severity.ERROR, f"cannot include '{item.path}'", item.span)
             )
             continue
-        _load(inc_text, path, reader, out, [*stack, path])
+        _load(inc_text, path, reader, out, [*stack, path], cache)
     emit()

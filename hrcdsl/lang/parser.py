@@ -23,6 +23,7 @@ import difflib
 import functools
 import gc
 import importlib.resources
+import itertools
 import re
 import threading
 from collections.abc import Iterator, Sequence
@@ -31,6 +32,8 @@ from typing import Any, cast
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 from lark.lexer import Lexer
+from lark.parse_tree_builder import ExpandSingleChild
+from lark.parsers.lalr_analysis import Shift
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
@@ -75,12 +78,28 @@ _BINOPS = frozenset(
 )
 
 
+def _keyword_prefix(word: str, row: Any, keywords: dict[str, str]) -> tuple[str, str]:
+    """``(type, text)`` of a word where the parser cannot take a name.
+
+    lark's contextual lexer then knows only the state's keywords, so it takes
+    the longest accepted keyword the word starts with (``vartapped`` after a
+    complete declaration is ``var tapped``); with none, the word stays a name
+    (and the parser reports it).
+    """
+    best = ""
+    for text, kw in keywords.items():
+        if len(text) > len(best) and word.startswith(text) and kw in row:
+            best = text
+    return (keywords[best], best) if best else ("NAME", word)
+
+
 class _ContextualLexer(Lexer):
     """lark's contextual lexing, specialised to this grammar (about 2x faster).
 
     One master regular expression scans the text; a word that spells a keyword
     is that keyword only when the parser's current state accepts it, and a
-    name otherwise -- exactly the rule of lark's ``lexer="contextual"``
+    name otherwise (a word where no name is accepted starts with a keyword:
+    :func:`_keyword_prefix`) -- exactly the rule of lark's ``lexer="contextual"``
     (``tap`` is a primitive after a behavior head, an atom in ``tool == tap``).
     Spans are 1-based, end exclusive; tokens never span lines.
     """
@@ -99,7 +118,7 @@ class _ContextualLexer(Lexer):
         self._punct = punct
         alts = "|".join(re.escape(p) for p in sorted(punct, key=len, reverse=True))
         self._re = re.compile(
-            r"(?P<ws>[ \t\f\r\n]+)|(?P<c>%[^\n]*)"
+            r"(?P<nl>[ \t\f\r]*\n[ \t\f\r\n]*)|(?P<sp>[ \t\f\r]+)|(?P<c>%[^\n]*)"
             r"|(?P<NUMBER>[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?)"
             r"|(?P<NAME>[a-z][A-Za-z0-9_]*)|(?P<VAR>[A-Z_][A-Za-z0-9_]*)"
             r'|(?P<STRING>"[^"\n]*")|(?P<p>' + alts + ")"
@@ -126,7 +145,7 @@ class _ContextualLexer(Lexer):
                 )
             kind = m.lastgroup
             stop = m.end()
-            if kind == "ws" or kind == "c":
+            if kind == "nl" or kind == "sp" or kind == "c":
                 nl = text.count("\n", pos, stop)
                 if nl:
                     line += nl
@@ -137,14 +156,178 @@ class _ContextualLexer(Lexer):
             if kind == "p":
                 ttype = punct[value]
             elif kind == "NAME":
+                row = states[parser_state.position]
                 kw = keywords.get(value)
-                ttype = kw if kw is not None and kw in states[parser_state.position] else "NAME"
+                if kw is not None and kw in row:
+                    ttype = kw
+                elif "NAME" in row:
+                    ttype = "NAME"
+                else:
+                    ttype, value = _keyword_prefix(value, row, keywords)
+                    stop = pos + len(value)
             else:
                 ttype = kind  # type: ignore[assignment]
             col = pos - line_start + 1
             tok = Token(ttype, value, pos, line, col, line, col + (stop - pos), stop)
             pos = stop
             yield tok
+
+
+class _Fallback(Exception):
+    """The fast driver met something it does not report itself: lark re-parses the region."""
+
+
+class _FastParser:
+    """lark's LALR(1) tables driven by one tight loop, lexing inline.
+
+    The grammar, the parse table and the rule callbacks (lark's child filters
+    wrapped around :class:`_Builder`) all come from the :class:`~lark.Lark`
+    instance; only the driving loop is ours. lark's own loop spends most of its
+    time in equality checks (its table keys rules by :class:`~lark.grammar.Rule`
+    and looks gotos up by :class:`~lark.Token` names) and in layers of calls per
+    token; here every action is resolved once into a plain int (``>= 0``: shift
+    to that state, ``< 0``: reduce by rule ``~action``), rules into a list of
+    ``(size, callback, goto symbol)``, and the lexer (the same rule as
+    :class:`_ContextualLexer`) runs in the same loop. A syntax error is not
+    described here: the caller re-parses the region with lark itself
+    (:class:`_Fallback`), so messages are exactly lark's.
+    """
+
+    def __init__(self, lark: Lark, lexer_re: re.Pattern[str], keywords: dict[str, str],
+                 punct: dict[str, str]) -> None:
+        inner = lark.parser.parser.parser
+        table = inner.parse_table
+        callbacks = inner.callbacks
+        self.start_state: int = table.start_states["start"]
+        self.end_state: int = table.end_states["start"]
+        n = max(table.states) + 1
+        self.actions: list[dict[str, int]] = [{} for _ in range(n)]
+        rules: list[tuple[int, Any, str]] = []
+        rule_ids: dict[int, int] = {}
+        for st, acts in table.states.items():
+            row = self.actions[st]
+            for sym, (action, arg) in acts.items():
+                if action is Shift:
+                    row[str(sym)] = int(arg)
+                else:
+                    rid = rule_ids.get(id(arg))
+                    if rid is None:
+                        rid = rule_ids[id(arg)] = len(rules)
+                        size = len(arg.expansion)
+                        cb = callbacks[arg]
+                        if size == 1 and isinstance(cb, ExpandSingleChild):
+                            cb = None  # a `?rule` of one child passes it through unchanged
+                        rules.append((size, cb, str(arg.origin.name)))
+                    row[str(sym)] = ~rid
+        self.rules = rules
+        self.lexer_re = lexer_re
+        self.keywords = {k: str(v) for k, v in keywords.items()}
+        self.punct = {k: str(v) for k, v in punct.items()}
+
+    def parse(self, text: str, pos: int, end: int, line: int | None = None) -> Any:
+        """The value of the start rule for ``text[pos:end]``; raises :class:`_Fallback`.
+
+        ``line`` is the line number at ``pos`` (default: counted in ``text``).
+        """
+        try:
+            return self._parse(text, pos, end, line)
+        except KeyError:  # no action for a token: a syntax error
+            raise _Fallback from None
+
+    def _parse(self, text: str, pos: int, end: int, first_line: int | None) -> Any:
+        actions = self.actions
+        rules = self.rules
+        match = self.lexer_re.match
+        keywords = self.keywords
+        punct = self.punct
+        new = str.__new__
+        tok_cls = Token
+        line = text.count("\n", 0, pos) + 1 if first_line is None else first_line
+        line_start = text.rfind("\n", 0, pos) + 1
+        state_stack = [self.start_state]
+        value_stack: list[Any] = []
+        push_state = state_stack.append
+        push_value = value_stack.append
+        row = actions[self.start_state]
+        ttype = ""
+        tok: Token | None = None
+        while True:
+            if pos < end:
+                m = match(text, pos, end)
+                if m is None:
+                    raise _Fallback
+                kind = m.lastgroup
+                stop = m.end()
+                if kind == "sp":
+                    pos = stop
+                    continue
+                if kind == "nl" or kind == "c":
+                    nl = text.count("\n", pos, stop)
+                    if nl:
+                        line += nl
+                        line_start = text.rfind("\n", pos, stop) + 1
+                    pos = stop
+                    continue
+                value = m.group()
+                if kind == "p":
+                    ttype = punct[value]
+                elif kind == "NAME":
+                    kw = keywords.get(value)
+                    if kw is not None and kw in row:
+                        ttype = kw
+                    elif "NAME" in row:
+                        ttype = "NAME"
+                    else:
+                        ttype, value = _keyword_prefix(value, row, keywords)
+                        stop = pos + len(value)
+                else:
+                    ttype = kind  # type: ignore[assignment]
+                col = pos - line_start + 1
+                tok = new(tok_cls, value)
+                tok.type = ttype
+                tok.start_pos = pos
+                tok.value = value
+                tok.line = tok.end_line = line
+                tok.column = col
+                tok.end_column = col + (stop - pos)
+                tok.end_pos = stop
+                pos = stop
+            else:
+                ttype = "$END"
+                tok = None
+            while True:
+                act = row[ttype]  # KeyError: a syntax error
+                if act >= 0:
+                    if tok is None:  # lark never shifts $END
+                        raise _Fallback
+                    push_state(act)
+                    push_value(tok)
+                    row = actions[act]
+                    break
+                size, callback, origin = rules[~act]
+                if callback is None:  # a unit `?rule`: the value stays, the state moves
+                    nxt = actions[state_stack[-2]][origin]
+                    state_stack[-1] = nxt
+                else:
+                    if size:
+                        children = value_stack[-size:]
+                        del state_stack[-size:]
+                        del value_stack[-size:]
+                    else:
+                        children = []
+                    nxt = actions[state_stack[-1]][origin]
+                    push_state(nxt)
+                    push_value(callback(children))
+                if tok is None and nxt == self.end_state:
+                    return value_stack[-1]
+                row = actions[nxt]
+
+
+@functools.cache
+def _fast() -> _FastParser:
+    lark, _, _ = _parser()
+    lexer = _ContextualLexer(lark.lexer_conf)
+    return _FastParser(lark, lexer._re, lexer._keywords, lexer._punct)
 
 
 @functools.cache
@@ -249,11 +432,13 @@ class _Builder(Transformer[Token, Any]):
         return ast.Ident(str(t), _tok_span(self.file, t))
 
     # expressions
+    # the leaves below run once per token: spans are built inline (a token from
+    # either lexer always carries its full position)
     def number(self, c: list[Any]) -> ast.Num:
         t: Token = c[0]
-        s = str(t)
-        value: int | float = float(s) if ("." in s or "e" in s or "E" in s) else int(s)
-        return ast.Num(value, _tok_span(self.file, t))
+        s: str = t.value
+        value: int | float = int(s) if s.isdigit() else float(s)
+        return ast.Num(value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
 
     def true(self, c: list[Any]) -> ast.Bool:
         return ast.Bool(True, _tok_span(self.file, c[0]))
@@ -262,14 +447,15 @@ class _Builder(Transformer[Token, Any]):
         return ast.Bool(False, _tok_span(self.file, c[0]))
 
     def var(self, c: list[Any]) -> ast.Var:
-        return ast.Var(str(c[0]), _tok_span(self.file, c[0]))
+        t: Token = c[0]
+        return ast.Var(t.value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
 
     def term(self, c: list[Any]) -> ast.Call:
         f = self.file
         name: Token = c[0]
-        nspan = _tok_span(f, name)
+        nspan = Span(f, name.line, name.column, name.end_line, name.end_column)
         if len(c) == 1:  # a bare name: the most common node (depth 1 by default)
-            return ast.Call(str(name), (), nspan, nspan)
+            return ast.Call(name.value, (), nspan, nspan)
         args = tuple(x for x in c[1:] if x is not None and not isinstance(x, Token))
         node = ast.Call(str(name), args, _span_of(f, c), nspan)
         return cast(ast.Call, self._node(node, args))
@@ -529,6 +715,13 @@ def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
         builder.file = file
         builder.depth = {}
         try:
+            try:
+                return cast(list[ast.Decl], _fast().parse(text, start, end))
+            except (_Fallback, _TooDeep, RecursionError):
+                pass
+            # a syntax error (or too deep): lark itself parses again, so that the
+            # exception and its message are exactly lark's
+            builder.depth = {}
             return cast(list[ast.Decl], lark.parse(region))
         finally:
             builder.depth = {}
@@ -551,13 +744,112 @@ def gc_paused() -> Iterator[None]:
             gc.enable()
 
 
-def parse(text: str, file: str = "<input>") -> tuple[ast.Module | None, list[Diagnostic]]:
+class ParseCache:
+    """Parsed top-level declaration chunks of earlier parses, for re-parsing edited text.
+
+    A file is split before every line that starts a declaration (where the
+    parser's error recovery restarts too); each chunk's declarations are kept
+    under ``(chunk text, first line)``, per file, so after a one-line edit only
+    the edited chunk is parsed again. Only the chunks of each file's latest
+    parse are kept. Correctness: when every chunk parses on its own, the whole
+    text parses to exactly the concatenation (the grammar is ``item*``, LALR(1)
+    is deterministic and the keyword-or-name decision at a chunk's first token
+    is the same in both); when any chunk fails (a syntax error, or a line
+    inside a declaration that happens to begin with a declaration word), the
+    whole text is parsed as without a cache, so diagnostics are identical.
+    Safe to share between threads.
+    """
+
+    def __init__(self) -> None:
+        self._files: dict[str, dict[tuple[str, int], tuple[ast.Decl, ...]]] = {}
+        self._lock = threading.Lock()
+        self.hits = 0
+        """Chunks taken from the cache (for tests and benchmarks)."""
+        self.misses = 0
+        """Chunks that had to be parsed."""
+
+    def clear(self, file: str | None = None) -> None:
+        """Forget ``file``'s chunks (every file's when ``None``)."""
+        with self._lock:
+            if file is None:
+                self._files.clear()
+            else:
+                self._files.pop(file, None)
+
+    def parse(self, text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
+        """Exactly :func:`parse` ``(text, file)``, reusing unchanged chunks."""
+        if len(text) > MAX_FILE_CHARS:
+            return _parse(text, file)
+        with self._lock:
+            old = self._files.get(file, {})
+        new: dict[tuple[str, int], tuple[ast.Decl, ...]] = {}
+        items: list[ast.Decl] = []
+        failed = False
+        hits = misses = 0
+        for chunk, line in _chunks(text):
+            key = (chunk, line)
+            got = old.get(key)
+            if got is None:
+                got = new.get(key)
+            if got is None:
+                misses += 1
+                got = _parse_chunk(chunk, file, line)
+                if got is None:
+                    failed = True
+                    continue
+            else:
+                hits += 1
+            new[key] = got
+            items.extend(got)
+        with self._lock:
+            self._files[file] = new
+            self.hits += hits
+            self.misses += misses
+        if failed:
+            return _parse(text, file)
+        return ast.Module(file, tuple(items), Span(file, 1, 1, 1, 1)), []
+
+
+def _chunks(text: str) -> Iterator[tuple[str, int]]:
+    """``(chunk, first line)``: ``text`` cut before each line that starts a declaration."""
+    cuts = [m.start() for m in _ITEM_START.finditer(text)]
+    if not cuts or cuts[0] != 0:
+        cuts.insert(0, 0)
+    cuts.append(len(text))
+    line = 1
+    for a, b in itertools.pairwise(cuts):
+        if a == b:
+            continue
+        chunk = text[a:b]
+        yield chunk, line
+        line += chunk.count("\n")
+
+
+def _parse_chunk(chunk: str, file: str, line: int) -> tuple[ast.Decl, ...] | None:
+    """The declarations of one chunk starting at ``line``; ``None`` on any error."""
+    _, _, builder = _parser()
+    with _PARSE_LOCK:
+        builder.file = file
+        builder.depth = {}
+        try:
+            return tuple(_fast().parse(chunk, 0, len(chunk), line))
+        except (_Fallback, _TooDeep, RecursionError):
+            return None
+        finally:
+            builder.depth = {}
+
+
+def parse(
+    text: str, file: str = "<input>", cache: ParseCache | None = None
+) -> tuple[ast.Module | None, list[Diagnostic]]:
     """Parse ``text``; returns the module (``None`` if nothing could be parsed) and diagnostics.
 
+    With a ``cache`` (:class:`ParseCache`), declarations unchanged since the
+    cache's previous parse of ``file`` are reused; the result is the same.
     Never raises for any input string.
     """
     with gc_paused():
-        return _parse(text, file)
+        return _parse(text, file) if cache is None else cache.parse(text, file)
 
 
 def _parse(text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:

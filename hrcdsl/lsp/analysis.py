@@ -23,7 +23,7 @@ from pathlib import Path
 from lsprotocol import types as lsp
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
-from hrcdsl.lang import CheckResult, Reference, Symbol, ast
+from hrcdsl.lang import CheckResult, ParseCache, Reference, Symbol, ast
 from hrcdsl.lang.loader import read_disk as _lang_read_disk
 from hrcdsl.lang.loader import resolve
 from hrcdsl.lang.printer import print_expr
@@ -190,6 +190,7 @@ def analyze(
     encoding: Encoding = "utf-16",
     *,
     read_file: Callable[[str], str] = read_disk,
+    cache: ParseCache | None = None,
 ) -> Analysis:
     """Check ``text`` (the buffer of ``uri``, standing for file ``path``).
 
@@ -200,6 +201,10 @@ def analyze(
     A buffer that starts with a byte-order mark is checked with a space in
     its place: ``hrcdsl check`` drops the BOM when it decodes a file, and a
     space keeps every column where the editor has it.
+
+    ``cache`` (the server keeps one for its lifetime) makes a re-check after
+    an edit parse only the declarations that changed; diagnostics are the
+    same as without it.
     """
     texts: dict[str, str] = {path_key(path): text}
     uris: dict[str, str] = {k: u for k, (u, _) in open_buffers.items()}
@@ -213,7 +218,9 @@ def analyze(
     try:
         from hrcdsl.lang import check_source
 
-        result: CheckResult | None = check_source(checked_text(text), path, read=read)
+        result: CheckResult | None = check_source(
+            checked_text(text), path, read=read, cache=cache
+        )
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback

@@ -4,7 +4,9 @@ Document sync is incremental. Every open, change or save schedules a check
 of the document (and of every open document that includes it); checks run
 one at a time on a daemon worker thread so the server keeps answering while a big
 file is checked, and edits that arrive during a check are coalesced: only
-the newest version of each document is checked next. Diagnostics carry the
+the newest version of each document is checked next. A
+:class:`~hrcdsl.lang.ParseCache` kept for the server's lifetime makes each
+re-check parse only the declarations an edit touched. Diagnostics carry the
 document version they belong to, so a client (or test) can wait for
 exactly the version it sent. Requests (hover, definition, ...) answer from
 the latest finished check.
@@ -31,6 +33,7 @@ from pygls.protocol.language_server import lsp_method
 from pygls.uris import to_fs_path
 
 from hrcdsl import __version__
+from hrcdsl.lang import ParseCache
 from hrcdsl.lsp import analysis
 from hrcdsl.lsp.analysis import Analysis
 from hrcdsl.lsp.documents import Document, DocumentStore, path_key
@@ -130,6 +133,8 @@ class HrcLanguageServer(LanguageServer):
         self.debounce = debounce
         self.documents = DocumentStore()
         self.analyses: dict[str, Analysis] = {}
+        self.parse_cache = ParseCache()
+        """Parsed declarations of the latest check of each file: an edit re-parses its own."""
         self._dirty: dict[str, None] = {}
         self.shut_down = False
         """Set by the ``shutdown`` request; ``exit`` without it is an unclean end (code 1)."""
@@ -192,7 +197,14 @@ class HrcLanguageServer(LanguageServer):
                 path_key(d.path): (d.uri, d.text) for d in self.documents.all() if d.uri != uri
             }
             job = functools.partial(
-                analysis.analyze, doc.uri, doc.path, version, text, buffers, self.encoding
+                analysis.analyze,
+                doc.uri,
+                doc.path,
+                version,
+                text,
+                buffers,
+                self.encoding,
+                cache=self.parse_cache,
             )
             try:
                 an = await _in_daemon_thread(loop, job)
@@ -301,6 +313,8 @@ def build_server(*, debounce: float = 0.0) -> HrcLanguageServer:
         doc = ls.documents.close(uri)
         ls.analyses.pop(uri, None)
         ls._dirty.pop(uri, None)
+        if doc is not None:
+            ls.parse_cache.clear(doc.path)
         ls.text_document_publish_diagnostics(lsp.PublishDiagnosticsParams(uri=uri, diagnostics=[]))
         if doc is not None:
             # documents that included it now read it from disk

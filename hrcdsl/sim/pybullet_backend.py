@@ -207,6 +207,11 @@ class PybulletBackend:
         self._bias_f = np.asarray(self.sensor.bias_force, dtype=float)
         self._force = np.zeros(3)
         self._force_list = [0.0, 0.0, 0.0]
+        self._pushing = False
+        # Bound once: called every control period.
+        self._get_states = pb.getJointStates
+        self._set_motors = pb.setJointMotorControlArray
+        self._position_control = pb.POSITION_CONTROL
         self._applied: deque[Vec] = deque(
             [np.zeros(3)] * (self.sensor.latency_steps + 1), maxlen=self.sensor.latency_steps + 1
         )
@@ -237,8 +242,12 @@ class PybulletBackend:
     def joint_state(self) -> JointState:
         """Joint positions (rad) and velocities (rad/s) from pybullet."""
         self._check()
-        states = self._pb.getJointStates(self._robot, self._joints, physicsClientId=self._cid)
-        return JointState(np.array([s[0] for s in states]), np.array([s[1] for s in states]))
+        q: list[float] = []
+        dq: list[float] = []
+        for s in self._get_states(self._robot, self._joints, physicsClientId=self._cid):
+            q.append(s[0])
+            dq.append(s[1])
+        return JointState(np.array(q), np.array(dq))
 
     def wrench(self) -> Vec:
         """The simulated F/T reading (6,) in N and N·m, world frame (module docstring)."""
@@ -267,10 +276,13 @@ class PybulletBackend:
             raise BackendError(f"command needs {n} joint positions and velocities")
         ql = np.asarray(q, dtype=float).tolist()
         dql = np.asarray(dq, dtype=float).tolist()
-        if not math.isfinite(math.fsum(ql) + math.fsum(dql)):
+        # A NaN/inf makes the plain sum non-finite; a huge finite sum is re-checked per value.
+        if not math.isfinite(sum(ql) + sum(dql)) and not all(
+            math.isfinite(v) for v in ql + dql
+        ):
             raise BackendError("refusing a non-finite joint command")
-        self._pb.setJointMotorControlArray(
-            self._robot, self._joints, self._pb.POSITION_CONTROL,
+        self._set_motors(
+            self._robot, self._joints, self._position_control,
             targetPositions=ql, targetVelocities=dql, forces=self._forces,
             positionGains=self._kp, velocityGains=self._kd, physicsClientId=self._cid,
         )
@@ -279,7 +291,7 @@ class PybulletBackend:
         """Apply the external force (if any) and advance physics by ``dt``."""
         self._check()
         pb, cid = self._pb, self._cid
-        if self._force_list != [0.0, 0.0, 0.0]:
+        if self._pushing:
             pos = pb.getLinkState(self._robot, self._ee, computeForwardKinematics=1,
                                   physicsClientId=cid)[4]
             pb.applyExternalForce(self._robot, self._ee, self._force_list, pos,
@@ -308,6 +320,7 @@ class PybulletBackend:
             raise BackendError("the external force must be 3 finite numbers (N)")
         self._force = f
         self._force_list = fl
+        self._pushing = fl != [0.0, 0.0, 0.0]
 
     # --- extras for tests and scenes ---------------------------------------------------
 

@@ -27,11 +27,16 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 from hrcdsl.errors import HrcError, UsageError
 from hrcdsl.study.population import Person, sample_population
 from hrcdsl.study.records import RunRecord, failed_record
 from hrcdsl.study.stats import ModeSummary, PairedTest, paired_tests, summarize
+
+if TYPE_CHECKING:
+    from hrcdsl.ltm import Mode
+    from hrcdsl.runner import IntentionChoice
 
 MODES: tuple[str, ...] = ("passive", "guided", "proactive")
 BAD_INPUT = "bad input: "
@@ -165,11 +170,9 @@ def execute_run(task: RunTask) -> RunRecord:
 
         program = load(task.file)
         cfg = RunConfig(
-            mode=task.mode,  # type: ignore[arg-type]
-            balance=task.balance, robot=task.robot, operator=p.order,
-            operator_params=p.params, seed=p.seed, duration=task.duration,
-            intention=task.intention,  # type: ignore[arg-type]
-            trace=task.trace,
+            mode=cast("Mode", task.mode), balance=task.balance, robot=task.robot,
+            operator=p.order, operator_params=p.params, seed=p.seed, duration=task.duration,
+            intention=cast("IntentionChoice | None", task.intention), trace=task.trace,
         )
         t0, c0 = time.perf_counter(), time.process_time()
         res = run(program, cfg)
