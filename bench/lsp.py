@@ -8,7 +8,8 @@ Two measurements, both medians over several edits:
   ``publishDiagnostics`` of that version (edits alternate between
   introducing an error and fixing it, so half the publications are non-empty);
 * in process: the checker alone (``hrcdsl.lang.check_source``, wall and CPU
-  time), and the CPU time of the server's own steps around it (applying the
+  time; from scratch, and with a ``ParseCache`` after the same one-line edits
+  the server sees), and the CPU time of the server's own steps around it (applying the
   edit, converting diagnostics, answering hover/definition), so the two
   costs can be told apart on a loaded machine.
 
@@ -28,7 +29,7 @@ from pathlib import Path
 from lsprotocol import types as lsp
 from pygls.lsp.client import LanguageClient
 
-from hrcdsl.lang import check_source
+from hrcdsl.lang import ParseCache, check_source
 from hrcdsl.lsp import analysis
 from hrcdsl.lsp.documents import Document
 
@@ -119,6 +120,24 @@ def in_process(text: str, runs: int) -> tuple[list[float], list[float]]:
     return wall, cpu
 
 
+def in_process_cached(text: str, runs: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of ``check_source`` with a warm ``ParseCache``, per edit.
+
+    The edits alternate as in :func:`end_to_end` (``go7`` -> ``go7x`` and back).
+    """
+    path = "/tmp/hrcdsl-bench-big.hrc"
+    cache = ParseCache()
+    check_source(text, path, cache=cache)
+    broken = text.replace("[(go7,", "[(go7x,", 1)
+    wall, cpu = [], []
+    for k in range(runs):
+        c0, t0 = time.process_time(), time.perf_counter()
+        check_source(broken if k % 2 == 0 else text, path, cache=cache)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return wall, cpu
+
+
 def server_own(text: str, runs: int) -> dict[str, list[float]]:
     """CPU seconds of the server's own steps around one check (not the checker).
 
@@ -167,6 +186,7 @@ def main() -> None:
 
     runs = max(3, args.edits // 2)
     check, cpu = in_process(text, runs)
+    cached, cached_cpu = in_process_cached(text, args.edits)
     own = server_own(text, runs)
     e2e, counts = asyncio.run(end_to_end(text, args.edits))
     assert counts[::2] == [1] * len(counts[::2]) and not any(counts[1::2]), counts
@@ -181,10 +201,12 @@ def main() -> None:
     print(f"end to end  same, {small.count(chr(10))}-line file           {ms(e2e_small)}")
     print(f"in process  check_source wall               {ms(check)}")
     print(f"in process  check_source CPU                {ms(cpu)}")
+    print(f"in process  same, cached, after each edit   {ms(cached)}")
+    print(f"in process  same, cached, CPU               {ms(cached_cpu)}")
     for name, xs in own.items():
         print(f"server only {name + ' CPU':32s}{ms(xs)}")
-    share = statistics.median(check) / statistics.median(e2e)
-    print(f"checker share of the end-to-end latency: {share:.0%}")
+    share = statistics.median(cached) / statistics.median(e2e)
+    print(f"checker (cached) share of the end-to-end latency: {share:.0%}")
     ratio = statistics.median(e2e) / TARGET_S
     verdict = "meets" if ratio <= 1 else "misses"
     print(f"ratio to the {TARGET_S * 1000:.0f} ms target: {ratio:.2f} ({verdict} it)")

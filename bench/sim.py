@@ -7,6 +7,11 @@ step (force filter + Eq. 7 + admittance + IK; goal < 30 us) and one pybullet
 physics step at 1 kHz.
 
     .venv/bin/python bench/sim.py [--repeat N] [--intention geometric|lstm|none] [--seed S]
+                                  [--seeds N] [--breakdown]
+
+"x cpu" (simulated seconds per CPU second, time.process_time) is the steadier
+figure on a shared machine; "x real" is wall clock. --breakdown adds where the
+time goes inside the real loop (thread CPU per part).
 """
 
 from __future__ import annotations
@@ -90,6 +95,73 @@ def _table(program, operator: str | None, seed: int, intention: str | None,
     return ok
 
 
+def _breakdown(program, mode: str, seed: int, intention: str | None) -> None:
+    """Thread-CPU µs per 1 ms control period spent in each part of the real loop.
+
+    Each part is wrapped with a thread_time() counter for one run (the wrappers
+    add about 0.5 us per call, counted in the part); the rest is the runner's
+    own loop, the executive tick's observation/paths bookkeeping and the wrappers.
+    """
+    from hrcdsl.control.controller import CartesianController
+    from hrcdsl.control.kinematics import Kinematics
+    from hrcdsl.executive import Executive
+    from hrcdsl.runner import RunConfig, run
+    from hrcdsl.sim.operator import SimulatedOperator
+    from hrcdsl.sim.pybullet_backend import PybulletBackend
+
+    clock = time.thread_time
+    parts = [
+        (CartesianController, "step", "controller.step (all of it)"),
+        (Kinematics, "fk_jacobian", "  of which FK + Jacobian"),
+        (Kinematics, "dls", "  of which DLS IK"),
+        (PybulletBackend, "step", "backend.step (physics + hand force)"),
+        (PybulletBackend, "joint_state", "backend.joint_state"),
+        (PybulletBackend, "wrench", "backend.wrench"),
+        (PybulletBackend, "command", "backend.command"),
+        (PybulletBackend, "apply_external_force", "backend.apply_external_force"),
+        (SimulatedOperator, "force", "operator.force"),
+        (Executive, "tick", "executive.tick (100 Hz)"),
+    ]
+    acc: dict[str, list[float]] = {}
+    saved = []
+
+    def wrap(cls, name: str, label: str) -> None:
+        f = getattr(cls, name)
+        saved.append((cls, name, f))
+        slot = acc.setdefault(label, [0.0, 0])
+
+        def timed(*a, **k):
+            t0 = clock()
+            r = f(*a, **k)
+            slot[0] += clock() - t0
+            slot[1] += 1
+            return r
+
+        setattr(cls, name, timed)
+
+    for cls, name, label in parts:
+        wrap(cls, name, label)
+    try:
+        c0 = clock()
+        res = run(program, RunConfig(mode=mode, seed=seed, intention=intention,  # type: ignore[arg-type]
+                                     duration=200.0))
+        total = clock() - c0
+    finally:
+        for cls, name, f in saved:
+            setattr(cls, name, f)
+    n = round(res.sim_time * 1000)
+    print(f"\nin-loop breakdown, {mode}, seed {seed} ({n} control periods, thread CPU, "
+          f"{res.sim_time / total:.1f}x real time per CPU s with the wrappers):")
+    rest = total
+    for _, _, label in parts:
+        s, c = acc[label]
+        if not label.startswith("  "):
+            rest -= s
+        print(f"  {label:38s} {s / max(c, 1) * 1e6:7.1f} us/call {s / n * 1e6:7.1f} us/period")
+    print(f"  {'rest (runner loop, bookkeeping)':38s} {'':15s} {rest / n * 1e6:7.1f} us/period")
+    print(f"  {'total':38s} {'':15s} {total / n * 1e6:7.1f} us/period")
+
+
 def _seeds(program, n: int, intention: str | None) -> None:
     from hrcdsl.runner import RunConfig, run
 
@@ -111,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--intention", default=None, choices=("lstm", "geometric", "none"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--seeds", type=int, default=0, help="also average over this many seeds")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also print the in-loop cost of each part (proactive run)")
     args = ap.parse_args(argv)
     try:
         import torch
@@ -127,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     program = load(ROOT / "examples" / "tapping.hrc")
     ok = _table(program, None, args.seed, args.intention, args.repeat)
     ok &= _table(program, "1,3,5,2,4", args.seed, args.intention, args.repeat)
+    if args.breakdown:
+        _breakdown(program, "proactive", args.seed, args.intention)
     if args.seeds:
         _seeds(program, args.seeds, args.intention)
     print(f"\nreal-time goal (>= 15x wall for the full stack): {'ok' if ok else 'MISSED'}"

@@ -85,7 +85,7 @@ class RunConfig:
     a permutation drawn from ``seed``) and ``operator_params`` the person;
     ``duration`` simulated seconds before giving up; ``control_rate`` and
     ``executive_rate`` in Hz; ``intention`` ``lstm``, ``geometric``, ``none``
-    or ``None`` (geometric, see :func:`make_intention`);
+    or ``None`` (lstm, see :func:`make_intention`);
     ``sensor_noise`` std of the simulated F/T force noise (N); ``gui`` opens
     pybullet's window and paces the run to real time; ``trace`` a JSONL path;
     ``hysteresis`` the executive's bonus for the current winner (keeps a
@@ -205,16 +205,17 @@ Progress = Callable[[float, int], None]
 def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
     """The intention source for ``choice`` and its name.
 
-    ``None`` is ``geometric`` (:class:`~hrcdsl.intention.GeometricIntention`):
-    in the closed loop the shipped LSTM still deadlocks on neighbouring
-    targets (see ``docs/run.md``), so it is opt-in with ``lstm``. A missing or
-    corrupt model file is a clear :class:`HrcError`.
+    ``None`` is ``lstm``: the shipped LSTM (:func:`~hrcdsl.intention.load_default_source`,
+    one batched network state per candidate target, docs/intention.md);
+    ``geometric`` is the learning-free :class:`~hrcdsl.intention.GeometricIntention`,
+    ``none`` no intention source (accessibility only). A missing or corrupt
+    model file is a clear :class:`HrcError`.
     """
-    from hrcdsl.intention import GeometricIntention
-
     if choice == "none":
         return None, "none"
-    if choice in (None, "geometric"):
+    if choice == "geometric":
+        from hrcdsl.intention import GeometricIntention
+
         return GeometricIntention(), "geometric"
     from hrcdsl.intention import load_default_source
 

@@ -12,8 +12,9 @@ Examples:
 
 --operator takes 1-based indices into the targets in declaration order, or
 target keys (hole(2),hole(4)); the default is a permutation drawn from --seed.
---intention: geometric (default: force direction vs. each planned path, no
-learning), lstm (the shipped network) or none (accessibility only).
+--intention: lstm (default: the shipped LSTM, one network state per candidate
+target), geometric (force direction vs. each planned path, no learning) or
+none (accessibility only); the summary's first line says which ran.
 
 The summary lists the targets accomplished in order, the execution time, the
 operator's effort (the impulse ∫‖F_h‖dt in N·s) and the protective stops.
@@ -46,8 +47,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")
-    parser.add_argument("--intention", choices=("geometric", "lstm", "none"),
-                        help="intention estimator (default: geometric)")
+    parser.add_argument("--intention", choices=("lstm", "geometric", "none"),
+                        help="intention estimator: lstm (default, the shipped network), "
+                             "geometric (no learning) or none (accessibility only)")
     parser.add_argument("--gui", action="store_true",
                         help="open pybullet's window (needs a display) and run in real time")
     parser.add_argument("--trace", metavar="FILE.jsonl",

@@ -11,15 +11,36 @@ target; all of ours share the trained weights, so a "network instance" is its
    every score is 0: the networks were trained on interactions that begin at
    first touch, and "no hand on the robot" is no evidence for any target.
 2. **Snapshots.** For every candidate with a planned path in ``obs.paths``,
-   ``h_i = (d_p, d_h, ‖F‖)`` against its path, normalised
-   (:mod:`hrcdsl.intention.features`).
+   ``h_i = (d_p, d_h, ‖F‖)``, normalised (:mod:`hrcdsl.intention.features`),
+   against the *reference trajectory* of that target (``reference``):
+
+   * ``"from_here"`` (default): the straight path from the current
+     end-effector position to the target (the path's last point) — the
+     trajectory the robot would plan to that target now. So ``d_h = 0`` and
+     ``d_p`` is the angle between ``F`` and the direction to the target
+     (π/2 within 1 mm of it, or without force).
+   * ``"planned"``: the path as given in ``obs.paths`` (kept since it was
+     planned), as in the training recordings.
+
+   In the closed loop the runner's kept paths go stale as soon as the robot
+   drives somewhere else: a push towards the operator's target then moves the
+   end effector off *every* kept path, and the shipped network reads it as DC
+   ("same target, modified path") for the neighbouring targets as well as for
+   the right one, so both score ≈ 1 and the nearer one wins (the robot and
+   the operator deadlock). Judged from here, the neighbour 40–50° off reads
+   as DO and the right target as C/DC (docs/intention.md, "In the closed
+   loop").
 3. **One batched step.** A single :class:`torch.nn.LSTMCell` call on the
    ``(n_targets, 3)`` batch advances all states; a linear layer and a softmax
    give ``y_i = (P(C), P(DC), P(O), P(DO))``.
-4. **Score.** ``s_h(i) = P_i(C) + P_i(DC)`` — the probability that the
-   operator is driving the robot *to this target* (along its path, or with a
-   deviation that keeps the target); O (against the motion) and DO (another
-   target) say it is not. ``s_h ∈ [0, 1]``; it goes into Eq. 5.
+4. **Score.** ``s_h(i) = P_i(C) + w_DC · P_i(DC)`` with ``w_DC = dc_weight``
+   (default 1) — the probability that the operator is driving the robot *to
+   this target* (along its path, or with a deviation that keeps the target);
+   O (against the motion) and DO (another target) say it is not.
+   ``s_h ∈ [0, 1]``; it goes into Eq. 5. (``w_DC = 0.5`` puts a DC-only
+   score at λ = 0.5, i.e. no human influence; measured in the loop it fails:
+   a firm push towards the right target against a robot heading elsewhere
+   reads as DC, so the right target loses its influence too.)
 5. **Δ/λ rule.** A :class:`~hrcdsl.intention.rule.RuleState` per target is
    updated with ``y_i``; :meth:`LstmIntention.classes` gives the current class.
 
@@ -45,6 +66,7 @@ import torch
 
 from hrcdsl.intention.errors import ModelFileError
 from hrcdsl.intention.features import (
+    DIST_CLIP,
     FEATURE_CLIP,
     FEATURE_SCALES,
     PackedPaths,
@@ -59,6 +81,9 @@ _INV_SCALES = 1.0 / np.asarray(FEATURE_SCALES)
 SCORE_CLASSES: tuple[int, ...] = (CLASSES.index("C"), CLASSES.index("DC"))
 """Classes whose probabilities sum to ``s_h``: C and DC (the operator keeps this target)."""
 
+
+REFERENCES: tuple[str, ...] = ("from_here", "planned")
+"""Reference trajectories a candidate's snapshot is computed against (module docstring, 2)."""
 
 _PackCache = tuple[list[str], list[object], list[npt.NDArray[np.float64]], list[str], PackedPaths]
 """(candidate keys, the path objects seen, their copies, valid keys, packed paths)."""
@@ -78,6 +103,7 @@ class LstmIntention:
         contact_off: float = 1.0,
         force_tau: float = 0.05,
         dc_weight: float = 1.0,
+        reference: str = "from_here",
     ) -> None:
         if not isinstance(model, LstmNet):
             raise TypeError("LstmIntention needs an LstmNet")
@@ -98,6 +124,9 @@ class LstmIntention:
         if not (math.isfinite(dc_weight) and 0.0 <= dc_weight <= 1.0):
             raise ValueError(f"dc_weight must lie in [0, 1], got {dc_weight}")
         self.dc_weight = float(dc_weight)
+        if reference not in REFERENCES:
+            raise ValueError(f"reference must be one of {', '.join(REFERENCES)}, got {reference!r}")
+        self.reference = reference
         RuleState(delta, lam)  # validates Δ and λ
         self.reset()
 
@@ -140,7 +169,7 @@ class LstmIntention:
     # --- IntentionSource -------------------------------------------------------------
 
     def scores(self, obs: ObservationLike, candidates: Sequence[str]) -> dict[str, float]:
-        """``s_h(i) = P_i(C) + P_i(DC)`` in [0, 1] per candidate target key."""
+        """``s_h(i) = P_i(C) + w_DC · P_i(DC)`` in [0, 1] per candidate target key."""
         t = float(obs.time)
         if self._time is not None and math.isfinite(t) and t < self._time - 0.5 * self.period:
             self.reset()  # time went backwards: a new run started without reset()
@@ -176,7 +205,11 @@ class LstmIntention:
         self._sync(keys)
         out = {c: 0.0 for c in candidates}
         if keys:
-            h = np.minimum(snapshots(obs.ee_position, force, packed) * _INV_SCALES, FEATURE_CLIP)
+            if self.reference == "from_here":
+                raw = _from_here(obs.ee_position, force, packed)
+            else:
+                raw = snapshots(obs.ee_position, force, packed)
+            h = np.minimum(raw * _INV_SCALES, FEATURE_CLIP)
             probs = self._step(h)
             rows = probs.tolist()
             c0, c1 = SCORE_CLASSES
@@ -250,6 +283,34 @@ class LstmIntention:
             self._h, self._c = self._cell(x, (self._h, self._c))
             p = torch.softmax(self._head(self._h), dim=-1)
         return np.asarray(p.numpy(), dtype=np.float64)
+
+
+def _from_here(
+    ee_position: npt.ArrayLike, force: npt.NDArray[np.float64], packed: PackedPaths
+) -> npt.NDArray[np.float64]:
+    """Snapshots ``(K, 3)`` against the straight paths from ``x`` (m) to each path's end.
+
+    ``d_p`` = angle (rad) between ``F`` (N) and ``end − x``: π/2 without force
+    (``‖F‖ ≤ 1e-6 N``, or non-finite) or within 1 mm of the end; ``d_h = 0`` m
+    (``x`` is the path's start; a non-finite ``x`` gives ``d_p = π/2`` and the
+    "far" ``d_h`` of :mod:`~hrcdsl.intention.features`).
+    """
+    k = len(packed.single)
+    out = np.zeros((k, 3))
+    x = np.asarray(ee_position, dtype=np.float64).reshape(-1)
+    fn = float(np.linalg.norm(force)) if np.all(np.isfinite(force)) else 0.0
+    out[:, 2] = fn
+    if x.shape != (3,) or not np.all(np.isfinite(x)):
+        out[:, 0] = math.pi / 2
+        out[:, 1] = DIST_CLIP * FEATURE_SCALES[1]
+        return out
+    last = packed.valid.sum(axis=1) - 1
+    u = packed.b[np.arange(k), last] - x  # (K, 3): towards each path's end
+    un = np.sqrt(np.einsum("kj,kj->k", u, u))
+    ok = (un >= 1e-3) & (fn > 1e-6)
+    cos = (u @ force) / np.where(ok, un * fn, 1.0) if fn > 1e-6 else np.zeros(k)
+    out[:, 0] = np.where(ok, np.arccos(np.clip(cos, -1.0, 1.0)), math.pi / 2)
+    return out
 
 
 def _valid_path(p: object) -> bool:

@@ -117,12 +117,18 @@ class _ContextualLexer(Lexer):
                     punct[t.pattern.value] = t.name
         self._punct = punct
         alts = "|".join(re.escape(p) for p in sorted(punct, key=len, reverse=True))
-        self._re = re.compile(
-            r"(?P<nl>[ \t\f\r]*\n[ \t\f\r\n]*)|(?P<sp>[ \t\f\r]+)|(?P<c>%[^\n]*)"
+        tokens = (
             r"|(?P<NUMBER>[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?)"
             r"|(?P<NAME>[a-z][A-Za-z0-9_]*)|(?P<VAR>[A-Z_][A-Za-z0-9_]*)"
             r'|(?P<STRING>"[^"\n]*")|(?P<p>' + alts + ")"
         )
+        self._re = re.compile(
+            r"(?P<nl>[ \t\f\r]*\n[ \t\f\r\n]*)|(?P<sp>[ \t\f\r]+)|(?P<c>%[^\n]*)" + tokens
+        )
+        self._spaced_re = re.compile(
+            r"[ \t\f\r]*(?:(?P<nl>\n[ \t\f\r\n]*)|(?P<end>\Z)|(?P<c>%[^\n]*)" + tokens + ")"
+        )
+        """The same tokens, each with the blanks before it (one match per token)."""
 
     def lex(self, lexer_state: Any, parser_state: Any) -> Iterator[Token]:
         """Tokens of ``lexer_state.text``, keywords resolved against ``parser_state``."""
@@ -193,8 +199,9 @@ class _FastParser:
     (:class:`_Fallback`), so messages are exactly lark's.
     """
 
-    def __init__(self, lark: Lark, lexer_re: re.Pattern[str], keywords: dict[str, str],
-                 punct: dict[str, str]) -> None:
+    def __init__(
+        self, lark: Lark, lexer_re: re.Pattern[str], keywords: dict[str, str], punct: dict[str, str]
+    ) -> None:
         inner = lark.parser.parser.parser
         table = inner.parse_table
         callbacks = inner.callbacks
@@ -258,9 +265,6 @@ class _FastParser:
                     raise _Fallback
                 kind = m.lastgroup
                 stop = m.end()
-                if kind == "sp":
-                    pos = stop
-                    continue
                 if kind == "nl" or kind == "c":
                     nl = text.count("\n", pos, stop)
                     if nl:
@@ -268,7 +272,11 @@ class _FastParser:
                         line_start = text.rfind("\n", pos, stop) + 1
                     pos = stop
                     continue
-                value = m.group()
+                if kind == "end":  # blanks up to the end
+                    pos = stop
+                    continue
+                value = m.group(kind)  # type: ignore[arg-type]
+                pos = stop - len(value)  # the token's start, after its blanks
                 if kind == "p":
                     ttype = punct[value]
                 elif kind == "NAME":
@@ -327,7 +335,7 @@ class _FastParser:
 def _fast() -> _FastParser:
     lark, _, _ = _parser()
     lexer = _ContextualLexer(lark.lexer_conf)
-    return _FastParser(lark, lexer._re, lexer._keywords, lexer._punct)
+    return _FastParser(lark, lexer._spaced_re, lexer._keywords, lexer._punct)
 
 
 @functools.cache
@@ -435,7 +443,7 @@ class _Builder(Transformer[Token, Any]):
     # the leaves below run once per token: spans are built inline (a token from
     # either lexer always carries its full position)
     def number(self, c: list[Any]) -> ast.Num:
-        t: Token = c[0]
+        t = c[0]  # a Token (Any: its position fields are always set here)
         s: str = t.value
         value: int | float = int(s) if s.isdigit() else float(s)
         return ast.Num(value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
@@ -447,17 +455,28 @@ class _Builder(Transformer[Token, Any]):
         return ast.Bool(False, _tok_span(self.file, c[0]))
 
     def var(self, c: list[Any]) -> ast.Var:
-        t: Token = c[0]
+        t = c[0]
         return ast.Var(t.value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
 
     def term(self, c: list[Any]) -> ast.Call:
         f = self.file
-        name: Token = c[0]
+        name = c[0]
         nspan = Span(f, name.line, name.column, name.end_line, name.end_column)
-        if len(c) == 1:  # a bare name: the most common node (depth 1 by default)
+        n = len(c)
+        if n == 1:  # a bare name: the most common node (depth 1 by default)
             return ast.Call(name.value, (), nspan, nspan)
+        if n == 4:  # NAME ( expr ): one argument, the next most common
+            arg = c[2]
+            last = c[3]
+            span = Span(f, name.line, name.column, last.end_line, last.end_column)
+            node = ast.Call(name.value, (arg,), span, nspan)
+            d = self.depth.get(id(arg), 1) + 1
+            if d > MAX_DEPTH:
+                raise _TooDeep(Span(f, span.line, span.column, span.line, span.column + 1))
+            self.depth[id(node)] = d
+            return node
         args = tuple(x for x in c[1:] if x is not None and not isinstance(x, Token))
-        node = ast.Call(str(name), args, _span_of(f, c), nspan)
+        node = ast.Call(name.value, args, _span_of(f, c), nspan)
         return cast(ast.Call, self._node(node, args))
 
     def head(self, c: list[Any]) -> ast.Call:

@@ -218,9 +218,7 @@ def analyze(
     try:
         from hrcdsl.lang import check_source
 
-        result: CheckResult | None = check_source(
-            checked_text(text), path, read=read, cache=cache
-        )
+        result: CheckResult | None = check_source(checked_text(text), path, read=read, cache=cache)
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback

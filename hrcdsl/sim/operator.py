@@ -192,6 +192,11 @@ def _split_top(spec: str) -> list[str | int]:
     return [p for p in parts if str(p).strip()]
 
 
+def _norm(a: Vec) -> float:
+    """``‖a‖`` exactly as ``np.linalg.norm`` computes it (√(a·a)), without its overhead."""
+    return math.sqrt(float(a.dot(a)))
+
+
 def _minjerk(tau: float) -> tuple[float, float]:
     """Minimum-jerk profile ``s(τ)`` and ``ds/dτ`` on τ ∈ [0, 1]."""
     if tau <= 0.0:
@@ -312,7 +317,7 @@ class SimulatedOperator:
                 return np.zeros(3)
             self._start_plan(t, x, goal)
         elif (heading_on and robot_goal is not None
-              and float(np.linalg.norm(robot_goal - goal)) <= self._hold[goal_key]):
+              and _norm(robot_goal - goal) <= self._hold[goal_key]):
             if self._confirmed_at is None:
                 self._confirmed_at = t + p.confirm_time
             if t >= self._confirmed_at:

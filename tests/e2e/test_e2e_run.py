@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from hrcdsl.cli import main
 from hrcdsl.errors import HrcError, UsageError
@@ -20,6 +21,8 @@ TAPPING = ROOT / "examples" / "tapping.hrc"
 ORDER = "1,3,5,2,4"
 ORDER_KEYS = ("hole(1)", "hole(3)", "hole(5)", "hole(2)", "hole(4)")
 
+torch.set_num_threads(1)  # the default intention source is the shipped LSTM
+
 
 @pytest.fixture(scope="module")
 def program():
@@ -28,9 +31,12 @@ def program():
 
 @pytest.fixture(scope="module")
 def results(program):
-    """The three modes with the default operator of seed 0 (order 3, 5, 4, 1, 2)."""
+    """The three modes with the default operator of seed 0 (order 3, 5, 4, 1, 2).
+
+    No ``intention`` given: the default source, the shipped LSTM.
+    """
     return {
-        mode: run(program, RunConfig(mode=mode, seed=0, intention="geometric", duration=120.0))
+        mode: run(program, RunConfig(mode=mode, seed=0, duration=120.0))
         for mode in ("passive", "guided", "proactive")
     }
 
@@ -39,6 +45,7 @@ def results(program):
 @pytest.mark.parametrize("mode", ["passive", "guided", "proactive"])
 def test_every_mode_taps_all_five_holes_in_the_operators_order(results, mode):
     r = results[mode]
+    assert r.intention == "lstm"
     assert r.accomplished, r
     assert sorted(r.order) == [f"hole({i})" for i in range(1, 6)]
     assert r.order == r.operator_order
@@ -50,8 +57,8 @@ def test_every_mode_taps_all_five_holes_in_the_operators_order(results, mode):
 @pytest.mark.slow
 def test_an_order_the_robot_never_proposes_is_still_followed(program):
     """1,3,5,2,4 is never the nearest next hole: every proactive proposal is corrected."""
-    r = run(program, RunConfig(mode="proactive", operator=ORDER, seed=0, intention="geometric",
-                               duration=120.0))
+    r = run(program, RunConfig(mode="proactive", operator=ORDER, seed=0, duration=120.0))
+    assert r.intention == "lstm"
     assert r.accomplished and r.order == ORDER_KEYS
     assert r.wrong_approaches >= 4
 
@@ -66,8 +73,8 @@ def test_assistance_lowers_the_operators_effort(results):
 def test_same_seed_same_trace(program, tmp_path):
     def traced(name, seed):
         path = tmp_path / name
-        cfg = RunConfig(mode="proactive", operator="2,1", seed=seed, intention="geometric",
-                        duration=8.0, trace=str(path))
+        cfg = RunConfig(mode="proactive", operator="2,1", seed=seed, duration=8.0,
+                        trace=str(path))
         res = run(program, cfg)
         return res, path.read_text(encoding="utf-8")
 
@@ -183,6 +190,7 @@ def test_cli_not_accomplished_within_duration_exits_1(capsys):
                       capsys=capsys)
     assert rc == 1
     assert "NOT accomplished" in out and "operator effort" in out
+    assert "intention: geometric" in out
 
 
 @pytest.mark.slow
@@ -190,11 +198,12 @@ def test_cli_main_command_runs_headless_and_prints_the_summary(tmp_path):
     trace = tmp_path / "t.jsonl"
     out = subprocess.run(
         [sys.executable, "-m", "hrcdsl.cli", "run", str(TAPPING), "--operator", ORDER,
-         "--intention", "geometric", "--trace", str(trace)],
+         "--trace", str(trace)],
         capture_output=True, text=True, check=False, cwd=ROOT,
     )
     assert out.returncode == 0, out.stderr
     assert "task accomplished" in out.stdout
+    assert "intention: lstm" in out.stdout  # the default source
     assert "hole(1), hole(3), hole(5), hole(2), hole(4)" in out.stdout
     assert "operator effort" in out.stdout and "protective stops" in out.stdout
     assert trace.read_text(encoding="utf-8").count("\n") > 100
@@ -215,3 +224,16 @@ def test_balance_presets_match_the_executive():
 
     assert dict(EXEC_PRESETS) == PRESETS
     assert _balance("human-guided") == 0.75 and _balance("0.3") == 0.3
+
+
+def test_default_intention_is_the_shipped_lstm(capsys):
+    from hrcdsl.intention.online import LstmIntention
+    from hrcdsl.runner import make_intention
+
+    src, name = make_intention(None)
+    assert name == "lstm" and isinstance(src, LstmIntention)
+    assert make_intention("lstm")[1] == "lstm"
+    assert make_intention("geometric")[1] == "geometric"
+    assert make_intention("none") == (None, "none")
+    rc, out, _ = _cli(str(TAPPING), "--duration", "1", "--quiet", capsys=capsys)
+    assert rc == 1 and "intention: lstm" in out  # the summary names the source that ran

@@ -76,7 +76,7 @@ def full(text: str, file: str = "t.hrc") -> object:
 
 def test_fast_driver_builds_what_lark_builds_on_every_example():
     for path in SOURCES:
-        text = path.read_text("utf-8")
+        text = path.read_bytes().decode("utf-8", "replace")
         if not parse(text)[1]:  # syntax errors go through lark itself anyway
             assert fast_items(text) == lark_items(text), path
     assert fast_items(BIG) == lark_items(BIG)
@@ -148,10 +148,7 @@ def test_check_source_with_a_cache_reports_exactly_what_it_reports_without():
     cache = ParseCache()
     for path in sorted((ROOT / "examples" / "errors").glob("*.hrc")):
         rel = path.relative_to(ROOT).as_posix()
-        try:
-            text = path.read_text("utf-8")
-        except UnicodeDecodeError:
-            continue
+        text = path.read_bytes().decode("utf-8", "replace")
         plain = check_source(text, rel)
         for _ in range(2):  # cold, then every chunk from the cache
             cached = check_source(text, rel, cache=cache)
