@@ -22,8 +22,10 @@ measured joints (``ẋ = J_v(q) q̇``), the controller's filtered human force
 (N), and for every target a planned path with its length. Paths are
 :class:`~hrcdsl.control.trajectory.MinJerkPath` straight lines planned from
 the end-effector position when a target first needs one and again after
-each accomplishment; they are kept between ticks, so the intention features
-see how far the hand pulls the end effector off them (``d_h``). A target's
+each accomplishment; they are kept between ticks, so Eq. 4 and the geometric
+source see how far the hand pulls the end effector off them (the default
+LSTM judges the push against the path from where the end effector is now,
+:mod:`hrcdsl.intention.online`). A target's
 ``d(i)`` for Eq. 4 is the length still to go along its kept path: the
 distance from the end effector to the path's closest point plus the rest of
 the path from there. When the robot starts driving to a target, that

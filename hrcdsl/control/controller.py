@@ -278,6 +278,6 @@ class CartesianController:
         dq_cmd *= self._inv_dt
         self.q_cmd = q_new
         return ControlOutput(
-            q_new, dq_cmd, np.array(xs), np.array(vs), np.array((a0, a1, a2)),
+            q_new, dq_cmd, x_adm.copy(), adm.v.copy(), np.array((a0, a1, a2)),
             np.array((h0, h1, h2)), safety.drain() if safety.events else (), False, False,
         )

@@ -4,7 +4,10 @@ The grammar (``grammar/hrc.lark``, shipped as package data) is compiled once
 into an LALR(1) parser with lark's contextual lexer. The AST is built *while*
 parsing (lark's tree-less mode with an inline transformer), so no parse tree
 is materialised and no recursion happens on deep input; each node's span is
-computed from its first and last token.
+computed from its first and last token. lark's tables and callbacks are
+driven by :class:`_FastParser` (about twice as fast as lark's own loop); any
+error is re-parsed by lark itself, so every message is lark's.
+:class:`ParseCache` re-parses only the declarations an edit changed.
 
 Errors never escape as exceptions. A syntax error becomes an ``E100``
 diagnostic whose message names what was expected in words; the parser then
@@ -227,9 +230,31 @@ class _FastParser:
                         rules.append((size, cb, str(arg.origin.name)))
                     row[str(sym)] = ~rid
         self.rules = rules
+        self.units: dict[tuple[int, int, str], int] = {}
+        """(state below, top state, lookahead) -> the top state after every unit reduction.
+
+        An expression leaf climbs ``atom -> unary -> ... -> expr`` by unit rules
+        that pop one state and push one, so where the chain ends depends only on
+        the state below, the top state and the lookahead: it is walked once and
+        remembered (filled while parsing; at most states x states x terminals).
+        """
         self.lexer_re = lexer_re
         self.keywords = {k: str(v) for k, v in keywords.items()}
         self.punct = {k: str(v) for k, v in punct.items()}
+
+    def _unit_chain(self, below: int, origin: str, ttype: str) -> int:
+        """The top state after reducing by a unit rule for ``origin``, and every one after it."""
+        actions = self.actions
+        top = actions[below][origin]
+        while top != self.end_state:
+            act = actions[top].get(ttype)
+            if act is None or act >= 0:
+                break
+            _, callback, origin = self.rules[~act]
+            if callback is not None:
+                break
+            top = actions[below][origin]
+        return top
 
     def parse(self, text: str, pos: int, end: int, line: int | None = None) -> Any:
         """The value of the start rule for ``text[pos:end]``; raises :class:`_Fallback`.
@@ -256,6 +281,7 @@ class _FastParser:
         push_state = state_stack.append
         push_value = value_stack.append
         row = actions[self.start_state]
+        units = self.units
         ttype = ""
         tok: Token | None = None
         while True:
@@ -314,7 +340,11 @@ class _FastParser:
                     break
                 size, callback, origin = rules[~act]
                 if callback is None:  # a unit `?rule`: the value stays, the state moves
-                    nxt = actions[state_stack[-2]][origin]
+                    below = state_stack[-2]
+                    key = (below, state_stack[-1], ttype)
+                    nxt = units.get(key)
+                    if nxt is None:
+                        nxt = units[key] = self._unit_chain(below, origin, ttype)
                     state_stack[-1] = nxt
                 else:
                     if size:
@@ -727,7 +757,6 @@ def _blank(text: str, start: int, end: int) -> str:
 
 def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
     lark, _, builder = _parser()
-    region = text if (start == 0 and end >= len(text)) else _blank(text, start, end)
     # the inline transformer keeps per-parse state (file name, depths), so one
     # parse runs at a time (the language server may check from several threads)
     with _PARSE_LOCK:
@@ -741,6 +770,7 @@ def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
             # a syntax error (or too deep): lark itself parses again, so that the
             # exception and its message are exactly lark's
             builder.depth = {}
+            region = text if (start == 0 and end >= len(text)) else _blank(text, start, end)
             return cast(list[ast.Decl], lark.parse(region))
         finally:
             builder.depth = {}

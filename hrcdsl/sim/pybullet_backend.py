@@ -242,12 +242,8 @@ class PybulletBackend:
     def joint_state(self) -> JointState:
         """Joint positions (rad) and velocities (rad/s) from pybullet."""
         self._check()
-        q: list[float] = []
-        dq: list[float] = []
-        for s in self._get_states(self._robot, self._joints, physicsClientId=self._cid):
-            q.append(s[0])
-            dq.append(s[1])
-        return JointState(np.array(q), np.array(dq))
+        states = self._get_states(self._robot, self._joints, physicsClientId=self._cid)
+        return JointState(np.array([s[0] for s in states]), np.array([s[1] for s in states]))
 
     def wrench(self) -> Vec:
         """The simulated F/T reading (6,) in N and N·m, world frame (module docstring)."""

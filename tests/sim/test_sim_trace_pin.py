@@ -16,7 +16,9 @@ import pytest
 
 from hrcdsl.runner import RunConfig, run
 
-TAPPING = Path(__file__).resolve().parents[2] / "examples" / "tapping.hrc"
+# A frozen copy of examples/tapping.hrc as it was when the values were recorded (the
+# example itself may evolve; this test pins the loop, not the example).
+TAPPING = Path(__file__).resolve().parent / "data" / "tapping_pinned.hrc"
 
 # Proactive, seed 0 (operator order 3, 5, 4, 1, 2), geometric intention, 3 s simulated.
 GOLDEN_EFFORT = 0.5866733761401876  # N·s
