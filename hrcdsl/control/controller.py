@@ -197,7 +197,7 @@ class CartesianController:
             vdl = v_d.tolist()
             total += sum(xdl) + sum(vdl)
         # NaN/inf anywhere makes the sum non-finite; the monitor then names the culprit.
-        if (not math.isfinite(total) or "fault" in safety._active) and not safety.inputs_ok(
+        if (not math.isfinite(total) or safety.is_active("fault")) and not safety.inputs_ok(
             t, q=q, dq=dq, f_ext=f_ext, x_d=x_d, v_d=v_d
         ):
             return self._hold()
@@ -266,7 +266,7 @@ class CartesianController:
             k = self.lag_limit / lag
             xs = [c0 + k * l0, c1 + k * l1, c2 + k * l2]
             safety.reach_limit(t, True, lag)
-        elif "reach_limit" in safety._active:
+        elif safety.is_active("reach_limit"):
             safety.reach_limit(t, False, lag)
         x_adm = adm.x
         x_adm[:] = xs
