@@ -158,9 +158,7 @@ def tapping_program(*, balance: float = 0.5, mode: Mode = "proactive") -> Progra
     """The tapping study's WM (paper Fig. 8; structure of ``examples/tapping.hrc``).
 
     Root ``tapping`` over five ``tappingTask(ID)`` (each: ``approach(ID)``
-    released by ``tool == tap and (not busy or inside(hole(ID)))`` — inside its
-    own hole's area the approach stays released, so the robot adjusts onto
-    that hole —, ``executeTapping(ID)`` released
+    released by ``tool == tap and not busy``, ``executeTapping(ID)`` released
     by ``tool == tap and reached(hole(ID))`` and setting ``tapped(ID)``, and
     ``monitorTapping(ID)``), ``monitorWp`` and ``hcStream``;
     ``busy = any I: inside(hole(I)) and not tapped(I)``.
@@ -183,13 +181,7 @@ def tapping_program(*, balance: float = 0.5, mode: Mode = "proactive") -> Progra
         b.schema(
             T("tappingTask", i),
             [
-                (
-                    T("approach", i),
-                    cond(
-                        And((tool, Or((Not(var("busy")), var(f"inside(hole({i}))"))))),
-                        f"tool == tap and (not busy or inside(hole({i})))",
-                    ),
-                ),
+                (T("approach", i), cond(And((tool, Not(var("busy")))), "tool == tap and not busy")),
                 (
                     T("executeTapping", i),
                     cond(

@@ -236,6 +236,7 @@ class SimulatedOperator:
         self._hold = {k: hr if hr is not None else float(default_r.get(k, 0.02)) for k in order}
         self._rng = np.random.default_rng(seed)
         self._index = 0
+        self._done: set[str] = set()
         self.state = OperatorState.REACTING if order else OperatorState.DONE
         self._react_at = self._delay(0.0)
         self._plan_t0 = 0.0
@@ -263,10 +264,17 @@ class SimulatedOperator:
         return self.state is OperatorState.DONE
 
     def notify_accomplished(self, key: str, t: float) -> None:
-        """The robot finished target ``key`` at time ``t`` s; move on if it was the person's."""
+        """The robot finished target ``key`` at time ``t`` s; move on if it was the person's.
+
+        A target finished out of the person's order is remembered: when the
+        person moves on they skip every target already done, rather than
+        pushing toward one that can no longer be tapped.
+        """
+        self._done.add(key)
         if key != self.target:
             return
-        self._index += 1
+        while self._index < len(self.order) and self.order[self._index] in self._done:
+            self._index += 1
         if self._index >= len(self.order):
             self.state = OperatorState.DONE
             return

@@ -63,8 +63,7 @@ def test_dot_uses_fig8_visual_language():
     assert "#1a9641" in line["tapping/tappingTask(1)/executeTapping(1)"]  # enabled: green
     assert "wins arm" in line["tapping/tappingTask(1)/executeTapping(1)"]
     edge = next(ln for ln in dot.splitlines() if '-> "tapping/tappingTask(2)/approach(2)"' in ln)
-    assert 'label="tool == tap and (not busy or inside(hole(2)))"' in edge
-    assert "#d7191c" in edge
+    assert 'label="tool == tap and not busy"' in edge and "#d7191c" in edge
 
 
 def test_dot_from_trace_record():

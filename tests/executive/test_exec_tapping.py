@@ -38,9 +38,8 @@ def test_tick_table_full_tap_cycle():
     # (observation, winner, drive primitive, enabled approaches, newly)
     table = [
         (obs(0.00, ABOVE1), node("approach", 1), "reach", {1, 2, 3, 4, 5}, ()),
-        # inside hole 1's area only approach(1) stays released (accomplished: reached)
-        (obs(0.01, HOLES[0]), tap1, "tap", {1}, (node("approach", 1),)),
-        (obs(0.02, HOLES[0]), tap1, "tap", {1}, ()),
+        (obs(0.01, HOLES[0]), tap1, "tap", set(), (node("approach", 1),)),
+        (obs(0.02, HOLES[0]), tap1, "tap", set(), ()),
         (
             obs(0.03, HOLES[0], primitive_done=frozenset({tap1})),
             node("approach", 2),  # the nearest remaining hole
@@ -145,13 +144,7 @@ def test_passive_mode_drives_only_inside_the_target_area():
     assert d.winners["arm"] == node("approach", 1) and d.drive is None
     near = np.add(HOLES[0], (0.0, 0.0, 0.05))  # inside the 0.06 m area, not reached
     d = ex.tick(obs(1, near))
-    # inside the area: busy, so only this hole's approach is released, and it drives
-    # (the robot adjusts onto the hole the operator brought it to: no compliant gap)
-    en = {i for i in range(1, 6) if ex.view(node("approach", i)).enabled}
-    assert en == {1} and d.candidates == ("hole(1)",)
-    assert d.drive is not None and d.drive.primitive == "reach" and d.drive.target == "hole(1)"
-    beside = np.add(HOLES[0], (0.0, 0.07, 0.0))  # outside every area: the operator's job
-    d = ex.tick(obs(1.5, beside))
+    # inside the area: busy, approaches disabled, nothing to do until reached
     assert d.drive is None
     d = ex.tick(obs(2, HOLES[0]))
     assert d.drive is not None and d.drive.primitive == "tap"
@@ -273,8 +266,7 @@ def test_explain_disabled_names_the_failing_atom():
     ex = ex_()
     ex.tick(obs(0, HOLES[0]))
     text = str(ex.explain(node("approach", 2)))
-    assert "disabled" in text and "tool == tap and (not busy or inside(hole(2)))" in text
-    assert "busy = true" in text and "inside(hole(2)) = false" in text
+    assert "disabled" in text and "tool == tap and not busy" in text and "busy = true" in text
     ex2 = ex_()
     ex2.set_variable("tool", "drill")
     ex2.tick(obs(0, ABOVE1))

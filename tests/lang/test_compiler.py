@@ -61,19 +61,16 @@ def test_instantiate_tapping_task_3_and_evaluate_releasers(program):
         "executeTapping(3)",
         "monitorTapping(3)",
     ]
-    assert approach.releaser.text == "tool == tap and (not busy or inside(hole(3)))"
+    assert approach.releaser.text == "tool == tap and not busy"
     assert execute.releaser.text == "tool == tap and reached(hole(3))"
     assert execute.releaser.deps == {"tool", "reached(hole(3))"}
     assert inst.postcondition.text == "tapped(3)"
     w = world(program)
     assert [s.releaser.evaluate(w) for s in inst.subtasks] == [True, False, True]
-    # at hole 3: busy (inside an untapped hole), but its own approach stays released
+    # at hole 3: busy (inside an untapped hole), so no approach; tapping is released
     w = world(program, **{"reached(hole(3))": True, "inside(hole(3))": True})
     assert w["busy"] is True
-    assert [s.releaser.evaluate(w) for s in inst.subtasks] == [True, True, True]
-    # inside another untapped hole's area: busy, so approach(3) is not released
-    w = world(program, **{"inside(hole(2))": True})
-    assert w["busy"] is True and approach.releaser.evaluate(w) is False
+    assert [s.releaser.evaluate(w) for s in inst.subtasks] == [False, True, True]
     # hole 3 tapped: no longer busy, task accomplished
     w = world(program, **{"inside(hole(3))": True, "tapped(3)": True})
     assert w["busy"] is False and inst.postcondition.evaluate(w) is True

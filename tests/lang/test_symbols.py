@@ -10,7 +10,7 @@ def test_definitions_and_hover_details():
     syms = r.symbols
     (task,) = syms.lookup("schema", "tappingTask", 1)
     assert task.detail.startswith("schema tappingTask(ID)\n")
-    assert "approach(ID) released by tool == tap and (not busy or inside(hole(ID)))" in task.detail
+    assert "approach(ID) released by tool == tap and not busy" in task.detail
     assert task.detail.endswith("postcondition: tapped(ID)")
     assert task.span.line == task.decl_span.line and task.decl_span.end_line > task.span.line
     holes = syms.lookup("target", "hole", 1)

@@ -145,10 +145,10 @@ def test_lets_go_while_the_robot_taps():
 
 def test_advances_only_when_its_own_target_is_accomplished():
     op = SimulatedOperator(TARGETS, ["a", "b"], seed=0)
-    op.notify_accomplished("b", 1.0)
-    assert op.target == "a"
-    op.notify_accomplished("a", 2.0)
+    op.notify_accomplished("a", 1.0)
     assert op.target == "b" and op.state is OperatorState.REACTING
+    op.notify_accomplished("a", 2.0)  # not the person's target: no change
+    assert op.target == "b"
     op.notify_accomplished("b", 3.0)
     assert op.done and op.target is None
     assert np.all(op.force(4.0, np.zeros(3), np.zeros(3)) == 0)
@@ -207,3 +207,15 @@ def test_force_is_always_finite_and_bounded(xs, vs, t):
     f = op.force(t, np.array(xs), np.array(vs))
     assert np.all(np.isfinite(f)) and np.linalg.norm(f) <= op.params.max_force + 1e-9
     assert not math.isnan(float(np.sum(f)))
+
+
+def test_a_target_tapped_out_of_order_is_skipped_not_pushed_toward_forever():
+    targets = {**TARGETS, "c": np.array([0.4, -0.3, 0.0])}
+    op = SimulatedOperator(targets, ["a", "b", "c"], seed=1)
+    assert op.target == "a"
+    op.notify_accomplished("b", 1.0)  # the robot tapped b before the person wanted it
+    assert op.target == "a"
+    op.notify_accomplished("a", 2.0)
+    assert op.target == "c"
+    op.notify_accomplished("c", 3.0)
+    assert op.done
