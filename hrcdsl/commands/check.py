@@ -28,6 +28,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from typing import TextIO
 
 from hrcdsl.diagnostics import Diagnostic, Severity
 from hrcdsl.errors import UsageError
@@ -95,6 +96,20 @@ def summary(diags: Sequence[Diagnostic]) -> str:
     e = sum(1 for d in diags if d.severity is Severity.ERROR)
     w = sum(1 for d in diags if d.severity is Severity.WARNING)
     return f"{e} error{'s' if e != 1 else ''}, {w} warning{'s' if w != 1 else ''}"
+
+
+def print_diagnostics(diags: Sequence[object], file: TextIO | None = None) -> None:
+    """Print diagnostics as ``hrcdsl check`` does (blocks, then the summary line).
+
+    Used by every command that loads a task file (``run``, ``study``) so a
+    load error reads the same everywhere; non-``Diagnostic`` items are skipped.
+    """
+    out = file if file is not None else sys.stderr
+    found = [d for d in diags if isinstance(d, Diagnostic)]
+    sources = _Sources()
+    for d in found:
+        print(format_text(d, sources), file=out)
+    print(summary(found), file=out)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hrcdsl.commands.check import print_diagnostics
+
 DEFAULT_DURATION = 150.0
 
 
@@ -72,16 +74,6 @@ def _balance(text: str) -> float:
         ) from None
 
 
-def _print_diagnostics(diags: tuple[object, ...]) -> None:
-    from hrcdsl.diagnostics import Diagnostic
-
-    for d in diags:
-        if isinstance(d, Diagnostic):
-            s = d.span
-            print(f"{s.file}:{s.line}:{s.column}: {d.severity.value}: {d.message} [{d.code}]",
-                  file=sys.stderr)
-
-
 def run(args: argparse.Namespace) -> int:
     """Load, run, print the summary; 0 accomplished, 1 not within the duration, 2 bad input."""
     from hrcdsl.errors import ProgramError
@@ -97,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         program = load(args.file)
     except ProgramError as exc:
-        _print_diagnostics(exc.diagnostics)
+        print_diagnostics(exc.diagnostics)
         raise
     show = not args.quiet and sys.stderr.isatty()
     bar = None

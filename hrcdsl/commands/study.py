@@ -33,6 +33,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hrcdsl.commands.check import print_diagnostics
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``study`` options."""
@@ -62,16 +64,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _print_diagnostics(diags: tuple[object, ...]) -> None:
-    from hrcdsl.diagnostics import Diagnostic
-
-    for d in diags:
-        if isinstance(d, Diagnostic):
-            s = d.span
-            print(f"{s.file}:{s.line}:{s.column}: {d.severity.value}: {d.message} [{d.code}]",
-                  file=sys.stderr)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the study, print the table and tests, write the results folder."""
     from hrcdsl.errors import ProgramError
@@ -90,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         program = load(args.file)  # bad files fail here, before any folder is created
     except ProgramError as exc:
-        _print_diagnostics(exc.diagnostics)
+        print_diagnostics(exc.diagnostics)
         raise
     if args.operator is not None:
         resolve_order(args.operator, list(program.targets))  # a bad --operator fails here
@@ -111,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_study(args.file, config, trace_dir=out, progress=progress)
     except ProgramError as exc:
-        _print_diagnostics(exc.diagnostics)
+        print_diagnostics(exc.diagnostics)
         raise
     finally:
         if bar is not None:
