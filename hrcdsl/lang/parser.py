@@ -96,6 +96,21 @@ def _keyword_prefix(word: str, row: Any, keywords: dict[str, str]) -> tuple[str,
     return (keywords[best], best) if best else ("NAME", word)
 
 
+def _word_type(word: str, row: Any, keywords: dict[str, str]) -> tuple[str, str]:
+    """``(type, text)`` of a word in a parser state whose action row is ``row``.
+
+    The contextual-lexing rule shared by both lexer paths: a keyword where the
+    state accepts it, else a name where names are accepted, else the longest
+    accepted keyword prefix (:func:`_keyword_prefix`).
+    """
+    kw = keywords.get(word)
+    if kw is not None and kw in row:
+        return kw, word
+    if "NAME" in row:
+        return "NAME", word
+    return _keyword_prefix(word, row, keywords)
+
+
 class _ContextualLexer(Lexer):
     """lark's contextual lexing, specialised to this grammar (about 2x faster).
 
@@ -165,15 +180,8 @@ class _ContextualLexer(Lexer):
             if kind == "p":
                 ttype = punct[value]
             elif kind == "NAME":
-                row = states[parser_state.position]
-                kw = keywords.get(value)
-                if kw is not None and kw in row:
-                    ttype = kw
-                elif "NAME" in row:
-                    ttype = "NAME"
-                else:
-                    ttype, value = _keyword_prefix(value, row, keywords)
-                    stop = pos + len(value)
+                ttype, value = _word_type(value, states[parser_state.position], keywords)
+                stop = pos + len(value)
             else:
                 ttype = kind  # type: ignore[assignment]
             col = pos - line_start + 1
@@ -306,14 +314,8 @@ class _FastParser:
                 if kind == "p":
                     ttype = punct[value]
                 elif kind == "NAME":
-                    kw = keywords.get(value)
-                    if kw is not None and kw in row:
-                        ttype = kw
-                    elif "NAME" in row:
-                        ttype = "NAME"
-                    else:
-                        ttype, value = _keyword_prefix(value, row, keywords)
-                        stop = pos + len(value)
+                    ttype, value = _word_type(value, row, keywords)
+                    stop = pos + len(value)
                 else:
                     ttype = kind  # type: ignore[assignment]
                 col = pos - line_start + 1
