@@ -30,6 +30,16 @@ target; all of ours share the trained weights, so a "network instance" is its
    the operator deadlock). Judged from here, the neighbour 40–50° off reads
    as DO and the right target as C/DC (docs/intention.md, "In the closed
    loop").
+
+   **Restart on a new reference.** A candidate's sequence is anchored at
+   the direction to its target when its state started; once that direction
+   has turned by more than ``restart_angle`` (default π/4 — the end effector
+   went past the target, or round it), the straight path "from here" is a
+   different reference trajectory from the one the state has been reading,
+   and that candidate's state and Δ/λ rule restart from zero. The networks
+   were trained on single-class sequences against one fixed path; without
+   the restart a hard push past a target kept reading C/DC for it for
+   seconds (the state latched on the first class it saw).
 3. **One batched step.** A single :class:`torch.nn.LSTMCell` call on the
    ``(n_targets, 3)`` batch advances all states; a linear layer and a softmax
    give ``y_i = (P(C), P(DC), P(O), P(DO))``.
@@ -104,6 +114,8 @@ class LstmIntention:
         force_tau: float = 0.05,
         dc_weight: float = 1.0,
         reference: str = "from_here",
+        restart_angle: float = math.pi / 4,
+        hold: bool = True,
     ) -> None:
         if not isinstance(model, LstmNet):
             raise TypeError("LstmIntention needs an LstmNet")
@@ -127,6 +139,11 @@ class LstmIntention:
         if reference not in REFERENCES:
             raise ValueError(f"reference must be one of {', '.join(REFERENCES)}, got {reference!r}")
         self.reference = reference
+        if not (math.isfinite(restart_angle) and 0.0 < restart_angle <= math.pi):
+            raise ValueError(f"restart_angle must lie in (0, π] rad, got {restart_angle}")
+        self.restart_angle = float(restart_angle)
+        self._restart_cos = math.cos(restart_angle)
+        self.hold = bool(hold)
         RuleState(delta, lam)  # validates Δ and λ
         self.reset()
 
@@ -145,10 +162,12 @@ class LstmIntention:
         self._c = torch.zeros(0, self.hidden)
         self._rules: dict[str, RuleState] = {}
         self._probs: dict[str, npt.NDArray[np.float64]] = {}
+        self._anchor = np.zeros((0, 3))
         self._scores: dict[str, float] = {}
         self._time: float | None = None
         self._force = 0.0
         self._contact = False
+        self._held: dict[str, float] = {}
         self._pack_cache: _PackCache | None = None
 
     # --- queries -------------------------------------------------------------------
@@ -193,12 +212,18 @@ class LstmIntention:
         self._force += alpha * (fn - self._force)
         if self._contact and self._force < self.contact_off:
             self._contact = False
+            if self.hold:
+                self._held = {k: v for k, v in self._scores.items() if v > 0.0}
         elif not self._contact and self._force > self.contact_on:
             self._contact = True
+            self._held = {}
         if not self._contact:
             if self._keys or self._rules:
                 self.reset_states()
-            self._scores = {c: 0.0 for c in candidates}
+            held = self._held
+            if held and any(k not in candidates for k in held):
+                held = self._held = {}  # a target of the verdict was reached or dropped
+            self._scores = {c: held.get(c, 0.0) for c in candidates}
             return dict(self._scores)
 
         keys, packed = self._packed(obs, candidates)
@@ -206,7 +231,8 @@ class LstmIntention:
         out = {c: 0.0 for c in candidates}
         if keys:
             if self.reference == "from_here":
-                raw = _from_here(obs.ee_position, force, packed)
+                raw, u = _from_here(obs.ee_position, force, packed)
+                self._restart_turned(keys, u)
             else:
                 raw = snapshots(obs.ee_position, force, packed)
             h = np.minimum(raw * _INV_SCALES, FEATURE_CLIP)
@@ -230,6 +256,7 @@ class LstmIntention:
         self._c = torch.zeros(0, self.hidden)
         self._rules.clear()
         self._probs.clear()
+        self._anchor = np.zeros((0, 3))
 
     # --- internals -------------------------------------------------------------------
 
@@ -272,9 +299,41 @@ class LstmIntention:
             if j is not None:
                 h[i] = self._h[j]
                 c[i] = self._c[j]
-        self._keys, self._h, self._c = list(keys), h, c
+        anchor = np.zeros((len(keys), 3))
+        for i, k in enumerate(keys):
+            j = old.get(k)
+            if j is not None and j < len(self._anchor):
+                anchor[i] = self._anchor[j]
+        self._keys, self._h, self._c, self._anchor = list(keys), h, c, anchor
         self._rules = {k: self._rules.get(k) or RuleState(self.delta, self.lam) for k in keys}
         self._probs = {k: v for k, v in self._probs.items() if k in self._rules}
+
+    def _restart_turned(self, keys: list[str], u: npt.NDArray[np.float64]) -> None:
+        """Restart the sequence of every candidate whose reference direction turned.
+
+        ``u`` (K, 3) are the unit directions from the end effector to each
+        candidate (zero rows where undefined). A candidate's sequence is
+        anchored at the direction it had when its state started; once the
+        direction has turned by more than :attr:`restart_angle` (the end
+        effector went past the target, or round it), the straight reference
+        "from here" is a different trajectory from the one the state has been
+        reading, so the state and its rule restart from zero (module
+        docstring, step 2).
+        """
+        a = self._anchor
+        defined = np.einsum("kj,kj->k", u, u) > 0.5
+        fresh = defined & (np.einsum("kj,kj->k", a, a) < 0.5)
+        turned = defined & ~fresh & (np.einsum("kj,kj->k", a, u) < self._restart_cos)
+        if turned.any():
+            keep = torch.from_numpy(~turned).unsqueeze(1)
+            with torch.inference_mode():
+                self._h = self._h * keep
+                self._c = self._c * keep
+            for i in np.flatnonzero(turned):
+                self._rules[keys[i]].reset()
+        renew = fresh | turned
+        if renew.any():
+            a[renew] = u[renew]
 
     def _step(self, h_norm: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Advance all states with normalised snapshots ``(n, 3)``; probabilities ``(n, 4)``."""
@@ -287,13 +346,15 @@ class LstmIntention:
 
 def _from_here(
     ee_position: npt.ArrayLike, force: npt.NDArray[np.float64], packed: PackedPaths
-) -> npt.NDArray[np.float64]:
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Snapshots ``(K, 3)`` against the straight paths from ``x`` (m) to each path's end.
 
     ``d_p`` = angle (rad) between ``F`` (N) and ``end − x``: π/2 without force
     (``‖F‖ ≤ 1e-6 N``, or non-finite) or within 1 mm of the end; ``d_h = 0`` m
     (``x`` is the path's start; a non-finite ``x`` gives ``d_p = π/2`` and the
-    "far" ``d_h`` of :mod:`~hrcdsl.intention.features`).
+    "far" ``d_h`` of :mod:`~hrcdsl.intention.features`). Also returns the unit
+    directions ``(K, 3)`` to each end (zero rows within 1 mm or for a
+    non-finite ``x``).
     """
     k = len(packed.single)
     out = np.zeros((k, 3))
@@ -303,14 +364,16 @@ def _from_here(
     if x.shape != (3,) or not np.all(np.isfinite(x)):
         out[:, 0] = math.pi / 2
         out[:, 1] = DIST_CLIP * FEATURE_SCALES[1]
-        return out
+        return out, np.zeros((k, 3))
     last = packed.valid.sum(axis=1) - 1
     u = packed.b[np.arange(k), last] - x  # (K, 3): towards each path's end
     un = np.sqrt(np.einsum("kj,kj->k", u, u))
-    ok = (un >= 1e-3) & (fn > 1e-6)
-    cos = (u @ force) / np.where(ok, un * fn, 1.0) if fn > 1e-6 else np.zeros(k)
+    far = un >= 1e-3
+    unit = u / np.where(far, un, 1.0)[:, None] * far[:, None]
+    ok = far & (fn > 1e-6)
+    cos = (unit @ force) / fn if fn > 1e-6 else np.zeros(k)
     out[:, 0] = np.where(ok, np.arccos(np.clip(cos, -1.0, 1.0)), math.pi / 2)
-    return out
+    return out, unit
 
 
 def _valid_path(p: object) -> bool:

@@ -2,11 +2,18 @@
 
 The model (all quantities SI; defaults in :class:`OperatorParams`):
 
-* **Hand plan.** To go to its next target ``g`` from the end-effector
-  position ``x0`` the person plans a straight minimum-jerk hand path (Flash &
-  Hogan 1985) ``x_h(t) = x0 + (g − x0)·s(τ)``, ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵``,
-  ``τ = (t − t0)/T``, with duration ``T = max(T_min, T_0.4 · ‖g − x0‖ / 0.4 m)``
-  (about 3 s per 0.4 m).
+* **Hand plan.** To go to its next target ``g`` the person plans a
+  minimum-jerk hand path (Flash & Hogan 1985) from the end effector's position
+  ``x0`` *and velocity* ``v0`` at that moment (the hand holds the end
+  effector, so it starts moving with it), ending at rest on ``g``:
+  ``x_h(t) = x0 + (g − x0)·s(τ) + v0·T·q(τ)``, ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵``,
+  ``q(τ) = τ − 6τ³ + 8τ⁴ − 3τ⁵`` (the quintic with ``ẋ_h(0) = v0`` and zero
+  end velocity and accelerations), ``τ = (t − t0)/T``, with duration
+  ``T = max(T_min, T_0.4 · ‖g − x0‖ / 0.4 m)`` (about 3 s per 0.4 m). A plan
+  started from rest next to a robot that drives elsewhere would first brake
+  it (the hand stays behind) before pushing anywhere; with the robot's
+  velocity as the start, the correcting force turns towards ``g`` from the
+  first moment.
 * **Coupling.** The hand pulls the end effector like a spring–damper,
   ``F = K_h (x_h − x) + D_h (ẋ_h − ẋ)`` (``K_h`` 200–400 N/m, ``D_h``
   10–20 N·s/m), plus low-pass (Ornstein–Uhlenbeck) force noise, saturated at
@@ -20,9 +27,10 @@ The model (all quantities SI; defaults in :class:`OperatorParams`):
   sees where the robot goes) for ``confirm_time`` with its velocity pointing
   there. Motion the person causes themselves therefore keeps them pushing
   (no stop-and-go when the robot is passive), and a robot that drives
-  elsewhere is corrected. Once let go, they stay let go while the robot keeps
+  elsewhere is corrected — also when "elsewhere" is a target in roughly the
+  same direction. Once let go, they stay let go while the robot keeps
   heading their way (hysteresis: speed above ``speed_off`` and
-  ``cos > heading_off``).
+  ``cos > heading_off``) and does not switch to another target.
   They also let go while the robot taps at their target and once the end
   effector is within ``hold_radius`` of it (waiting for the tap).
 * **Re-plans.** When the robot stops heading their way, or after a tap of
@@ -197,15 +205,22 @@ def _norm(a: Vec) -> float:
     return math.sqrt(float(a.dot(a)))
 
 
-def _minjerk(tau: float) -> tuple[float, float]:
-    """Minimum-jerk profile ``s(τ)`` and ``ds/dτ`` on τ ∈ [0, 1]."""
+def _minjerk(tau: float) -> tuple[float, float, float, float]:
+    """Minimum-jerk profiles on τ ∈ [0, 1]: ``s(τ)``, ``ds/dτ``, ``q(τ)``, ``dq/dτ``.
+
+    ``s`` goes from 0 to 1 at rest at both ends; ``q = τ − 6τ³ + 8τ⁴ − 3τ⁵``
+    starts with unit slope and ends at 0 at rest (the initial-velocity part of
+    the quintic with boundary conditions ``x(0) = x0``, ``ẋ(0) = v0``,
+    ``x(T) = g``, ``ẋ(T) = ẍ(0) = ẍ(T) = 0``).
+    """
     if tau <= 0.0:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0, 1.0
     if tau >= 1.0:
-        return 1.0, 0.0
+        return 1.0, 0.0, 0.0, 0.0
     t2 = tau * tau
     t3 = t2 * tau
-    return t3 * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2)
+    return (t3 * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - 2.0 * tau + t2),
+            tau - t3 * (6.0 - 8.0 * tau + 3.0 * t2), 1.0 - t2 * (18.0 - 32.0 * tau + 15.0 * t2))
 
 
 class SimulatedOperator:
@@ -243,6 +258,7 @@ class SimulatedOperator:
         self._plan_T = 1.0
         self._plan_x0 = np.zeros(3)
         self._plan_dx = np.zeros(3)
+        self._plan_v0 = np.zeros(3)
         self._noise = np.zeros(3)
         self._last_t: float | None = None
         self._confirmed_at: float | None = None
@@ -312,20 +328,20 @@ class SimulatedOperator:
         cos = float(v @ u) / speed if speed > 1e-9 else 0.0
 
         heading_on = speed > p.speed_on and cos > p.heading_on
+        elsewhere = robot_goal is not None and _norm(robot_goal - goal) > self._hold[goal_key]
         if self.state is OperatorState.RELEASED:
-            if speed > p.speed_off and cos > p.heading_off:
+            if speed > p.speed_off and cos > p.heading_off and not elsewhere:
                 return np.zeros(3)
             self.state = OperatorState.REACTING
             self._react_at = self._delay(t)
         if self.state is OperatorState.REACTING:
             if t < self._react_at:
                 return np.zeros(3)
-            if heading_on:
+            if heading_on and not elsewhere:
                 self.state = OperatorState.RELEASED  # the robot already goes there
                 return np.zeros(3)
-            self._start_plan(t, x, goal)
-        elif (heading_on and robot_goal is not None
-              and _norm(robot_goal - goal) <= self._hold[goal_key]):
+            self._start_plan(t, x, v, goal)
+        elif heading_on and robot_goal is not None and not elsewhere:
             if self._confirmed_at is None:
                 self._confirmed_at = t + p.confirm_time
             if t >= self._confirmed_at:
@@ -335,9 +351,9 @@ class SimulatedOperator:
             self._confirmed_at = None
         # PUSHING
         tau = (t - self._plan_t0) / self._plan_T
-        s, ds = _minjerk(tau)
-        xh = self._plan_x0 + self._plan_dx * s
-        vh = self._plan_dx * (ds / self._plan_T)
+        s, ds, q, dq = _minjerk(tau)
+        xh = self._plan_x0 + self._plan_dx * s + self._plan_v0 * (self._plan_T * q)
+        vh = self._plan_dx * (ds / self._plan_T) + self._plan_v0 * dq
         f = p.stiffness * (xh - x) + p.damping * (vh - v)
         if p.noise_std > 0 and dt_n > 0:
             a = math.exp(-dt_n / p.noise_tau)
@@ -359,13 +375,14 @@ class SimulatedOperator:
         jitter = float(self._rng.uniform(-0.02, 0.02))
         return t + max(self.params.reaction_delay + jitter, 0.0)
 
-    def _start_plan(self, t: float, x: Vec, goal: Vec) -> None:
+    def _start_plan(self, t: float, x: Vec, v: Vec, goal: Vec) -> None:
         p = self.params
         d = float(np.linalg.norm(goal - x))
         self._plan_t0 = t
         self._plan_T = max(p.min_plan_time, p.plan_time * d / p.plan_distance)
         self._plan_x0 = x.copy()
         self._plan_dx = goal - x
+        self._plan_v0 = v.copy()
         self.state = OperatorState.PUSHING
         self._confirmed_at = None
         self.replans += 1

@@ -219,3 +219,66 @@ def test_a_target_tapped_out_of_order_is_skipped_not_pushed_toward_forever():
     assert op.target == "c"
     op.notify_accomplished("c", 3.0)
     assert op.done
+
+
+def test_a_new_hand_plan_starts_at_the_moving_end_effector_and_ends_at_rest_on_the_target():
+    """The hand holds the end effector, so a plan starts from its position *and velocity*."""
+    p = OperatorParams(noise_std=0.0, reaction_delay=0.2, plan_time=3.0)
+    op = SimulatedOperator(TARGETS, ["b"], params=p, seed=0)
+    v = np.array([0.12, 0.0, 0.0])  # the robot drives along +x, away from b's direction
+    x = np.zeros(3)
+    forces, states = [], []
+    for t in np.arange(0.0, 1.0, DT):
+        forces.append(op.force(t, x, v, robot_goal=TARGETS["a"]))
+        states.append(op.state)
+        x = x + v * DT
+    start = states.index(OperatorState.PUSHING)  # the call that started the plan
+    assert 0.17 <= start * DT <= 0.23  # after the reaction delay
+    assert np.linalg.norm(forces[start]) < 1e-9  # no jolt: hand and robot move together
+    f = forces[start + 600]  # 0.6 s into the plan it pushes towards b, not back against v
+    u = TARGETS["b"] / np.linalg.norm(TARGETS["b"])
+    assert np.linalg.norm(f) > 2.0 and float(f @ u) > 0.7 * np.linalg.norm(f)
+    assert float(f @ v) >= 0.0
+    # the quintic meets its boundary conditions: at the plan's end the hand rests on b
+    t_end = op._plan_t0 + op._plan_T
+    x_off = TARGETS["b"] + np.array([0.05, 0.0, 0.0])  # the robot held 5 cm off b
+    f = op.force(t_end + 0.5, x_off, np.zeros(3), robot_goal=None)
+    np.testing.assert_allclose(f, p.stiffness * (TARGETS["b"] - x_off), atol=1e-9)
+
+
+def test_the_quintic_profiles_meet_their_boundary_conditions():
+    from hrcdsl.sim.operator import _minjerk
+
+    assert _minjerk(0.0) == (0.0, 0.0, 0.0, 1.0)
+    assert _minjerk(1.0) == (1.0, 0.0, 0.0, 0.0)
+    h = 1e-6
+    for tau in np.linspace(0.05, 0.95, 7):
+        s, ds, q, dq = _minjerk(tau)
+        s2, _, q2, _ = _minjerk(tau + h)
+        assert (s2 - s) / h == pytest.approx(ds, abs=1e-4)
+        assert (q2 - q) / h == pytest.approx(dq, abs=1e-4)
+
+
+def test_a_robot_heading_their_way_to_another_target_is_not_left_alone():
+    """The person sees where the robot drives: heading roughly their way is not enough."""
+    p = OperatorParams(noise_std=0.0, reaction_delay=0.2)
+    near_a = np.array([0.4, 0.05, 0.0])  # another target 7° off a, seen from the origin
+    toward = np.array([0.1, 0.0, 0.0])
+    for goal, want in ((TARGETS["a"], OperatorState.RELEASED), (near_a, OperatorState.PUSHING)):
+        op = SimulatedOperator(TARGETS, ["a"], params=p, seed=0)
+        x = np.zeros(3)
+        for t in np.arange(0.0, 0.5, DT):
+            op.force(t, x, toward, robot_goal=goal)
+            x = x + toward * DT
+        assert op.state is want, goal
+    # once let go, a robot that switches to the other target gets corrected again
+    op = SimulatedOperator(TARGETS, ["a"], params=p, seed=0)
+    x = np.zeros(3)
+    for t in np.arange(0.0, 0.5, DT):
+        op.force(t, x, toward, robot_goal=TARGETS["a"])
+        x = x + toward * DT
+    assert op.state is OperatorState.RELEASED
+    for t in np.arange(0.5, 1.0, DT):
+        op.force(t, x, toward, robot_goal=near_a)
+        x = x + toward * DT
+    assert op.state is OperatorState.PUSHING

@@ -1,12 +1,14 @@
 """Pins the closed loop's numbers: a short seeded run must not change under refactoring.
 
-The golden values were recorded before the loop's performance work (issue 4,
-item 11) and the optimised loop reproduces them bit for bit on the machine
-that recorded them. The tolerances only absorb floating-point noise between
-BLAS builds/CPUs (a fused multiply-add in a 3-element dot product changes the
-last bit): 1e-9 relative on the effort and on Eq. 4's d(i), and the trace's own
-rounding (1e-6 m) on positions. Any behavioural change (a different winner,
-tick, force law or limit) moves these by far more.
+The golden values were first recorded before the loop's performance work
+(issue 4, item 11), which reproduced them bit for bit; they were re-recorded
+once, on purpose, when the simulated operator's hand plan started to begin
+at the end effector's velocity instead of at rest (issue 6). The tolerances
+only absorb floating-point noise between BLAS builds/CPUs (a fused
+multiply-add in a 3-element dot product changes the last bit): 1e-9
+relative on the effort and on Eq. 4's d(i), and the trace's own rounding
+(1e-6 m) on positions. Any behavioural change (a different winner, tick,
+force law or limit) moves these by far more.
 """
 
 import json
@@ -21,7 +23,7 @@ from hrcdsl.runner import RunConfig, run
 TAPPING = Path(__file__).resolve().parent / "data" / "tapping_pinned.hrc"
 
 # Proactive, seed 0 (operator order 3, 5, 4, 1, 2), geometric intention, 3 s simulated.
-GOLDEN_EFFORT = 0.5866733761401876  # N·s
+GOLDEN_EFFORT = 0.40364460502527555  # N·s
 GOLDEN_WINNERS = [
     (1, "tapping/tappingTask(3)/approach(3)"),
     (88, None),
@@ -29,20 +31,20 @@ GOLDEN_WINNERS = [
     (268, "tapping/tappingTask(2)/approach(2)"),
 ]
 GOLDEN_EE = {  # tick index -> end-effector position (m), as traced (6 decimals)
-    49: (0.542081, -2.9e-05, 0.32614),
-    99: (0.51308, -7e-06, 0.239208),
-    149: (0.506687, -2e-06, 0.220044),
-    199: (0.501095, -0.0, 0.201707),
-    249: (0.500018, -0.0, 0.186982),
-    299: (0.504966, -0.005959, 0.197191),
+    49: (0.542038, -0.0, 0.326025),
+    99: (0.51307, -0.0, 0.239182),
+    149: (0.506683, -0.0, 0.220035),
+    199: (0.501095, -0.0, 0.201702),
+    249: (0.500018, -0.0, 0.186984),
+    299: (0.505041, -0.006044, 0.197253),
 }
-GOLDEN_FORCE_LAST = (-0.8213, 1.3987, -0.9337)  # N, filtered human force at the last tick
+GOLDEN_FORCE_LAST = (-0.2902, 0.6012, -0.7284)  # N, filtered human force at the last tick
 GOLDEN_D_LAST = {  # Eq. 4's remaining path length d(i) at the last tick (m)
-    "hole(1)": 0.2491397046283976,
-    "hole(2)": 0.1498179990807764,
-    "hole(3)": 0.010570168065019588,
-    "hole(4)": 0.16410217836687502,
-    "hole(5)": 0.2578805941053087,
+    "hole(1)": 0.24914024807807458,
+    "hole(2)": 0.14976026906123263,
+    "hole(3)": 0.010620886464372255,
+    "hole(4)": 0.16422299255805323,
+    "hole(5)": 0.25800142825448047,
 }
 
 

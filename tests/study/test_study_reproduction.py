@@ -70,20 +70,17 @@ def test_own_orders_guided_ordering_and_ratio(own_orders):
     assert e["guided"] <= 0.7 * e["passive"], e
 
 
-# Open (issue 6): with each person's own order and the default LSTM, proactive
-# effort is dominated by a few runs where the LSTM keeps reading a hard push
-# away from a wrong hole as "deviation, same target" (seed 0: mean 81 N·s,
-# passive 57, guided 37). Strict xfails: they fail loudly once fixed.
 @pytest.mark.slow
-@pytest.mark.xfail(reason="LSTM proactive outliers with own orders (docs/study.md, issue 6)",
-                   strict=True)
-def test_own_orders_proactive_below_guided(own_orders):
+def test_own_orders_effort_ordering(own_orders):
     e = efforts(own_orders)
-    assert e["proactive"] < e["guided"], e
+    assert e["proactive"] < e["guided"] < e["passive"], e
 
 
+# Open (issue 6): with orders the robot's accessibility-first proposals rarely
+# match, every wrong proposal costs a correction (seed 0: proactive 30.0, guided
+# 33.0, passive 56.9 N·s = 0.53x). Strict xfail: it fails loudly once met.
 @pytest.mark.slow
-@pytest.mark.xfail(reason="proactive corrections of wrong-target drives cost too much with "
+@pytest.mark.xfail(reason="corrections of wrong proactive proposals cost too much with "
                           "orders the robot cannot guess (docs/study.md, issue 6)", strict=True)
 def test_own_orders_proactive_ratio(own_orders):
     e = efforts(own_orders)
