@@ -158,3 +158,76 @@ def classify_batch(
             classes[new] = np.argmax(hit[new], axis=1)
             steps[new] = t
     return classes, steps
+
+
+class RuleBatch:
+    """:class:`RuleState` for ``K`` sequences at once (one row each), updated in one call.
+
+    Row ``i`` behaves exactly as a :class:`RuleState` fed the same scores
+    (tested against it); the arrays hold ``-1`` where a :class:`RuleState`
+    holds ``None``. :meth:`select` reorders, keeps and adds rows (new rows
+    start empty) when the candidate set changes; :meth:`reset_rows` restarts
+    some rows.
+    """
+
+    def __init__(self, delta: int = DEFAULT_DELTA, lam: float = DEFAULT_LAMBDA,
+                 n_classes: int = len(CLASSES)) -> None:
+        _check(delta, lam)
+        self.delta = delta
+        self.lam = lam
+        self.n_classes = n_classes
+        self.counts = np.zeros((0, n_classes), dtype=np.int64)
+        self.current = np.zeros(0, dtype=np.int64)
+        self.first = np.zeros(0, dtype=np.int64)
+        self.first_step = np.zeros(0, dtype=np.int64)
+        self.steps = np.zeros(0, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def select(self, rows: list[int | None]) -> None:
+        """Keep row ``rows[j]`` of the old batch as new row ``j``; ``None``: a new empty row."""
+        n = len(rows)
+        old = np.array([-1 if r is None else r for r in rows], dtype=np.int64)
+        have = old >= 0
+        src = old[have]
+        counts = np.zeros((n, self.n_classes), dtype=np.int64)
+        counts[have] = self.counts[src]
+        self.counts = counts
+        for name in ("current", "first", "first_step", "steps"):
+            arr = np.full(n, 0 if name == "steps" else -1, dtype=np.int64)
+            arr[have] = getattr(self, name)[src]
+            setattr(self, name, arr)
+
+    def reset_rows(self, mask: npt.NDArray[np.bool_]) -> None:
+        """Restart the rows where ``mask`` is true (as :meth:`RuleState.reset`)."""
+        self.counts[mask] = 0
+        self.current[mask] = -1
+        self.first[mask] = -1
+        self.first_step[mask] = -1
+        self.steps[mask] = 0
+
+    def update(self, y: npt.ArrayLike) -> npt.NDArray[np.int64]:
+        """Advance every row with scores ``y`` ``(K, n_classes)``; returns :attr:`current`."""
+        arr = np.asarray(y, dtype=np.float64)
+        if arr.shape != self.counts.shape:
+            raise ValueError(f"expected scores of shape {self.counts.shape}, got {arr.shape}")
+        above = arr > self.lam  # NaN > λ is False: a break
+        self.counts = np.where(above, self.counts + 1, 0)
+        hit = self.counts >= self.delta
+        any_hit = hit.any(axis=1)
+        lowest = np.argmax(hit, axis=1)
+        prev = self.current
+        rows = np.arange(len(prev))
+        keep = (prev >= 0) & hit[rows, np.maximum(prev, 0)]
+        current = np.where(any_hit, np.where(keep, prev, lowest), -1)
+        new = (self.first < 0) & (current >= 0)
+        self.first[new] = current[new]
+        self.first_step[new] = self.steps[new]
+        self.current = current
+        self.steps += 1
+        return current
+
+    def current_names(self) -> list[str | None]:
+        """:attr:`current` per row as a class name (``"C"`` …) or ``None``."""
+        return [None if c < 0 else CLASSES[c] for c in self.current.tolist()]

@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrcdsl.intention.rule import RuleState, classify_batch, classify_sequence
+from hrcdsl.intention.rule import RuleBatch, RuleState, classify_batch, classify_sequence
 
 
 def scores(seq_c1):
@@ -83,3 +83,49 @@ def test_online_offline_and_batch_agree(vals, delta, lam):
     if offline[0] is not None:
         c, t = offline
         assert np.all(y[t - delta + 1 : t + 1, c] > lam)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    vals=st.lists(st.lists(st.sampled_from([0.0, 0.2, 0.45, 0.55, 0.8, 1.0, float("nan")]),
+                           min_size=12, max_size=12), min_size=1, max_size=50),
+    delta=st.integers(1, 6),
+    lam=st.sampled_from([0.3, 0.5]),
+    events=st.lists(st.tuples(st.integers(0, 49), st.sampled_from(["reset", "drop", "add"]),
+                              st.integers(0, 2)), max_size=6),
+)
+def test_rule_batch_rows_behave_exactly_as_rule_states(vals, delta, lam, events):
+    """Three sequences side by side, with restarts and candidates leaving and arriving."""
+    y = np.asarray(vals).reshape(len(vals), 3, 4)
+    batch = RuleBatch(delta, lam)
+    batch.select([None, None, None])
+    states = [RuleState(delta, lam) for _ in range(3)]
+    for t in range(len(y)):
+        for when, what, row in events:
+            if when != t:
+                continue
+            if what == "reset":
+                batch.reset_rows(np.arange(3) == row)
+                states[row].reset()
+            else:  # a candidate leaves and a new one takes its place, or rows are reordered
+                order = [2, 0, 1] if what == "add" else [0, 1, 2]
+                batch.select([None if (what == "drop" and i == row) else i for i in order])
+                states = [RuleState(delta, lam) if (what == "drop" and i == row) else states[i]
+                          for i in order]
+        cur = batch.update(y[t])
+        for i, r in enumerate(states):
+            r.update(y[t, i])
+            assert (None if cur[i] < 0 else int(cur[i])) == r.current
+            assert (None if batch.first[i] < 0 else int(batch.first[i])) == r.first
+            assert (None if batch.first_step[i] < 0 else int(batch.first_step[i])) == r.first_step
+            assert batch.steps[i] == r.steps
+    assert batch.current_names() == [r.current_name for r in states]
+
+
+def test_rule_batch_refuses_a_wrong_shape():
+    b = RuleBatch(3, 0.5)
+    b.select([None, None])
+    with pytest.raises(ValueError):
+        b.update(np.zeros((3, 4)))
+    with pytest.raises(ValueError):
+        RuleBatch(0)
