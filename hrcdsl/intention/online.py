@@ -51,7 +51,8 @@ target; all of ours share the trained weights, so a "network instance" is its
    score at λ = 0.5, i.e. no human influence; measured in the loop it fails:
    a firm push towards the right target against a robot heading elsewhere
    reads as DC, so the right target loses its influence too.)
-5. **Δ/λ rule.** A :class:`~hrcdsl.intention.rule.RuleState` per target is
+5. **Δ/λ rule.** One row of a :class:`~hrcdsl.intention.rule.RuleBatch` per
+   target (each row exactly a :class:`~hrcdsl.intention.rule.RuleState`) is
    updated with ``y_i``; :meth:`LstmIntention.classes` gives the current class.
 
 States are created (zero) when a candidate appears and dropped when it
@@ -85,7 +86,7 @@ from hrcdsl.intention.features import (
 )
 from hrcdsl.intention.geometric import ObservationLike
 from hrcdsl.intention.models import LstmNet, load_model
-from hrcdsl.intention.rule import CLASSES, DEFAULT_DELTA, DEFAULT_LAMBDA, RuleState
+from hrcdsl.intention.rule import CLASSES, DEFAULT_DELTA, DEFAULT_LAMBDA, RuleBatch
 
 _INV_SCALES = 1.0 / np.asarray(FEATURE_SCALES)
 SCORE_CLASSES: tuple[int, ...] = (CLASSES.index("C"), CLASSES.index("DC"))
@@ -95,8 +96,11 @@ SCORE_CLASSES: tuple[int, ...] = (CLASSES.index("C"), CLASSES.index("DC"))
 REFERENCES: tuple[str, ...] = ("from_here", "planned")
 """Reference trajectories a candidate's snapshot is computed against (module docstring, 2)."""
 
-_PackCache = tuple[list[str], list[object], list[npt.NDArray[np.float64]], list[str], PackedPaths]
-"""(candidate keys, the path objects seen, their copies, valid keys, packed paths)."""
+_PackCache = tuple[
+    list[str], list[object], list[npt.NDArray[np.float64]], list[str], PackedPaths,
+    npt.NDArray[np.float64],
+]
+"""(candidate keys, the path objects seen, their copies, valid keys, packed paths, path ends)."""
 
 
 class LstmIntention:
@@ -126,6 +130,12 @@ class LstmIntention:
         self.model = model.eval()
         self._cell = model.cell().eval()
         self._head = model.head
+        with torch.inference_mode():  # the cell's and head's parameters, for direct calls
+            self._cell_w = tuple(t.detach().clone() for t in (
+                self._cell.weight_ih, self._cell.weight_hh, self._cell.bias_ih,
+                self._cell.bias_hh))
+            self._head_w = (self._head.weight.detach().clone(),
+                            self._head.bias.detach().clone())
         self.hidden = model.hidden
         self.delta = delta
         self.lam = lam
@@ -144,7 +154,7 @@ class LstmIntention:
         self.restart_angle = float(restart_angle)
         self._restart_cos = math.cos(restart_angle)
         self.hold = bool(hold)
-        RuleState(delta, lam)  # validates Δ and λ
+        RuleBatch(delta, lam)  # validates Δ and λ
         self.reset()
 
     @classmethod
@@ -160,9 +170,10 @@ class LstmIntention:
         self._keys: list[str] = []
         self._h = torch.zeros(0, self.hidden)
         self._c = torch.zeros(0, self.hidden)
-        self._rules: dict[str, RuleState] = {}
-        self._probs: dict[str, npt.NDArray[np.float64]] = {}
+        self._rules = RuleBatch(self.delta, self.lam)
+        self._p = np.zeros((0, len(CLASSES)))
         self._anchor = np.zeros((0, 3))
+        self._anchored = np.zeros(0, dtype=bool)
         self._scores: dict[str, float] = {}
         self._time: float | None = None
         self._force = 0.0
@@ -179,11 +190,17 @@ class LstmIntention:
 
     def classes(self) -> dict[str, str | None]:
         """Current Δ/λ class name (or ``None``) per tracked candidate."""
-        return {k: r.current_name for k, r in self._rules.items()}
+        return dict(zip(self._keys, self._rules.current_names(), strict=True))
 
     def probabilities(self) -> dict[str, npt.NDArray[np.float64]]:
         """Last class probabilities ``(4,)`` (order C, DC, O, DO) per tracked candidate."""
-        return {k: v.copy() for k, v in self._probs.items()}
+        if len(self._p) != len(self._keys):  # tracked, not stepped yet
+            return {}
+        return {k: self._p[i].copy() for i, k in enumerate(self._keys)}
+
+    def steps(self) -> dict[str, int]:
+        """Network steps per tracked candidate since its sequence (re)started."""
+        return dict(zip(self._keys, self._rules.steps.tolist(), strict=True))
 
     # --- IntentionSource -------------------------------------------------------------
 
@@ -203,11 +220,7 @@ class LstmIntention:
         if math.isfinite(t):
             self._time = t
         force = np.asarray(obs.human_force, dtype=np.float64).reshape(-1)
-        fn = (
-            float(np.linalg.norm(force))
-            if force.shape == (3,) and np.all(np.isfinite(force))
-            else 0.0
-        )
+        fn = _norm3(force)
         alpha = 1.0 - math.exp(-dt / self.force_tau)
         self._force += alpha * (fn - self._force)
         if self._contact and self._force < self.contact_off:
@@ -218,7 +231,7 @@ class LstmIntention:
             self._contact = True
             self._held = {}
         if not self._contact:
-            if self._keys or self._rules:
+            if self._keys:
                 self.reset_states()
             held = self._held
             if held and any(k not in candidates for k in held):
@@ -226,26 +239,23 @@ class LstmIntention:
             self._scores = {c: held.get(c, 0.0) for c in candidates}
             return dict(self._scores)
 
-        keys, packed = self._packed(obs, candidates)
+        keys, packed, ends = self._packed(obs, candidates)
         self._sync(keys)
-        out = {c: 0.0 for c in candidates}
+        out = dict.fromkeys(candidates, 0.0)
         if keys:
             if self.reference == "from_here":
-                raw, u = _from_here(obs.ee_position, force, packed)
-                self._restart_turned(keys, u)
+                raw, u = _from_here(obs.ee_position, force, ends)
+                self._restart_turned(u)
             else:
                 raw = snapshots(obs.ee_position, force, packed)
             h = np.minimum(raw * _INV_SCALES, FEATURE_CLIP)
             probs = self._step(h)
-            rows = probs.tolist()
+            self._p = probs
+            self._rules.update(probs)
             c0, c1 = SCORE_CLASSES
-            w = self.dc_weight
-            for i, k in enumerate(keys):
-                y = rows[i]
-                self._probs[k] = probs[i]
-                self._rules[k].update(y)
-                s = y[c0] + w * y[c1]
-                out[k] = min(1.0, max(0.0, s)) if math.isfinite(s) else 0.0
+            s = probs[:, c0] + self.dc_weight * probs[:, c1]
+            s = np.where(np.isfinite(s), np.minimum(1.0, np.maximum(0.0, s)), 0.0)
+            out.update(zip(keys, s.tolist(), strict=True))
         self._scores = out
         return dict(out)
 
@@ -254,16 +264,20 @@ class LstmIntention:
         self._keys = []
         self._h = torch.zeros(0, self.hidden)
         self._c = torch.zeros(0, self.hidden)
-        self._rules.clear()
-        self._probs.clear()
+        self._rules = RuleBatch(self.delta, self.lam)
+        self._p = np.zeros((0, len(CLASSES)))
         self._anchor = np.zeros((0, 3))
+        self._anchored = np.zeros(0, dtype=bool)
 
     # --- internals -------------------------------------------------------------------
 
     def _packed(
         self, obs: ObservationLike, candidates: Sequence[str]
-    ) -> tuple[list[str], PackedPaths]:
-        """Candidates with a valid path and their packed paths (cached while unchanged)."""
+    ) -> tuple[list[str], PackedPaths, npt.NDArray[np.float64]]:
+        """Candidates with a valid path, their packed paths and path ends ``(K, 3)`` (m).
+
+        Cached while the candidates and their paths are unchanged.
+        """
         keys = [c for c in candidates if obs.paths.get(c) is not None]
         paths = [obs.paths[c] for c in keys]
         cache = self._pack_cache
@@ -275,7 +289,7 @@ class LstmIntention:
                 for a, c, b in zip(cache[1], cache[2], paths, strict=True)
             )
         ):
-            return cache[3], cache[4]
+            return cache[3], cache[4], cache[5]
         try:
             packed = pack_paths(paths)
             valid = list(keys)
@@ -284,31 +298,32 @@ class LstmIntention:
             valid = [keys[i] for i in ok]
             packed = pack_paths([paths[i] for i in ok])
         copies = [np.array(p, dtype=np.float64) for p in paths]
-        self._pack_cache = (keys, list(paths), copies, valid, packed)
-        return valid, packed
+        ends = path_ends(packed)
+        self._pack_cache = (keys, list(paths), copies, valid, packed, ends)
+        return valid, packed, ends
 
     def _sync(self, keys: list[str]) -> None:
         """Create zero states for new candidates, drop those that disappeared."""
         if keys == self._keys:
             return
         old = {k: i for i, k in enumerate(self._keys)}
+        rows = [old.get(k) for k in keys]
         h = torch.zeros(len(keys), self.hidden)
         c = torch.zeros(len(keys), self.hidden)
-        for i, k in enumerate(keys):
-            j = old.get(k)
+        anchor = np.zeros((len(keys), 3))
+        anchored = np.zeros(len(keys), dtype=bool)
+        for i, j in enumerate(rows):
             if j is not None:
                 h[i] = self._h[j]
                 c[i] = self._c[j]
-        anchor = np.zeros((len(keys), 3))
-        for i, k in enumerate(keys):
-            j = old.get(k)
-            if j is not None and j < len(self._anchor):
                 anchor[i] = self._anchor[j]
-        self._keys, self._h, self._c, self._anchor = list(keys), h, c, anchor
-        self._rules = {k: self._rules.get(k) or RuleState(self.delta, self.lam) for k in keys}
-        self._probs = {k: v for k, v in self._probs.items() if k in self._rules}
+                anchored[i] = self._anchored[j]
+        self._keys, self._h, self._c = list(keys), h, c
+        self._anchor, self._anchored = anchor, anchored
+        self._rules.select(rows)
+        self._p = np.zeros((0, len(CLASSES)))  # no probabilities for this set yet
 
-    def _restart_turned(self, keys: list[str], u: npt.NDArray[np.float64]) -> None:
+    def _restart_turned(self, u: npt.NDArray[np.float64]) -> None:
         """Restart the sequence of every candidate whose reference direction turned.
 
         ``u`` (K, 3) are the unit directions from the end effector to each
@@ -322,32 +337,39 @@ class LstmIntention:
         """
         a = self._anchor
         defined = np.einsum("kj,kj->k", u, u) > 0.5
-        fresh = defined & (np.einsum("kj,kj->k", a, a) < 0.5)
-        turned = defined & ~fresh & (np.einsum("kj,kj->k", a, u) < self._restart_cos)
+        anchored = np.einsum("kj,kj->k", a, u)  # cos of the turn; 0 for an unset anchor
+        fresh = defined & ~self._anchored
+        turned = defined & self._anchored & (anchored < self._restart_cos)
         if turned.any():
             keep = torch.from_numpy(~turned).unsqueeze(1)
             with torch.inference_mode():
                 self._h = self._h * keep
                 self._c = self._c * keep
-            for i in np.flatnonzero(turned):
-                self._rules[keys[i]].reset()
+            self._rules.reset_rows(turned)
         renew = fresh | turned
         if renew.any():
             a[renew] = u[renew]
+            self._anchored |= renew
 
     def _step(self, h_norm: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Advance all states with normalised snapshots ``(n, 3)``; probabilities ``(n, 4)``."""
-        with torch.inference_mode():
+        with torch.inference_mode():  # the LSTMCell and Linear kernels, minus the Module calls
             x = torch.from_numpy(h_norm.astype(np.float32))
-            self._h, self._c = self._cell(x, (self._h, self._c))
-            p = torch.softmax(self._head(self._h), dim=-1)
+            self._h, self._c = torch.lstm_cell(x, (self._h, self._c), *self._cell_w)
+            p = torch.softmax(torch.nn.functional.linear(self._h, *self._head_w), dim=-1)
         return np.asarray(p.numpy(), dtype=np.float64)
 
 
+def path_ends(packed: PackedPaths) -> npt.NDArray[np.float64]:
+    """The last point (m) of every packed path, ``(K, 3)``."""
+    k = len(packed.single)
+    return np.asarray(packed.b[np.arange(k), packed.valid.sum(axis=1) - 1], dtype=np.float64)
+
+
 def _from_here(
-    ee_position: npt.ArrayLike, force: npt.NDArray[np.float64], packed: PackedPaths
+    ee_position: npt.ArrayLike, force: npt.NDArray[np.float64], ends: npt.NDArray[np.float64]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Snapshots ``(K, 3)`` against the straight paths from ``x`` (m) to each path's end.
+    """Snapshots ``(K, 3)`` against the straight paths from ``x`` (m) to each end (m, ``(K, 3)``).
 
     ``d_p`` = angle (rad) between ``F`` (N) and ``end − x``: π/2 without force
     (``‖F‖ ≤ 1e-6 N``, or non-finite) or within 1 mm of the end; ``d_h = 0`` m
@@ -356,24 +378,34 @@ def _from_here(
     directions ``(K, 3)`` to each end (zero rows within 1 mm or for a
     non-finite ``x``).
     """
-    k = len(packed.single)
+    k = len(ends)
     out = np.zeros((k, 3))
     x = np.asarray(ee_position, dtype=np.float64).reshape(-1)
-    fn = float(np.linalg.norm(force)) if np.all(np.isfinite(force)) else 0.0
+    fn = _norm3(force)
     out[:, 2] = fn
-    if x.shape != (3,) or not np.all(np.isfinite(x)):
+    if x.shape != (3,) or not math.isfinite(float(x.dot(x))):
         out[:, 0] = math.pi / 2
         out[:, 1] = DIST_CLIP * FEATURE_SCALES[1]
         return out, np.zeros((k, 3))
-    last = packed.valid.sum(axis=1) - 1
-    u = packed.b[np.arange(k), last] - x  # (K, 3): towards each path's end
+    u = ends - x  # (K, 3): towards each path's end
     un = np.sqrt(np.einsum("kj,kj->k", u, u))
     far = un >= 1e-3
-    unit = u / np.where(far, un, 1.0)[:, None] * far[:, None]
-    ok = far & (fn > 1e-6)
-    cos = (unit @ force) / fn if fn > 1e-6 else np.zeros(k)
-    out[:, 0] = np.where(ok, np.arccos(np.clip(cos, -1.0, 1.0)), math.pi / 2)
+    all_far = bool(far.all())  # the usual case: the same numbers with fewer calls
+    unit = u / un[:, None] if all_far else u / np.where(far, un, 1.0)[:, None] * far[:, None]
+    if fn > 1e-6:
+        ang = np.arccos(np.minimum(np.maximum((unit @ force) / fn, -1.0), 1.0))
+        out[:, 0] = ang if all_far else np.where(far, ang, math.pi / 2)
+    else:
+        out[:, 0] = math.pi / 2
     return out, unit
+
+
+def _norm3(v: npt.NDArray[np.float64]) -> float:
+    """``‖v‖`` of a 3-vector as ``np.linalg.norm`` computes it (√(v·v)); 0 if not finite."""
+    if v.shape != (3,):
+        return 0.0
+    sq = float(v.dot(v))
+    return math.sqrt(sq) if math.isfinite(sq) else 0.0
 
 
 def _valid_path(p: object) -> bool:

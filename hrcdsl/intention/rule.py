@@ -212,9 +212,14 @@ class RuleBatch:
         arr = np.asarray(y, dtype=np.float64)
         if arr.shape != self.counts.shape:
             raise ValueError(f"expected scores of shape {self.counts.shape}, got {arr.shape}")
-        above = arr > self.lam  # NaN > λ is False: a break
-        self.counts = np.where(above, self.counts + 1, 0)
-        hit = self.counts >= self.delta
+        counts = self.counts
+        counts += 1
+        counts *= arr > self.lam  # NaN > λ is False: a break
+        hit = counts >= self.delta
+        if not hit.any():
+            self.current = np.full(len(counts), -1, dtype=np.int64)
+            self.steps += 1
+            return self.current
         any_hit = hit.any(axis=1)
         lowest = np.argmax(hit, axis=1)
         prev = self.current

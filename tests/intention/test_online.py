@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 from hrcdsl.intention import ModelFileError, default_model_path, load_default_source
 from hrcdsl.intention.features import FEATURE_SCALES, pack_paths, snapshots
 from hrcdsl.intention.models import FFNet, LstmNet, save_model
-from hrcdsl.intention.online import LstmIntention, _from_here, batched_vs_single
+from hrcdsl.intention.online import LstmIntention, _from_here, batched_vs_single, path_ends
 
 
 @dataclass
@@ -95,9 +95,10 @@ def test_calls_faster_than_100hz_do_not_step():
     fs = forces(3)
     src.scores(Obs(0.0, X0, fs[0], PATHS), ["t0"])
     src.scores(Obs(0.01, X0, fs[1], PATHS), ["t0"])
-    steps = src._rules["t0"].steps
+    steps = src.steps()["t0"]
+    assert steps == 1  # the gate opened on the second call
     src.scores(Obs(0.012, X0, fs[2], PATHS), ["t0"])
-    assert src._rules["t0"].steps == steps
+    assert src.steps()["t0"] == steps
 
 
 def test_from_file_refuses_ff_and_corrupt(tmp_path):
@@ -124,7 +125,7 @@ def test_time_going_backwards_resets():
     src = LstmIntention(net())
     for i, f in enumerate(forces(10)):
         src.scores(Obs(1.0 + 0.01 * i, X0, f, PATHS), ["t0"])
-    assert src.in_contact and src._rules["t0"].steps > 0
+    assert src.in_contact and src.steps()["t0"] > 0
     s = src.scores(Obs(0.0, X0, forces(1)[0], PATHS), ["t0"])
     assert s == {"t0": 0.0} and not src.in_contact  # a fresh run: gate closed again
 
@@ -140,7 +141,7 @@ coords = arrays(np.float64, 3, elements=st.floats(-1.0, 1.0))
 def test_from_here_is_the_snapshot_against_the_straight_path_from_the_end_effector(x, f, ends):
     assume(all(np.linalg.norm(e - x) >= 1e-3 for e in ends))  # closer: π/2 (hand-built case)
     kept = [np.array([e + 0.2, 0.5 * (e + x), e]) for e in ends]  # arbitrary paths ending at e
-    got, unit = _from_here(x, f, pack_paths(kept))
+    got, unit = _from_here(x, f, path_ends(pack_paths(kept)))
     want = snapshots(x, f, [np.array([x, e]) for e in ends])
     np.testing.assert_allclose(got, want, atol=1e-6)  # arccos near 0 amplifies rounding
     assert np.all(got[:, 1] == 0.0)  # the end effector is the path's start
@@ -150,9 +151,9 @@ def test_from_here_is_the_snapshot_against_the_straight_path_from_the_end_effect
 
 def test_from_here_hand_built_cases():
     x = np.array([0.5, 0.0, 0.3])
-    ends = pack_paths([np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.3]]),
-                       np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.3]]),
-                       np.array([[0.0, 0.0, 0.0], [0.5, 0.0005, 0.3]])])
+    ends = path_ends(pack_paths([np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.3]]),
+                                 np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.3]]),
+                                 np.array([[0.0, 0.0, 0.0], [0.5, 0.0005, 0.3]])]))
     h, u = _from_here(x, np.array([10.0, 0.0, 0.0]), ends)
     np.testing.assert_allclose(h[:, 0], [0.0, np.pi, np.pi / 2])  # towards, away, within 1 mm
     np.testing.assert_allclose(u, [[1, 0, 0], [-1, 0, 0], [0, 0, 0]])  # no direction within 1 mm
