@@ -107,6 +107,8 @@ def test_cache_gives_the_same_parse_and_reparses_only_the_edited_declaration():
     # a line inserted before it moves every later chunk: those are parsed again
     shifted = "% a comment\n" + edited
     assert dump(cache.parse(shifted, "t.hrc")[0]) == full(shifted)[0]
+    deleted = shifted.replace("       done3).\n", "       done3).", 1)  # a line less
+    assert dump(cache.parse(deleted, "t.hrc")[0]) == full(deleted)[0]
 
 
 def test_cache_with_syntax_errors_gives_exactly_the_plain_diagnostics():
@@ -131,14 +133,22 @@ def test_cache_when_a_line_inside_a_declaration_starts_with_a_declaration_word()
     assert cache.parse(text, "t.hrc")[1] == full(text)[1] == []
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.one_of(modules.map(print_module), mutated()), st.data())
 def test_cache_after_a_random_line_edit_equals_a_plain_parse(text, data):
+    """A line replaced, inserted or deleted: the same declarations and spans, the same errors."""
     cache = ParseCache()
     assert (dump(cache.parse(text, "t.hrc")[0]), cache.parse(text, "t.hrc")[1]) == full(text)
     lines = text.split("\n")
     i = data.draw(st.integers(0, len(lines) - 1))
-    lines[i] = data.draw(st.sampled_from(["", "var x = 1", "  tool == tap", "%c", lines[i] + ")"]))
+    new = data.draw(st.sampled_from(["", "var x = 1", "  tool == tap", "%c", lines[i] + ")"]))
+    how = data.draw(st.sampled_from(["replace", "insert", "delete"]))
+    if how == "replace":
+        lines[i] = new
+    elif how == "insert":  # every later declaration moves one line down
+        lines.insert(i, new)
+    else:
+        del lines[i]
     edited = "\n".join(lines)
     got = cache.parse(edited, "t.hrc")
     assert (dump(got[0]), got[1]) == full(edited)
