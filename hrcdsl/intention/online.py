@@ -7,9 +7,20 @@ target; all of ours share the trained weights, so a "network instance" is its
 1. **Contact gate.** ``‖F‖`` (N) is low-pass filtered (time constant
    ``force_tau``, default 0.05 s). Contact starts when the filtered force
    exceeds ``contact_on`` (default 2 N) and ends when it falls below
-   ``contact_off`` (default 1 N). Without contact every state is reset and
-   every score is 0: the networks were trained on interactions that begin at
-   first touch, and "no hand on the robot" is no evidence for any target.
+   ``contact_off`` (default 1 N). Without contact every state is reset (the
+   networks were trained on interactions that begin at first touch), and the
+   scores are the *verdict of the last contact* (``hold``, default on): the
+   ``s_h`` of the last step in contact with the measured ``‖F‖`` still at
+   least ``contact_off`` (the filtered gate closes a few steps after the hand
+   has let go, and those steps see no force), held while the hand is off,
+   because "no hand on the robot" is no new evidence — a person who lets go
+   of a robot heading where they pushed it still wants that target. The
+   verdict ends at the next contact (fresh evidence) or as soon as one of its
+   targets leaves the candidates (reached, accomplished or disabled: it was
+   about the previous subtask). Before any contact, and with ``hold=False``,
+   the scores are 0. (Dropping the scores at release let the accessibility
+   winner take the robot back the moment the operator let go —
+   docs/intention.md, "In the closed loop".)
 2. **Snapshots.** For every candidate with a planned path in ``obs.paths``,
    ``h_i = (d_p, d_h, ‖F‖)``, normalised (:mod:`hrcdsl.intention.features`),
    against the *reference trajectory* of that target (``reference``):
@@ -179,6 +190,7 @@ class LstmIntention:
         self._force = 0.0
         self._contact = False
         self._held: dict[str, float] = {}
+        self._firm: dict[str, float] = {}  # the scores of the last step with the hand on
         self._pack_cache: _PackCache | None = None
 
     # --- queries -------------------------------------------------------------------
@@ -226,10 +238,11 @@ class LstmIntention:
         if self._contact and self._force < self.contact_off:
             self._contact = False
             if self.hold:
-                self._held = {k: v for k, v in self._scores.items() if v > 0.0}
+                self._held = {k: v for k, v in self._firm.items() if v > 0.0}
         elif not self._contact and self._force > self.contact_on:
             self._contact = True
             self._held = {}
+            self._firm = {}
         if not self._contact:
             if self._keys:
                 self.reset_states()
@@ -257,6 +270,8 @@ class LstmIntention:
             s = np.where(np.isfinite(s), np.minimum(1.0, np.maximum(0.0, s)), 0.0)
             out.update(zip(keys, s.tolist(), strict=True))
         self._scores = out
+        if fn >= self.contact_off:  # the hand still on (the filter lags its release)
+            self._firm = out
         return dict(out)
 
     def reset_states(self) -> None:

@@ -65,13 +65,13 @@ def test_an_order_the_robot_never_proposes_is_still_followed(program):
 
 @pytest.mark.slow
 def test_assistance_lowers_the_operators_effort(program, results):
-    """Assistance lowers effort: guided < passive with the default LSTM, and the
-    full ordering proactive < guided < passive with the geometric source.
+    """Assistance lowers effort: guided and proactive < passive with the default
+    LSTM, and the full ordering proactive < guided < passive with the geometric
+    source, for this one operator (seed 0).
 
-    With the LSTM, seed 0's proactive run costs about as much as guided
-    (28.5 vs 26.1 N·s: its slower switch away from a wrong hole, see
-    docs/intention.md "In the closed loop"), so the full ordering is asserted
-    where it is reliable and the LSTM's gap is tracked in docs/study.md.
+    With the LSTM seed 0's two assisted modes are close (proactive 26.7,
+    guided 25.6, passive 40.9 N·s); the ordering over a population is the
+    study's (tests/study/test_study_reproduction.py, docs/study.md).
     """
     lstm = {m: r.effort for m, r in results.items()}
     assert lstm["guided"] < lstm["passive"] and lstm["proactive"] < lstm["passive"], lstm

@@ -272,11 +272,12 @@ def contact_then_release(src, candidates, n_on=30, n_off=60):
     return out
 
 
-def test_scores_of_the_last_contact_step_are_held_after_release():
+def test_scores_of_the_last_step_with_the_hand_on_are_held_after_release():
     src = LstmIntention(net())
     seq = contact_then_release(src, list(PATHS))
-    last_on = max(i for i, (on, _) in enumerate(seq) if on)
-    verdict = seq[last_on][1]
+    # the last step with the hand on (8 N); the gate closes a few steps later
+    verdict = seq[29][1]
+    assert seq[30][0]  # still "in contact" after the first step without force
     assert any(v > 0 for v in verdict.values())
     assert not src.in_contact
     assert seq[-1][1] == verdict  # held, 0.5 s after release
