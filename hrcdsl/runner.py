@@ -54,7 +54,7 @@ from __future__ import annotations
 import json
 import math
 import time as _time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING, Any, Literal, Protocol
 
@@ -353,7 +353,6 @@ def run(
                 f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m is outside the "
                 f"{rcfg.name} workspace; move it within reach"
             )
-    order = resolve_order(cfg.operator, list(targets), seed=cfg.seed)
     if intention is not None:
         source, intention_name = intention, type(intention).__name__
     else:
@@ -362,6 +361,8 @@ def run(
     balance = cfg.balance if cfg.balance is not None else program.balance
     executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
                           hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
+    order = (resolve_order(cfg.operator, list(targets), seed=cfg.seed)
+             if cfg.operator is not None else default_order(executive, list(targets), cfg.seed))
     if operator is None:
         operator = SimulatedOperator(
             targets, order, cfg.operator_params, seed=cfg.seed,
@@ -428,7 +429,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     drive_target: str | None = None
     drive_primitive: str | None = None
     done_nodes: frozenset[str] = frozenset()
-    tap_nodes: dict[str, str] = {}
+    finished_nodes: set[str] = set()
     wrong = 0
     ticks = 0
     faults = 0
@@ -465,7 +466,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             )
             decision = executive.tick(obs)
             ticks += 1
-            newly = _newly_targets(decision, tap_nodes)
+            newly = _finished_targets(executive, decision, finished_nodes)
             for key in newly:
                 accomplished_order.append(key)
                 operator.notify_accomplished(key, t)
@@ -494,8 +495,6 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
                 else:
                     drive_primitive = str(drive.primitive)
                     drive_target = None if drive.target is None else str(drive.target)
-                    if drive_primitive == "tap" and drive_target is not None:
-                        tap_nodes[str(drive.node)] = drive_target
                     if drive_primitive == "follow" or drive.position is None:
                         prim.stop()
                     else:
@@ -594,14 +593,81 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     )
 
 
-def _newly_targets(decision: Any, tap_nodes: Mapping[str, str]) -> list[str]:
-    """Targets whose ``tap`` behavior (a node the robot drove) was accomplished this tick."""
+def _finished_targets(executive: Any, decision: Any, seen: set[str]) -> list[str]:
+    """Targets finished this tick, as the operator sees them (in the run's order).
+
+    A target is finished when a ``reach`` or ``tap`` behavior on it was
+    accomplished this tick and no sibling behavior on the same target is still
+    open (not accomplished, no accomplished ancestor): in the tapping task the
+    hole is finished by its tap, not by the approach that reached it; a
+    ``visit(ID)`` that only reaches its waypoint finishes it; a pick-and-place
+    finishes the object with the grasp and the basket with the drop. A
+    behavior inside a task accomplished on an earlier tick does not count (a
+    finished pick's ``carry`` reached again). Each behavior finishes its
+    target once per run (``seen`` collects them: a
+    ``reach`` is accomplished again whenever the robot comes back).
+    """
     out: list[str] = []
-    for node in getattr(decision, "newly_accomplished", ()) or ():
-        key = tap_nodes.get(str(node))
-        if key is not None and key not in out:
-            out.append(key)
+    newly = {str(n) for n in getattr(decision, "newly_accomplished", ()) or ()}
+    for nid in getattr(decision, "newly_accomplished", ()) or ():
+        if str(nid) in seen:
+            continue
+        view = executive.view(str(nid))
+        spec = view.spec
+        if spec is None or spec.target is None or spec.primitive not in ("reach", "tap"):
+            continue
+        if _in_finished_task(executive, view, newly):
+            continue  # a reach of a task finished earlier, reached again
+        key = str(spec.target)
+        if key in out:
+            continue
+        if view.parent is not None:
+            siblings = (executive.view(c) for c in executive.view(view.parent).children)
+            if any(
+                s.id != view.id and s.spec is not None and s.spec.target is not None
+                and str(s.spec.target) == key and not s.accomplished
+                and not s.ancestor_accomplished
+                for s in siblings
+            ):
+                continue
+        seen.add(view.id)
+        out.append(key)
     return out
+
+
+def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, ...]:
+    """The simulated operator's order when none is given, drawn from ``seed``.
+
+    A permutation of the targets (:func:`~hrcdsl.sim.operator.resolve_order`)
+    when every target is tapped by at most one behavior (the tapping task).
+    When some target is tapped by several — a basket that every
+    pick-and-place drops into — the person takes the tasks holding ``tap``
+    behaviors in a random order and visits each task's tap targets in its
+    listed order (object, basket, other object, basket).
+    """
+    groups: dict[str, list[str]] = {}
+    for v in executive.views():
+        spec = v.spec
+        if spec is not None and spec.primitive == "tap" and spec.target is not None \
+                and v.parent is not None:
+            groups.setdefault(v.parent, []).append(str(spec.target))
+    flat = [k for g in groups.values() for k in g]
+    if len(flat) == len(set(flat)):
+        return resolve_order(None, keys, seed=seed)
+    tasks = list(groups.values())
+    perm = np.random.default_rng(seed).permutation(len(tasks))
+    return tuple(k for i in perm for k in tasks[int(i)])
+
+
+def _in_finished_task(executive: Any, view: Any, newly: set[str]) -> bool:
+    """Whether an ancestor of ``view`` was accomplished before this tick."""
+    parent = view.parent
+    while parent is not None:
+        pv = executive.view(parent)
+        if pv.accomplished and pv.id not in newly:
+            return True
+        parent = pv.parent
+    return False
 
 
 def _tap_depth(program: Program, target: str | None) -> float:

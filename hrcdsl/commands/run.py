@@ -45,7 +45,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ee-frame", metavar="FRAME",
                         help="end-effector link (needed with a bare .urdf)")
     parser.add_argument("--operator", metavar="ORDER",
-                        help="the operator's target order, e.g. 1,3,5,2,4")
+                        help="the operator's target order, e.g. 1,3,5,2,4 (indices into the "
+                             "targets in declaration order, or keys; a target may repeat, "
+                             "e.g. 1,3,2,3; default drawn from --seed)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")

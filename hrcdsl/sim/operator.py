@@ -151,7 +151,9 @@ def resolve_order(spec: str | Sequence[str | int] | None, keys: Sequence[str],
     ``spec`` is ``"1,3,5,2,4"`` (1-based indices into ``keys``, the targets in
     declaration order), target keys (``"hole(1),hole(3)"``), a sequence of
     either, or ``None`` for a fixed permutation of all ``keys`` drawn from
-    ``seed``. Raises :class:`HrcError` for unknown or repeated entries.
+    ``seed``. A target may appear more than once (a task that visits it
+    again, such as a basket after each object). Raises :class:`HrcError` for
+    unknown or out-of-range entries.
     """
     if not keys:
         raise HrcError("the program declares no targets, so the operator has nowhere to go")
@@ -176,8 +178,6 @@ def resolve_order(spec: str | Sequence[str | int] | None, keys: Sequence[str],
             key = s
         else:
             raise HrcError(f"--operator: unknown target {s!r}; targets: {', '.join(keys)}")
-        if key in out:
-            raise HrcError(f"--operator lists {key} twice")
         out.append(key)
     return tuple(out)
 
@@ -251,7 +251,7 @@ class SimulatedOperator:
         self._hold = {k: hr if hr is not None else float(default_r.get(k, 0.02)) for k in order}
         self._rng = np.random.default_rng(seed)
         self._index = 0
-        self._done: set[str] = set()
+        self._credit: dict[str, int] = {}  # finishes not yet matched to an order entry
         self.state = OperatorState.REACTING if order else OperatorState.DONE
         self._react_at = self._delay(0.0)
         self._plan_t0 = 0.0
@@ -283,13 +283,16 @@ class SimulatedOperator:
         """The robot finished target ``key`` at time ``t`` s; move on if it was the person's.
 
         A target finished out of the person's order is remembered: when the
-        person moves on they skip every target already done, rather than
-        pushing toward one that can no longer be tapped.
+        person moves on they skip every entry already done, rather than
+        pushing toward a target that can no longer be tapped. An order may
+        name a target more than once (a basket visited after each object):
+        each finish counts for one entry.
         """
-        self._done.add(key)
+        self._credit[key] = self._credit.get(key, 0) + 1
         if key != self.target:
             return
-        while self._index < len(self.order) and self.order[self._index] in self._done:
+        while self._index < len(self.order) and self._credit.get(self.order[self._index], 0) > 0:
+            self._credit[self.order[self._index]] -= 1
             self._index += 1
         if self._index >= len(self.order):
             self.state = OperatorState.DONE

@@ -169,7 +169,7 @@ def test_resolve_order_indices_keys_and_default():
 
 @pytest.mark.parametrize(
     ("spec", "match"),
-    [("1,9", "out of range"), ("1,1", "twice"), ("hole(7)", "unknown target"), ("", "empty"),
+    [("1,9", "out of range"), ("hole(7)", "unknown target"), ("", "empty"),
      ("0", "out of range")],
 )
 def test_resolve_order_errors(spec, match):
@@ -282,3 +282,26 @@ def test_a_robot_heading_their_way_to_another_target_is_not_left_alone():
         op.force(t, x, toward, robot_goal=near_a)
         x = x + toward * DT
     assert op.state is OperatorState.PUSHING
+
+
+def test_an_order_may_visit_a_target_again():
+    """A pick-and-place person: object, basket, object, basket (each finish counts once)."""
+    keys = ["object(1)", "object(2)", "basket"]
+    order = resolve_order("1,3,2,3", keys)
+    assert order == ("object(1)", "basket", "object(2)", "basket")
+    targets = {"object(1)": np.zeros(3), "object(2)": np.ones(3), "basket": np.full(3, 2.0)}
+    op = SimulatedOperator(targets, order, seed=0)
+    seen = []
+    for i, key in enumerate(["object(1)", "basket", "object(2)", "basket"]):
+        seen.append(op.target)
+        op.notify_accomplished(key, float(i))
+    assert seen == list(order) and op.done
+    # a basket finished out of order is credited to the next basket entry only
+    op = SimulatedOperator(targets, order, seed=0)
+    op.notify_accomplished("basket", 0.0)  # too early: remembered
+    op.notify_accomplished("object(1)", 1.0)  # the person's first: skips the credited basket
+    assert op.target == "object(2)"
+    op.notify_accomplished("object(2)", 2.0)
+    assert op.target == "basket" and not op.done
+    op.notify_accomplished("basket", 3.0)
+    assert op.done

@@ -1,0 +1,53 @@
+"""Every shipped example runs headless to accomplishment with its default simulated operator.
+
+The operator's order and what counts as a finished target follow the task:
+a waypoint is finished by the reach that visits it, a hole by its tap (not
+the approach), an object by its grasp and the basket by each drop; a basket
+that every pick-and-place drops into is visited once per object.
+"""
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from hrcdsl.lang import load
+from hrcdsl.runner import RunConfig, default_order, run
+
+ROOT = Path(__file__).resolve().parents[2]
+
+torch.set_num_threads(1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, mode", [
+    ("waypoints", "proactive"), ("waypoints", "passive"),
+    ("pick_two", "proactive"), ("pick_two", "guided"), ("pick_two", "passive"),
+])
+def test_example_accomplishes_in_the_operators_order(name, mode):
+    r = run(load(ROOT / "examples" / f"{name}.hrc"), RunConfig(mode=mode, seed=0, duration=60.0))
+    assert r.accomplished, (name, mode, r.order, r.operator_order)
+    assert r.order == r.operator_order
+    assert r.execution_time < 30.0
+
+
+@pytest.mark.slow
+def test_pick_two_with_an_explicit_order_that_revisits_the_basket():
+    program = load(ROOT / "examples" / "pick_two.hrc")
+    r = run(program, RunConfig(mode="proactive", seed=0, duration=60.0, operator="2,3,1,3"))
+    assert r.accomplished
+    assert r.order == ("object(2)", "basket", "object(1)", "basket")
+
+
+def test_default_order_visits_a_shared_target_once_per_task_and_is_seeded():
+    from hrcdsl.executive import Executive
+
+    pick = Executive(load(ROOT / "examples" / "pick_two.hrc"))
+    orders = {default_order(pick, ["object(1)", "object(2)", "basket"], s) for s in range(8)}
+    assert orders == {("object(1)", "basket", "object(2)", "basket"),
+                      ("object(2)", "basket", "object(1)", "basket")}
+    tapping = load(ROOT / "examples" / "tapping.hrc")
+    keys = list(tapping.targets)
+    got = default_order(Executive(tapping), keys, 0)
+    assert sorted(got) == sorted(keys) and got == ("hole(3)", "hole(5)", "hole(4)", "hole(1)",
+                                                   "hole(2)")  # a permutation, as before
