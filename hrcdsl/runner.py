@@ -361,8 +361,11 @@ def run(
     balance = cfg.balance if cfg.balance is not None else program.balance
     executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
                           hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
-    order = (resolve_order(cfg.operator, list(targets), seed=cfg.seed)
-             if cfg.operator is not None else default_order(executive, list(targets), cfg.seed))
+    if cfg.operator is not None:
+        order = resolve_order(cfg.operator, list(targets), seed=cfg.seed)
+        check_order(executive, order)
+    else:
+        order = default_order(executive, list(targets), cfg.seed)
     if operator is None:
         operator = SimulatedOperator(
             targets, order, cfg.operator_params, seed=cfg.seed,
@@ -657,6 +660,26 @@ def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, 
     tasks = list(groups.values())
     perm = np.random.default_rng(seed).permutation(len(tasks))
     return tuple(k for i in perm for k in tasks[int(i)])
+
+
+def check_order(executive: Any, order: Sequence[str]) -> None:
+    """Refuse an operator order that lists a target more often than the task can finish it.
+
+    A target can be finished once per task that holds a ``reach`` or ``tap``
+    behavior on it (see :func:`_finished_targets`): a hole once, the basket of
+    ``pick_two.hrc`` once per object. Raises :class:`UsageError`.
+    """
+    tasks: dict[str, set[str]] = {}
+    for v in executive.views():
+        spec = v.spec
+        if spec is not None and spec.target is not None and spec.primitive in ("reach", "tap"):
+            tasks.setdefault(str(spec.target), set()).add(str(v.parent))
+    for key in dict.fromkeys(order):
+        n, cap = order.count(key), len(tasks.get(key, ()))
+        if n > cap:
+            times = "once" if cap == 1 else f"{cap} times"
+            what = (f"finishes it {times}" if cap else "has no reach or tap behavior on it")
+            raise UsageError(f"--operator lists {key} {n} times, but the task {what}")
 
 
 def _in_finished_task(executive: Any, view: Any, newly: set[str]) -> bool:

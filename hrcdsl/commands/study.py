@@ -84,8 +84,11 @@ def run(args: argparse.Namespace) -> int:
     except ProgramError as exc:
         print_diagnostics(exc.diagnostics)
         raise
-    if args.operator is not None:
-        resolve_order(args.operator, list(program.targets))  # a bad --operator fails here
+    if args.operator is not None:  # a bad --operator fails here
+        from hrcdsl.executive import Executive
+        from hrcdsl.runner import check_order
+
+        check_order(Executive(program), resolve_order(args.operator, list(program.targets)))
     out = prepare_out_dir(args.out)
     bar = None
     progress = None

@@ -6,6 +6,7 @@ the approach), an object by its grasp and the basket by each drop; a basket
 that every pick-and-place drops into is visited once per object.
 """
 
+import re
 from pathlib import Path
 
 import pytest
@@ -51,3 +52,14 @@ def test_default_order_visits_a_shared_target_once_per_task_and_is_seeded():
     got = default_order(Executive(tapping), keys, 0)
     assert sorted(got) == sorted(keys) and got == ("hole(3)", "hole(5)", "hole(4)", "hole(1)",
                                                    "hole(2)")  # a permutation, as before
+
+
+@pytest.mark.parametrize("name, order, match", [
+    ("tapping", "1,2,1", "lists hole(1) 2 times, but the task finishes it once"),
+    ("pick_two", "1,3,2,3,3", "lists basket 3 times, but the task finishes it 2 times"),
+])
+def test_an_order_the_task_cannot_finish_is_refused_before_the_run(name, order, match):
+    from hrcdsl.errors import UsageError
+
+    with pytest.raises(UsageError, match=re.escape(match)):
+        run(load(ROOT / "examples" / f"{name}.hrc"), RunConfig(operator=order, duration=1.0))

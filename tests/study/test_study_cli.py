@@ -21,6 +21,7 @@ TAPPING = str(ROOT / "examples" / "tapping.hrc")
     (["--duration", "-1"], "--duration"),
     (["--seed", "-3"], "--seed"),
     (["--operator", "9"], "out of range"),
+    (["--operator", "1,1,2,3,4"], "lists hole(1) 2 times, but the task finishes it once"),
 ])
 def test_bad_options_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, extra, match):
     out = tmp_path / "out"
