@@ -638,15 +638,12 @@ def _finished_targets(executive: Any, decision: Any, seen: set[str]) -> list[str
     return out
 
 
-def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, ...]:
-    """The simulated operator's order when none is given, drawn from ``seed``.
+def visit_groups(executive: Any) -> list[tuple[str, ...]] | None:
+    """The tasks' tap targets, when some target is tapped by several tasks; else ``None``.
 
-    A permutation of the targets (:func:`~hrcdsl.sim.operator.resolve_order`)
-    when every target is tapped by at most one behavior (the tapping task).
-    When some target is tapped by several — a basket that every
-    pick-and-place drops into — the person takes the tasks holding ``tap``
-    behaviors in a random order and visits each task's tap targets in its
-    listed order (object, basket, other object, basket).
+    One tuple per task (WM node) holding ``tap`` behaviors, its tap targets in
+    listed order: ``pick_two.hrc`` gives ``(object(1), basket)`` and
+    ``(object(2), basket)``; ``tapping.hrc`` (each hole tapped once) ``None``.
     """
     groups: dict[str, list[str]] = {}
     for v in executive.views():
@@ -656,10 +653,31 @@ def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, 
             groups.setdefault(v.parent, []).append(str(spec.target))
     flat = [k for g in groups.values() for k in g]
     if len(flat) == len(set(flat)):
+        return None
+    return [tuple(g) for g in groups.values()]
+
+
+def order_from_visits(visits: Sequence[Sequence[str]],
+                      rng: np.random.Generator) -> tuple[str, ...]:
+    """The tasks of :func:`visit_groups` in a random order, each task's targets in order."""
+    perm = rng.permutation(len(visits))
+    return tuple(k for i in perm for k in visits[int(i)])
+
+
+def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, ...]:
+    """The simulated operator's order when none is given, drawn from ``seed``.
+
+    A permutation of the targets (:func:`~hrcdsl.sim.operator.resolve_order`)
+    when every target is tapped by at most one behavior (the tapping task).
+    When some target is tapped by several — a basket that every
+    pick-and-place drops into — the person takes the tasks holding ``tap``
+    behaviors in a random order and visits each task's tap targets in its
+    listed order (object, basket, other object, basket; :func:`visit_groups`).
+    """
+    visits = visit_groups(executive)
+    if visits is None:
         return resolve_order(None, keys, seed=seed)
-    tasks = list(groups.values())
-    perm = np.random.default_rng(seed).permutation(len(tasks))
-    return tuple(k for i in perm for k in tasks[int(i)])
+    return order_from_visits(visits, np.random.default_rng(seed))
 
 
 def check_order(executive: Any, order: Sequence[str]) -> None:

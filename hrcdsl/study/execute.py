@@ -256,13 +256,14 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     keys = list(program.targets)
     if not keys:
         raise HrcError(f"{path} declares no targets: there is nothing to study")
+    from hrcdsl.executive import Executive
+    from hrcdsl.runner import check_order, visit_groups
+
+    wm = Executive(program)
     fixed = resolve_order(cfg.order, keys) if cfg.order is not None else None
     if fixed is not None:  # an order the task cannot finish is bad input, not 120 stuck runs
-        from hrcdsl.executive import Executive
-        from hrcdsl.runner import check_order
-
-        check_order(Executive(program), fixed)
-    people = sample_population(cfg.people, cfg.seed, keys, fixed)
+        check_order(wm, fixed)
+    people = sample_population(cfg.people, cfg.seed, keys, fixed, visit_groups(wm))
     tdir = None
     if trace_dir is not None and cfg.trace_person is not None:
         tdir = Path(trace_dir)

@@ -53,11 +53,15 @@ def person_seed(study_seed: int, index: int) -> int:
 
 
 def sample_person(study_seed: int, index: int, targets: Sequence[str],
-                  order: Sequence[str] | None = None) -> Person:
+                  order: Sequence[str] | None = None,
+                  visits: Sequence[Sequence[str]] | None = None) -> Person:
     """Person ``index`` of the study seeded ``study_seed``.
 
     ``targets`` are the task's target keys; the person's order is a uniform
-    random permutation of them unless ``order`` fixes it for everyone.
+    random permutation of them unless ``order`` fixes it for everyone, or,
+    for a task that taps a target from several tasks (a basket after each
+    object), ``visits`` (:func:`hrcdsl.runner.visit_groups`): the tasks in a
+    random order, each with its targets in order.
     """
     _check_seed(study_seed)
     if index < 0:
@@ -67,17 +71,24 @@ def sample_person(study_seed: int, index: int, targets: Sequence[str],
     rng = np.random.default_rng(
         np.random.SeedSequence(entropy=study_seed, spawn_key=(index, _PARAMS_KEY)))
     params = OperatorParams.sample(rng)
-    perm = rng.permutation(len(targets))
-    chosen = tuple(order) if order is not None else tuple(targets[int(j)] for j in perm)
+    if order is not None:
+        chosen = tuple(order)
+    elif visits:
+        perm = rng.permutation(len(visits))
+        chosen = tuple(k for j in perm for k in visits[int(j)])
+    else:
+        perm = rng.permutation(len(targets))
+        chosen = tuple(targets[int(j)] for j in perm)
     return Person(index=index, params=params, order=chosen, seed=person_seed(study_seed, index))
 
 
 def sample_population(n: int, study_seed: int, targets: Sequence[str],
-                      order: Sequence[str] | None = None) -> tuple[Person, ...]:
+                      order: Sequence[str] | None = None,
+                      visits: Sequence[Sequence[str]] | None = None) -> tuple[Person, ...]:
     """The first ``n`` people of the study seeded ``study_seed`` (see the module docstring)."""
     if n < 1:
         raise UsageError(f"--people must be >= 1, got {n}")
-    return tuple(sample_person(study_seed, i, targets, order) for i in range(n))
+    return tuple(sample_person(study_seed, i, targets, order, visits) for i in range(n))
 
 
 def _check_seed(seed: int) -> None:

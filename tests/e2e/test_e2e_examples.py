@@ -63,3 +63,17 @@ def test_an_order_the_task_cannot_finish_is_refused_before_the_run(name, order, 
 
     with pytest.raises(UsageError, match=re.escape(match)):
         run(load(ROOT / "examples" / f"{name}.hrc"), RunConfig(operator=order, duration=1.0))
+
+
+@pytest.mark.slow
+def test_a_pick_two_study_draws_object_basket_orders_and_finishes_them():
+    from hrcdsl.study import StudyConfig, run_study
+
+    res = run_study(ROOT / "examples" / "pick_two.hrc",
+                    StudyConfig(people=3, modes=("proactive",), duration=60.0,
+                                trace_person=None, workers=1))
+    for r in res.records:
+        assert r.success, (r.person, r.order, r.operator_order, r.error)
+        o = r.operator_order
+        assert len(o) == 4 and o[1] == o[3] == "basket" and {o[0], o[2]} == {"object(1)",
+                                                                            "object(2)"}
