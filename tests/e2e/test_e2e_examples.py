@@ -22,7 +22,7 @@ torch.set_num_threads(1)
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, mode", [
-    ("waypoints", "proactive"), ("waypoints", "passive"),
+    ("waypoints", "proactive"), ("waypoints", "guided"), ("waypoints", "passive"),
     ("pick_two", "proactive"), ("pick_two", "guided"), ("pick_two", "passive"),
 ])
 def test_example_accomplishes_in_the_operators_order(name, mode):
