@@ -63,7 +63,12 @@ import numpy.typing as npt
 
 from hrcdsl.errors import HrcError, UsageError
 from hrcdsl.ltm import Mode, Program
-from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, resolve_order
+from hrcdsl.sim.operator import (
+    OperatorParams,
+    SimulatedOperator,
+    order_from_visits,
+    resolve_order,
+)
 
 if TYPE_CHECKING:
     from hrcdsl.control.kinematics import Kinematics
@@ -610,12 +615,15 @@ def _finished_targets(executive: Any, decision: Any, seen: set[str]) -> list[str
     target once per run (``seen`` collects them: a
     ``reach`` is accomplished again whenever the robot comes back).
     """
+    ids = [str(n) for n in decision.newly_accomplished]
+    if not ids:  # most ticks
+        return []
     out: list[str] = []
-    newly = {str(n) for n in getattr(decision, "newly_accomplished", ()) or ()}
-    for nid in getattr(decision, "newly_accomplished", ()) or ():
-        if str(nid) in seen:
+    newly = set(ids)
+    for nid in ids:
+        if nid in seen:
             continue
-        view = executive.view(str(nid))
+        view = executive.view(nid)
         spec = view.spec
         if spec is None or spec.target is None or spec.primitive not in ("reach", "tap"):
             continue
@@ -655,13 +663,6 @@ def visit_groups(executive: Any) -> list[tuple[str, ...]] | None:
     if len(flat) == len(set(flat)):
         return None
     return [tuple(g) for g in groups.values()]
-
-
-def order_from_visits(visits: Sequence[Sequence[str]],
-                      rng: np.random.Generator) -> tuple[str, ...]:
-    """The tasks of :func:`visit_groups` in a random order, each task's targets in order."""
-    perm = rng.permutation(len(visits))
-    return tuple(k for i in perm for k in visits[int(i)])
 
 
 def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, ...]:

@@ -68,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the study, print the table and tests, write the results folder."""
     from hrcdsl.errors import ProgramError
     from hrcdsl.lang import load
-    from hrcdsl.sim.operator import resolve_order
     from hrcdsl.study import StudyConfig, run_study
+    from hrcdsl.study.execute import fixed_order
     from hrcdsl.study.output import prepare_out_dir, report_header, write_outputs
     from hrcdsl.study.records import RunRecord
     from hrcdsl.study.report import markdown_report
@@ -84,11 +84,8 @@ def run(args: argparse.Namespace) -> int:
     except ProgramError as exc:
         print_diagnostics(exc.diagnostics)
         raise
-    if args.operator is not None:  # a bad --operator fails here
-        from hrcdsl.executive import Executive
-        from hrcdsl.runner import check_order
-
-        check_order(Executive(program), resolve_order(args.operator, list(program.targets)))
+    if args.operator is not None:
+        fixed_order(program, args.operator)  # a bad --operator fails here
     out = prepare_out_dir(args.out)
     bar = None
     progress = None

@@ -139,14 +139,11 @@ class LstmIntention:
                 "need 0 <= contact_off <= contact_on (N), rate_hz > 0, force_tau > 0 s"
             )
         self.model = model.eval()
-        self._cell = model.cell().eval()
-        self._head = model.head
+        cell, head = model.cell().eval(), model.head
         with torch.inference_mode():  # the cell's and head's parameters, for direct calls
             self._cell_w = tuple(t.detach().clone() for t in (
-                self._cell.weight_ih, self._cell.weight_hh, self._cell.bias_ih,
-                self._cell.bias_hh))
-            self._head_w = (self._head.weight.detach().clone(),
-                            self._head.bias.detach().clone())
+                cell.weight_ih, cell.weight_hh, cell.bias_ih, cell.bias_hh))
+            self._head_w = (head.weight.detach().clone(), head.bias.detach().clone())
         self.hidden = model.hidden
         self.delta = delta
         self.lam = lam
@@ -184,7 +181,6 @@ class LstmIntention:
         self._rules = RuleBatch(self.delta, self.lam)
         self._p = np.zeros((0, len(CLASSES)))
         self._anchor = np.zeros((0, 3))
-        self._anchored = np.zeros(0, dtype=bool)
         self._scores: dict[str, float] = {}
         self._time: float | None = None
         self._force = 0.0
@@ -282,7 +278,6 @@ class LstmIntention:
         self._rules = RuleBatch(self.delta, self.lam)
         self._p = np.zeros((0, len(CLASSES)))
         self._anchor = np.zeros((0, 3))
-        self._anchored = np.zeros(0, dtype=bool)
 
     # --- internals -------------------------------------------------------------------
 
@@ -325,16 +320,13 @@ class LstmIntention:
         rows = [old.get(k) for k in keys]
         h = torch.zeros(len(keys), self.hidden)
         c = torch.zeros(len(keys), self.hidden)
-        anchor = np.zeros((len(keys), 3))
-        anchored = np.zeros(len(keys), dtype=bool)
+        anchor = np.zeros((len(keys), 3))  # zero rows: no anchor yet
         for i, j in enumerate(rows):
             if j is not None:
                 h[i] = self._h[j]
                 c[i] = self._c[j]
                 anchor[i] = self._anchor[j]
-                anchored[i] = self._anchored[j]
-        self._keys, self._h, self._c = list(keys), h, c
-        self._anchor, self._anchored = anchor, anchored
+        self._keys, self._h, self._c, self._anchor = list(keys), h, c, anchor
         self._rules.select(rows)
         self._p = np.zeros((0, len(CLASSES)))  # no probabilities for this set yet
 
@@ -352,9 +344,9 @@ class LstmIntention:
         """
         a = self._anchor
         defined = np.einsum("kj,kj->k", u, u) > 0.5
-        anchored = np.einsum("kj,kj->k", a, u)  # cos of the turn; 0 for an unset anchor
-        fresh = defined & ~self._anchored
-        turned = defined & self._anchored & (anchored < self._restart_cos)
+        anchored = np.einsum("kj,kj->k", a, a) > 0.5  # unit rows; zero rows: not yet
+        fresh = defined & ~anchored
+        turned = defined & anchored & (np.einsum("kj,kj->k", a, u) < self._restart_cos)
         if turned.any():
             keep = torch.from_numpy(~turned).unsqueeze(1)
             with torch.inference_mode():
@@ -364,7 +356,6 @@ class LstmIntention:
         renew = fresh | turned
         if renew.any():
             a[renew] = u[renew]
-            self._anchored |= renew
 
     def _step(self, h_norm: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Advance all states with normalised snapshots ``(n, 3)``; probabilities ``(n, 4)``."""

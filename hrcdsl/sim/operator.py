@@ -182,6 +182,17 @@ def resolve_order(spec: str | Sequence[str | int] | None, keys: Sequence[str],
     return tuple(out)
 
 
+def order_from_visits(visits: Sequence[Sequence[str]],
+                      rng: np.random.Generator) -> tuple[str, ...]:
+    """An order for a task that visits some target from several tasks.
+
+    ``visits`` holds each task's targets in order (object, basket);
+    the tasks are taken in a random order drawn from ``rng``.
+    """
+    perm = rng.permutation(len(visits))
+    return tuple(k for i in perm for k in visits[int(i)])
+
+
 def _split_top(spec: str) -> list[str | int]:
     parts: list[str | int] = []
     depth, cur = 0, ""

@@ -35,7 +35,8 @@ from hrcdsl.study.records import RunRecord, failed_record
 from hrcdsl.study.stats import ModeSummary, PairedTest, paired_tests, summarize
 
 if TYPE_CHECKING:
-    from hrcdsl.ltm import Mode
+    from hrcdsl.executive import Executive
+    from hrcdsl.ltm import Mode, Program
     from hrcdsl.runner import IntentionChoice
 
 MODES: tuple[str, ...] = ("passive", "guided", "proactive")
@@ -238,6 +239,23 @@ def study_tasks(file: str, config: StudyConfig, people: Sequence[Person],
     return tasks
 
 
+def fixed_order(program: Program, spec: str, wm: Executive | None = None) -> tuple[str, ...]:
+    """``--operator``'s one order for everyone, as target keys, checked against the task.
+
+    An order the task cannot finish (a hole listed twice) is bad input, not
+    a study of stuck runs: raises :class:`HrcError` (see
+    :func:`hrcdsl.runner.check_order`). ``wm`` reuses an executive of
+    ``program``.
+    """
+    from hrcdsl.executive import Executive
+    from hrcdsl.runner import check_order
+    from hrcdsl.sim.operator import resolve_order
+
+    order = resolve_order(spec, list(program.targets))
+    check_order(wm if wm is not None else Executive(program), order)
+    return order
+
+
 def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *,
               trace_dir: str | os.PathLike[str] | None = None,
               progress: Progress | None = None) -> StudyResult:
@@ -248,7 +266,6 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     file has errors, :class:`HrcError` for other bad input.
     """
     from hrcdsl.lang import load
-    from hrcdsl.sim.operator import resolve_order
 
     cfg = config or StudyConfig()
     path = str(Path(file))
@@ -257,12 +274,10 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     if not keys:
         raise HrcError(f"{path} declares no targets: there is nothing to study")
     from hrcdsl.executive import Executive
-    from hrcdsl.runner import check_order, visit_groups
+    from hrcdsl.runner import visit_groups
 
     wm = Executive(program)
-    fixed = resolve_order(cfg.order, keys) if cfg.order is not None else None
-    if fixed is not None:  # an order the task cannot finish is bad input, not 120 stuck runs
-        check_order(wm, fixed)
+    fixed = fixed_order(program, cfg.order, wm) if cfg.order is not None else None
     people = sample_population(cfg.people, cfg.seed, keys, fixed, visit_groups(wm))
     tdir = None
     if trace_dir is not None and cfg.trace_person is not None:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrcdsl.errors import UsageError
-from hrcdsl.sim.operator import OperatorParams
+from hrcdsl.sim.operator import OperatorParams, order_from_visits
 
 _PARAMS_KEY = 0
 _SEED_KEY = 1
@@ -74,8 +74,7 @@ def sample_person(study_seed: int, index: int, targets: Sequence[str],
     if order is not None:
         chosen = tuple(order)
     elif visits:
-        perm = rng.permutation(len(visits))
-        chosen = tuple(k for j in perm for k in visits[int(j)])
+        chosen = order_from_visits(visits, rng)
     else:
         perm = rng.permutation(len(targets))
         chosen = tuple(targets[int(j)] for j in perm)
