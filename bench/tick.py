@@ -40,18 +40,29 @@ def _median_us(step: Callable[[int], None], tick: Callable[[], object], n: int) 
     return statistics.median(ts) * 1e6
 
 
-def bench_hrcdsl(k: int, n: int, seed: int) -> float:
-    ex = Executive(generated_program(k, seed=seed))
+def _flipper(k: int, seed: int, set_value: Callable[[int, bool], None]) -> Callable[[], None]:
+    """Flips k // 100 (at least one) of the k boolean releaser inputs per call, the same
+    seeded sequence for every peer, through ``set_value(j, value)``."""
     rng = random.Random(seed)
     vals = [True] * k
     flips = max(1, k // 100)
-    state = {"obs": Observation(0.0, np.zeros(3))}
 
-    def step(i: int) -> None:
+    def flip() -> None:
         for _ in range(flips):
             j = rng.randrange(k)
             vals[j] = not vals[j]
-            ex.set_variable(f"v({j})", vals[j])
+            set_value(j, vals[j])
+
+    return flip
+
+
+def bench_hrcdsl(k: int, n: int, seed: int) -> float:
+    ex = Executive(generated_program(k, seed=seed))
+    flip = _flipper(k, seed, lambda j, v: ex.set_variable(f"v({j})", v))
+    state = {"obs": Observation(0.0, np.zeros(3))}
+
+    def step(i: int) -> None:
+        flip()
         p = np.array([0.3 * np.sin(0.01 * i), 0.3 * np.cos(0.013 * i), 0.1])
         state["obs"] = Observation(0.01 * i, p)
 
@@ -114,17 +125,8 @@ def bench_py_trees(k: int, n: int, seed: int) -> float:
         seq = py_trees.composites.Sequence(name=f"s{j}", memory=False)
         seq.add_children([Cond(f"v{j}"), Run(name=f"a{j}")])
         root.add_child(seq)
-    rng = random.Random(seed)
-    vals = [True] * k
-    flips = max(1, k // 100)
-
-    def step(i: int) -> None:
-        for _ in range(flips):
-            j = rng.randrange(k)
-            vals[j] = not vals[j]
-            writer.set(f"v{j}", vals[j])
-
-    return _median_us(step, root.tick_once, n)
+    flip = _flipper(k, seed, lambda j, v: writer.set(f"v{j}", v))
+    return _median_us(lambda i: flip(), root.tick_once, n)
 
 
 def bench_btcpp(k: int, n: int, seed: int) -> float:
@@ -147,17 +149,8 @@ def bench_btcpp(k: int, n: int, seed: int) -> float:
     for j in range(k):
         bb.set_bool(f"v{j}", True)
     tree = f.create_tree("Main", bb)
-    rng = random.Random(seed)
-    vals = [True] * k
-    flips = max(1, k // 100)
-
-    def step(i: int) -> None:
-        for _ in range(flips):
-            j = rng.randrange(k)
-            vals[j] = not vals[j]
-            bb.set_bool(f"v{j}", vals[j])
-
-    return _median_us(step, tree.tick_once, n)
+    flip = _flipper(k, seed, lambda j, v: bb.set_bool(f"v{j}", v))
+    return _median_us(lambda i: flip(), tree.tick_once, n)
 
 
 def main() -> None:
