@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Literal, Protocol
 
 import numpy as np
@@ -37,11 +38,63 @@ Value = bool | int | float | str
 """A world value: bool, number, or atom (``str``)."""
 
 VarType = Literal["bool", "number", "atom"]
-Primitive = Literal["reach", "tap", "hold", "follow", "monitor"]
-"""Motion primitives. ``reach``/``tap``/``hold`` need a target; ``follow`` is
-compliant follow-the-human; ``monitor`` never moves (needs no resource)."""
-Mode = Literal["passive", "guided", "proactive"]
-MOVING_PRIMITIVES: frozenset[str] = frozenset({"reach", "tap", "hold", "follow"})
+
+
+class Primitive(StrEnum):
+    """The motion primitive of a behavior: the one vocabulary of every layer.
+
+    Members compare equal to their spelling in a task file (``"reach"``), so
+    they print, serialise and parse as plain strings.
+    """
+
+    REACH = "reach"
+    """Drive the end effector along a planned path into the target's radius."""
+    TAP = "tap"
+    """Reach the target, then press down and retract (the paper's tapping)."""
+    HOLD = "hold"
+    """Keep the end effector at the target, compliant to the hand."""
+    FOLLOW = "follow"
+    """No reference of its own: fully compliant, follow the human's hand."""
+    MONITOR = "monitor"
+    """Never moves and needs no resource: watches the world (e.g. ``hcStream``)."""
+
+    @property
+    def moves(self) -> bool:
+        """True when the behavior commands the robot (and so needs a resource)."""
+        return self is not Primitive.MONITOR
+
+    @property
+    def needs_target(self) -> bool:
+        """True when the behavior names a target (``reach``/``tap``/``hold``)."""
+        return self in (Primitive.REACH, Primitive.TAP, Primitive.HOLD)
+
+    @property
+    def plans_path(self) -> bool:
+        """True when the robot drives a planned min-jerk path to the target."""
+        return self in (Primitive.REACH, Primitive.TAP)
+
+    @property
+    def finishes_target(self) -> bool:
+        """True when accomplishing the behavior finishes its target for the operator."""
+        return self in (Primitive.REACH, Primitive.TAP)
+
+
+class Mode(StrEnum):
+    """Interaction mode of the study (orthogonal to the balance ``m_h``)."""
+
+    PASSIVE = "passive"
+    """No autonomous force until the operator brings the tool into a target's area."""
+    GUIDED = "guided"
+    """After each accomplishment the robot waits for hand guidance before approaching."""
+    PROACTIVE = "proactive"
+    """The robot drives to the contention's winner at once; the operator corrects."""
+
+
+MODES: tuple[Mode, ...] = tuple(Mode)
+"""Every mode, in the paper's order (passive, guided, proactive)."""
+PRIMITIVES: tuple[Primitive, ...] = tuple(Primitive)
+"""Every primitive, in the order of the language reference."""
+MOVING_PRIMITIVES: frozenset[Primitive] = frozenset(p for p in Primitive if p.moves)
 
 
 @dataclass(frozen=True, slots=True)
@@ -347,7 +400,7 @@ class Program:
     variables: Mapping[str, VariableDef] = field(default_factory=dict)
     params: Mapping[str, float] = field(default_factory=dict)
     balance: float = DEFAULT_BALANCE
-    mode: Mode = "proactive"
+    mode: Mode = Mode.PROACTIVE
     robot: str | None = None
     files: tuple[str, ...] = ()
 

@@ -62,7 +62,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hrcdsl.errors import HrcError, UsageError
-from hrcdsl.ltm import Mode, Program
+from hrcdsl.ltm import MODES, Mode, Primitive, Program
 from hrcdsl.sim.operator import (
     OperatorParams,
     SimulatedOperator,
@@ -78,7 +78,6 @@ if TYPE_CHECKING:
 
 Vec = npt.NDArray[np.float64]
 IntentionChoice = Literal["lstm", "geometric", "none"]
-MODES: tuple[str, ...] = ("passive", "guided", "proactive")
 
 
 @dataclass(frozen=True)
@@ -125,8 +124,11 @@ class RunConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration) and self.duration > 0):
             raise UsageError(f"--duration must be > 0 s, got {self.duration:g}")
-        if self.mode is not None and self.mode not in MODES:
-            raise UsageError(f"--mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if self.mode is not None:
+            if self.mode not in MODES:
+                raise UsageError(
+                    f"--mode must be one of {', '.join(MODES)}, got {str(self.mode)!r}")
+            object.__setattr__(self, "mode", Mode(self.mode))
         if self.balance is not None and not (0.0 <= self.balance <= 1.0):
             raise UsageError(f"--balance is m_h and must lie in [0, 1], got {self.balance:g}")
         for name, rate in (("control_rate", self.control_rate),
@@ -435,7 +437,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
     events: list[str] = []
     drive_key: tuple[str, str, str | None] | None = None
     drive_target: str | None = None
-    drive_primitive: str | None = None
+    drive_primitive: Primitive | None = None
     done_nodes: frozenset[str] = frozenset()
     finished_nodes: set[str] = set()
     wrong = 0
@@ -497,29 +499,29 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
             if new_key != drive_key:
                 drive_key = new_key
                 done_nodes = frozenset()
-                if drive is None or drive.primitive not in ("reach", "tap", "hold", "follow"):
+                if drive is None or not drive.primitive.moves:
                     prim.stop()
                     drive_target = drive_primitive = None
                 else:
-                    drive_primitive = str(drive.primitive)
+                    drive_primitive = Primitive(drive.primitive)
                     drive_target = None if drive.target is None else str(drive.target)
-                    if drive_primitive == "follow" or drive.position is None:
+                    if drive_primitive == Primitive.FOLLOW or drive.position is None:
                         prim.stop()
                     else:
                         start = controller.admittance.x.copy()
                         goal = np.asarray(drive.position, dtype=float)
-                        if drive_primitive == "tap":
+                        if drive_primitive == Primitive.TAP:
                             prim.tap = TapSettings(depth=_tap_depth(program, drive_target))
                         prim.start(drive_primitive, goal, start, t)
                         reach = MinJerkPath(start, goal, speed=cfg.reach_speed)
-                        warp = _Warp(reach if drive_primitive in ("reach", "tap") else None, t)
+                        warp = _Warp(reach if drive_primitive.plans_path else None, t)
                         if drive_target is not None and drive_target in targets:
                             paths.set(drive_target, reach)
                         if (drive_target is not None and operator.target is not None
                                 and drive_target != operator.target
-                                and drive_primitive in ("reach", "tap")):
+                                and drive_primitive.plans_path):
                             wrong += 1
-            elif (drive is not None and drive_primitive in ("reach", "tap")
+            elif (drive is not None and drive_primitive is not None and drive_primitive.plans_path
                   and prim.done(t + warp.advance)):
                 done_nodes = frozenset({str(drive.node)})
             if drive_key is not None:
@@ -560,7 +562,7 @@ def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance:
                 quiet_since = None
 
         driving = ref is not None and not out.held
-        tapping = (driving and drive_primitive == "tap" and drive_target is not None
+        tapping = (driving and drive_primitive == Primitive.TAP and drive_target is not None
                    and drive_target == operator.target)
         f_h = hand_force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
         if injector is not None:
@@ -625,7 +627,7 @@ def _finished_targets(executive: Any, decision: Any, seen: set[str]) -> list[str
             continue
         view = executive.view(nid)
         spec = view.spec
-        if spec is None or spec.target is None or spec.primitive not in ("reach", "tap"):
+        if spec is None or spec.target is None or not spec.primitive.finishes_target:
             continue
         if _in_finished_task(executive, view, newly):
             continue  # a reach of a task finished earlier, reached again
@@ -656,7 +658,7 @@ def visit_groups(executive: Any) -> list[tuple[str, ...]] | None:
     groups: dict[str, list[str]] = {}
     for v in executive.views():
         spec = v.spec
-        if spec is not None and spec.primitive == "tap" and spec.target is not None \
+        if spec is not None and spec.primitive == Primitive.TAP and spec.target is not None \
                 and v.parent is not None:
             groups.setdefault(v.parent, []).append(str(spec.target))
     flat = [k for g in groups.values() for k in g]
@@ -691,7 +693,7 @@ def check_order(executive: Any, order: Sequence[str]) -> None:
     tasks: dict[str, set[str]] = {}
     for v in executive.views():
         spec = v.spec
-        if spec is not None and spec.target is not None and spec.primitive in ("reach", "tap"):
+        if spec is not None and spec.target is not None and spec.primitive.finishes_target:
             tasks.setdefault(str(spec.target), set()).add(str(v.parent))
     for key in dict.fromkeys(order):
         n, cap = order.count(key), len(tasks.get(key, ()))

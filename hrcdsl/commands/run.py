@@ -28,6 +28,7 @@ import argparse
 import sys
 
 from hrcdsl.commands.check import print_diagnostics
+from hrcdsl.ltm import MODES
 
 DEFAULT_DURATION = 150.0
 
@@ -35,7 +36,7 @@ DEFAULT_DURATION = 150.0
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` options."""
     parser.add_argument("file", help="the task file (.hrc)")
-    parser.add_argument("--mode", choices=("passive", "guided", "proactive"),
+    parser.add_argument("--mode", choices=MODES,
                         help="interaction mode (default: the file's, else proactive)")
     parser.add_argument("--balance", type=_balance, metavar="M_H",
                         help="m_h of Eq. 3 in [0, 1], or target-guided (0.15), balanced (0.4), "

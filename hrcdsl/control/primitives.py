@@ -28,10 +28,9 @@ from numpy.typing import NDArray
 
 from hrcdsl.control.errors import ControlConfigError
 from hrcdsl.control.trajectory import MinJerkPath, _point
+from hrcdsl.ltm import MOVING_PRIMITIVES, Primitive
 
 FloatArray = NDArray[np.float64]
-
-PRIMITIVES = ("reach", "tap", "hold", "follow")
 
 
 @dataclass(frozen=True)
@@ -58,34 +57,36 @@ class PrimitiveRunner:
         self.tap = tap or TapSettings()
         if self.tap.depth < 0 or self.tap.speed <= 0 or self.tap.dwell < 0:
             raise ControlConfigError(f"bad tap settings {self.tap}")
-        self.primitive: str | None = None
+        self.primitive: Primitive | None = None
         self.target = np.zeros(3)
         self._segments: list[tuple[float, MinJerkPath]] = []
         self._end_time = 0.0
 
-    def start(self, primitive: str, target_pos: FloatArray | tuple[float, float, float],
+    def start(self, primitive: Primitive | str, target_pos: FloatArray | tuple[float, float, float],
               x_now: FloatArray | tuple[float, float, float], t: float) -> None:
         """Start ``primitive`` toward ``target_pos`` (m) from ``x_now`` (m) at time ``t`` (s)."""
-        if primitive not in PRIMITIVES:
+        if primitive not in MOVING_PRIMITIVES:
             raise ControlConfigError(
-                f"unknown motion primitive {primitive!r}; use one of {', '.join(PRIMITIVES)}"
+                f"unknown motion primitive {str(primitive)!r}; "
+                f"use one of {', '.join(p for p in Primitive if p.moves)}"
             )
+        primitive = Primitive(primitive)
         target = _point(target_pos, "target")
         here = _point(x_now, "x_now")
         self.primitive = primitive
         self.target = target
         self._segments = []
         t = float(t)
-        if primitive in ("reach", "tap"):
+        if primitive.plans_path:
             self._segments.append((t, MinJerkPath(here, target, speed=self.speed)))
-        if primitive == "tap":
+        if primitive == Primitive.TAP:
             down = target - np.array([0.0, 0.0, self.tap.depth])
             t1 = t + self._segments[0][1].duration
             p_down = MinJerkPath(target, down, speed=self.tap.speed)
             t2 = t1 + p_down.duration + self.tap.dwell
             p_up = MinJerkPath(down, target, speed=self.tap.speed)
             self._segments += [(t1, p_down), (t2, p_up)]
-        if primitive == "hold":
+        if primitive == Primitive.HOLD:
             self._segments.append((t, MinJerkPath(target, target)))
         self._end_time = (
             self._segments[-1][0] + self._segments[-1][1].duration if self._segments else t
@@ -125,7 +126,7 @@ class PrimitiveRunner:
         ``hold`` and ``follow`` are never done: the behavior's own completion
         condition ends them.
         """
-        if self.primitive not in ("reach", "tap") or t < self._end_time:
+        if self.primitive is None or not self.primitive.plans_path or t < self._end_time:
             return False
         if x_now is None:
             return True

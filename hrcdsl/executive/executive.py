@@ -56,10 +56,12 @@ from hrcdsl.executive.types import (
     UnknownNodeError,
 )
 from hrcdsl.ltm import (
+    MODES,
     MOVING_PRIMITIVES,
     BehaviorSpec,
     Condition,
     Mode,
+    Primitive,
     Program,
     Term,
     Value,
@@ -70,7 +72,6 @@ if TYPE_CHECKING:
 
 MAX_DEPTH = 64
 """Allocation depth guard: a schema expansion deeper than this is an error."""
-MODES: tuple[Mode, ...] = ("passive", "guided", "proactive")
 _EMPTY: frozenset[str] = frozenset()
 _F64 = npt.NDArray[np.float64]
 
@@ -899,7 +900,7 @@ class Executive:
         self, winners: dict[str, int], obs: Observation, completions: list[_Node]
     ) -> Drive | None:
         mode = self._mode
-        if mode == "guided":
+        if mode == Mode.GUIDED:
             for n in completions:
                 if n.spec is not None and n.spec.primitive in MOVING_PRIMITIVES:
                     self._guided = False
@@ -934,11 +935,11 @@ class Executive:
         tj = int(self._btidx[best])
         has_target = tj < len(self._tkeys)
         allow = True
-        if mode == "passive":
+        if mode == Mode.PASSIVE:
             # the operator brings the end effector into the target's area; then the
             # robot adjusts and executes the operation there
-            allow = prim == "follow" or (has_target and bool(self._inside[tj]))
-        elif mode == "guided" and prim == "reach":
+            allow = prim == Primitive.FOLLOW or (has_target and bool(self._inside[tj]))
+        elif mode == Mode.GUIDED and prim == Primitive.REACH:
             if not self._guided:
                 self._guided = self._guidance(obs, tj)
             allow = self._guided

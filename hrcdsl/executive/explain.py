@@ -10,7 +10,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from hrcdsl.ltm import And, Arith, Compare, Condition, Const, Expr, Not, Or, Ref, Value
+from hrcdsl.ltm import (
+    And,
+    Arith,
+    Compare,
+    Condition,
+    Const,
+    Expr,
+    Mode,
+    Not,
+    Or,
+    Primitive,
+    Ref,
+    Value,
+)
 
 if TYPE_CHECKING:
     from hrcdsl.executive.executive import Executive, _Node
@@ -199,7 +212,7 @@ def explain_node(ex: Executive, n: _Node) -> Explanation:
         drv = ex._drive
         if drv is not None and drv.node == n.id:
             lines.append(f"drives the robot ({ex.mode} mode).")
-        elif won and n.spec.primitive != "monitor":
+        elif won and n.spec.primitive.moves:
             lines.append(f"wins but does not drive the robot: {_no_drive_reason(ex, n)}.")
     return Explanation(
         node=n.id,
@@ -279,8 +292,8 @@ def _leader(ex: Executive, r: str) -> str | None:
 def _no_drive_reason(ex: Executive, n: _Node) -> str:
     spec = n.spec
     assert spec is not None
-    if ex.mode == "passive":
+    if ex.mode == Mode.PASSIVE:
         return "passive mode, and the end effector is not inside its target's area"
-    if ex.mode == "guided" and spec.primitive == "reach":
+    if ex.mode == Mode.GUIDED and spec.primitive == Primitive.REACH:
         return "guided mode, waiting for hand guidance since the last accomplished subtask"
     return "another winner with a higher μ drives"

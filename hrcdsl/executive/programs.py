@@ -108,15 +108,15 @@ class ProgramBuilder:
     def behavior(
         self,
         term: Term,
-        primitive: Primitive,
+        primitive: Primitive | str,
         target: Term | None = None,
         resources: Sequence[str] = (),
         completion: Condition | None = None,
         effects: Sequence[tuple[str, Value]] = (),
     ) -> None:
-        """A concrete task (behavior)."""
+        """A concrete task (behavior); ``primitive`` a :class:`Primitive` or its spelling."""
         spec = BehaviorSpec(
-            primitive,
+            Primitive(primitive),
             target,
             tuple(resources),
             completion,
@@ -128,7 +128,7 @@ class ProgramBuilder:
         self,
         *,
         balance: float = 0.5,
-        mode: Mode = "proactive",
+        mode: Mode = Mode.PROACTIVE,
         params: Mapping[str, float] | None = None,
     ) -> Program:
         """The program."""
@@ -154,7 +154,7 @@ HOLES: tuple[tuple[float, float, float], ...] = (
 """Hole positions (m) of the tapping example (same as ``examples/tapping.hrc``)."""
 
 
-def tapping_program(*, balance: float = 0.5, mode: Mode = "proactive") -> Program:
+def tapping_program(*, balance: float = 0.5, mode: Mode = Mode.PROACTIVE) -> Program:
     """The tapping study's WM (paper Fig. 8; structure of ``examples/tapping.hrc``).
 
     Root ``tapping`` over five ``tappingTask(ID)`` (each: ``approach(ID)``

@@ -40,8 +40,9 @@ from hrcdsl.lang.robots import Workspace, known_robots, robot_info
 from hrcdsl.ltm import (
     DEFAULT_BALANCE,
     DEFAULT_LAMBDA,
-    MOVING_PRIMITIVES,
+    MODES,
     Mode,
+    Primitive,
     ResourceDef,
     TargetDef,
     Term,
@@ -55,8 +56,6 @@ BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance":
 area, ``distance(T)`` straight-line end-effector distance (m)."""
 KNOWN_PARAMS = frozenset({"lambda", "d_max"})
 """Parameters the executive reads (others are user constants for expressions)."""
-MODES: tuple[Mode, ...] = ("passive", "guided", "proactive")
-TARGET_PRIMITIVES = frozenset({"reach", "tap", "hold"})
 MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
 MAX_KEYS = 1_000_000
@@ -111,7 +110,7 @@ class Tables:
     mode: ast.ModeDecl | None = None
     root: ast.RootDecl | None = None
     balance_value: float = DEFAULT_BALANCE
-    mode_value: Mode = "proactive"
+    mode_value: Mode = Mode.PROACTIVE
     workspace: Workspace | None = None
 
 
@@ -350,7 +349,7 @@ class Checker:
             if not self._dup("mode declaration", "mode", d.span):
                 t.mode = d
                 if d.mode.name in MODES:
-                    t.mode_value = d.mode.name
+                    t.mode_value = Mode(d.mode.name)
                 else:
                     self.error(
                         "E506",
@@ -958,7 +957,7 @@ class Checker:
             self._used_vars = set()
             if d.target is not None:
                 self._target_arg(d.target, scope, d.primitive)
-            elif d.primitive in TARGET_PRIMITIVES:
+            elif Primitive(d.primitive).needs_target:
                 self.error(
                     "E303",
                     f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
@@ -975,7 +974,7 @@ class Checker:
                         + _suggest(r.name, t.resources),
                         r.span,
                     )
-            if d.primitive in MOVING_PRIMITIVES and not d.resources:
+            if Primitive(d.primitive).moves and not d.resources:
                 self.error(
                     "E304",
                     f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "

@@ -332,7 +332,7 @@ class CompiledLibrary:
         completion: _GCond | None = None
         if b.until is not None:
             completion = self._cond(b.until, env)
-        elif b.primitive == "reach" and target is not None:
+        elif b.primitive == Primitive.REACH and target is not None:
             key = f"reached({target})"
             span = b.target.span if b.target is not None else b.span
             completion = _GCond(Ref(key, "bool"), None, {}, span, key)
@@ -348,7 +348,8 @@ class CompiledLibrary:
                     ef.value.span,
                 )
             effects.append(Effect(key, v))
-        return (b.primitive, target, tuple(r.name for r in b.resources), completion, tuple(effects))
+        resources = tuple(r.name for r in b.resources)
+        return (Primitive(b.primitive), target, resources, completion, tuple(effects))
 
     def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> _GCond:
         self._budget = MAX_CONDITION_SIZE

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from lsprotocol import types as lsp
 
+from hrcdsl import ltm
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import CheckResult, ParseCache, Reference, Symbol, ast
 from hrcdsl.lang.loader import read_disk as _lang_read_disk
@@ -64,8 +65,8 @@ KEYWORDS: tuple[str, ...] = (
 )
 """The reserved words of ``grammar/hrc.lark`` (a test keeps them in sync)."""
 
-PRIMITIVES: tuple[str, ...] = ("reach", "tap", "hold", "follow", "monitor")
-"""Motion primitives of a behavior (:data:`hrcdsl.ltm.Primitive`)."""
+PRIMITIVES: tuple[str, ...] = tuple(p.value for p in ltm.PRIMITIVES)
+"""Motion primitives of a behavior (:class:`hrcdsl.ltm.Primitive`)."""
 
 BUILTINS: dict[str, str] = {
     "reached": "reached(T): the end effector is within target T's radius (bool)",
@@ -74,8 +75,8 @@ BUILTINS: dict[str, str] = {
 }
 """Built-in robot predicates (see :mod:`hrcdsl.ltm`)."""
 
-MODES: tuple[str, ...] = ("passive", "guided", "proactive")
-"""Values of ``mode``."""
+MODES: tuple[str, ...] = tuple(m.value for m in ltm.MODES)
+"""Values of ``mode`` (:class:`hrcdsl.ltm.Mode`)."""
 
 _SEVERITY = {
     Severity.ERROR: lsp.DiagnosticSeverity.Error,

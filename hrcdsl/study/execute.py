@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 from hrcdsl.errors import HrcError, UsageError
+from hrcdsl.ltm import MODES
 from hrcdsl.study.population import Person, sample_population
 from hrcdsl.study.records import RunRecord, failed_record
 from hrcdsl.study.stats import ModeSummary, PairedTest, paired_tests, summarize
@@ -39,7 +40,6 @@ if TYPE_CHECKING:
     from hrcdsl.ltm import Mode, Program
     from hrcdsl.runner import IntentionChoice
 
-MODES: tuple[str, ...] = ("passive", "guided", "proactive")
 BAD_INPUT = "bad input: "
 """Prefix of :attr:`RunRecord.error` when the run raised an :class:`HrcError`."""
 
