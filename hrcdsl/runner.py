@@ -355,10 +355,11 @@ def run(
     if not targets:
         raise HrcError("the program declares no targets: nothing for the robot to do")
     for key, pos in targets.items():
-        if not kin.reachable(pos):
+        why = rcfg.workspace.violation(tuple(pos))
+        if why is not None:
             raise HrcError(
-                f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m is outside the "
-                f"{rcfg.name} workspace; move it within reach"
+                f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m {why} "
+                f"({rcfg.name}); move it within reach"
             )
     if intention is not None:
         source, intention_name = intention, type(intention).__name__

@@ -59,3 +59,20 @@ def test_nothing_imports_the_cli():
         if p.name != "cli.py" and any(n == "hrcdsl.cli" for n in _imports(p))
     ]
     assert offenders == []
+
+
+def test_the_robot_model_is_stdlib_only_and_the_only_workspace():
+    # hrcdsl/robotmodel.py is shared by lang/ (E504) and control/ + the runner: it may
+    # import nothing but the standard library, and no other module defines a Workspace.
+    import sys
+
+    path = PKG / "robotmodel.py"
+    outside = {n for n in _imports(path) if n.split(".")[0] not in sys.stdlib_module_names
+               and n != "__future__"}
+    assert outside == set()
+    owners = [
+        str(p.relative_to(PKG.parent)) for p in PKG.rglob("*.py")
+        if any(isinstance(n, ast.ClassDef) and n.name == "Workspace"
+               for n in ast.walk(ast.parse(p.read_text(encoding="utf-8"))))
+    ]
+    assert owners == ["hrcdsl/robotmodel.py"]

@@ -34,7 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hrcdsl.control.errors import FrameNotFound, Unreachable, UrdfError
-from hrcdsl.control.robot import RobotConfig, Workspace
+from hrcdsl.control.robot import RobotConfig
+from hrcdsl.robotmodel import Workspace
 
 FloatArray = NDArray[np.float64]
 
@@ -364,7 +365,7 @@ class Kinematics:
 
     def reachable(self, x: FloatArray | tuple[float, float, float]) -> bool:
         """Cheap geometric test: ``x`` (m) is inside the workspace box and reach sphere."""
-        return self.cfg.workspace.contains(np.asarray(x, dtype=np.float64))
+        return self.cfg.workspace.contains(tuple(float(v) for v in np.asarray(x).reshape(-1)))
 
 
 def measure_workspace(cfg: RobotConfig) -> RobotConfig:
@@ -391,17 +392,13 @@ def measure_workspace(cfg: RobotConfig) -> RobotConfig:
     reach = max(reach, 0.05)
     box_min = shoulder - reach
     box_min[2] = max(box_min[2], 0.0)  # not below the base's mounting plane
+    box_max = shoulder + reach
     ws = Workspace(
-        center=_ro(shoulder),
+        center=(float(shoulder[0]), float(shoulder[1]), float(shoulder[2])),
         reach=reach,
-        box_min=_ro(box_min),
-        box_max=_ro(shoulder + reach),
+        box_min=(float(box_min[0]), float(box_min[1]), float(box_min[2])),
+        box_max=(float(box_max[0]), float(box_max[1]), float(box_max[2])),
         d_max=2.0 * reach,
     )
     return dataclasses.replace(cfg, workspace=ws)
 
-
-def _ro(a: FloatArray) -> FloatArray:
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out

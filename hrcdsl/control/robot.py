@@ -12,7 +12,7 @@ package as ``hrcdsl/robots/*.toml``)::
     velocity_limit_deg = [85, 85, 100, 75, 130, 135, 135]  # °/s
     torque_limit = [320, 320, 176, 176, 110, 40, 40]      # N·m
 
-    [workspace]                  # read by the checker too: keep these key names
+    [workspace]                  # hrcdsl.robotmodel reads it (checker and runner)
     center = [0.0, 0.0, 0.36]    # m, the shoulder
     reach = 0.88                 # m
     box_min = [-0.85, -0.85, 0.05]
@@ -52,6 +52,7 @@ from hrcdsl.control.errors import (
     RobotNotFound,
     UrdfError,
 )
+from hrcdsl.robotmodel import Workspace, WorkspaceError, known_robots, parse_workspace
 
 FloatArray = NDArray[np.float64]
 
@@ -84,32 +85,6 @@ def _gain3(value: Any, what: str, src: str) -> FloatArray:
     if isinstance(value, int | float):
         value = [float(value)] * 3
     return _frozen(value, 3, what, src)
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """The Cartesian region the arm may be commanded into (world frame, metres).
-
-    ``center`` is the shoulder, ``reach`` the radius of the sphere around it the
-    end-effector frame can reach, ``box_min``/``box_max`` the axis-aligned box
-    the commanded position is clamped into, and ``d_max`` Eq. 4's ``d_MAX``:
-    the longest planned path considered (``a_i = (d_MAX − d(i)) / d_MAX``).
-    """
-
-    center: FloatArray
-    reach: float
-    box_min: FloatArray
-    box_max: FloatArray
-    d_max: float
-
-    def contains(self, x: FloatArray | tuple[float, float, float]) -> bool:
-        """True when ``x`` (m) is inside the box and within ``reach`` of the shoulder."""
-        p = np.asarray(x, dtype=np.float64)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            return False
-        if np.any(p < self.box_min) or np.any(p > self.box_max):
-            return False
-        return float(np.linalg.norm(p - self.center)) <= self.reach
 
 
 @dataclass(frozen=True)
@@ -281,11 +256,6 @@ def _packaged_dir() -> Path:
     return Path(str(importlib.resources.files("hrcdsl") / "robots"))
 
 
-def known_robots() -> tuple[str, ...]:
-    """Names of the packaged robot configurations, sorted."""
-    return tuple(sorted(p.stem for p in _packaged_dir().glob("*.toml")))
-
-
 # --------------------------------------------------------------------------- loading
 
 
@@ -371,15 +341,10 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
         raise RobotConfigError(
             src, "missing [workspace] table (center, reach, box_min, box_max, d_max)"
         )
-    workspace = Workspace(
-        center=_frozen(ws.get("center"), 3, "workspace.center", src),
-        reach=_number(ws, "reach", "workspace", src, positive=True),
-        box_min=_frozen(ws.get("box_min"), 3, "workspace.box_min", src),
-        box_max=_frozen(ws.get("box_max"), 3, "workspace.box_max", src),
-        d_max=_number(ws, "d_max", "workspace", src, positive=True),
-    )
-    if np.any(workspace.box_min >= workspace.box_max):
-        raise RobotConfigError(src, "workspace.box_min must be below workspace.box_max")
+    try:
+        workspace = parse_workspace(ws)
+    except WorkspaceError as exc:
+        raise RobotConfigError(src, str(exc)) from None
 
     adm = _section(data, "admittance", src)
     sh = _section(data, "shared", src)

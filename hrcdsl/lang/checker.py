@@ -13,7 +13,7 @@ include order) and
 3. rejects recursive schemas (any cycle in the schema-reference graph, see
    :func:`cyclic_components`) and recursive derived predicates;
 4. determines the root task;
-5. checks the robot's workspace (:mod:`hrcdsl.lang.robots`).
+5. checks the robot's workspace (:mod:`hrcdsl.robotmodel`).
 
 The ground checks (every key that the expansion from the root produces
 exists; ``E202``/``E503`` on ground terms) and the usage warnings run in
@@ -36,7 +36,6 @@ import numpy as np
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
 from hrcdsl.lang.printer import print_expr
-from hrcdsl.lang.robots import Workspace, known_robots, robot_info
 from hrcdsl.ltm import (
     DEFAULT_BALANCE,
     DEFAULT_LAMBDA,
@@ -50,6 +49,7 @@ from hrcdsl.ltm import (
     VariableDef,
     VarType,
 )
+from hrcdsl.robotmodel import Workspace, known_robots, robot_info
 
 BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance": "number"}
 """Robot facts over a target: ``reached(T)`` within its radius, ``inside(T)`` within its

@@ -14,8 +14,9 @@ import pytest
 
 from hrcdsl.control.errors import FrameNotFound, RobotConfigError, RobotNotFound, UrdfError
 from hrcdsl.control.kinematics import Kinematics
-from hrcdsl.control.robot import known_robots, load_robot, resolve_urdf
+from hrcdsl.control.robot import load_robot, resolve_urdf
 from hrcdsl.errors import HrcError
+from hrcdsl.robotmodel import known_robots
 
 IIWA_DEG = [85, 85, 100, 75, 130, 135, 135]
 

@@ -254,7 +254,7 @@ def test_target_positions_are_read_only():
 def test_robot_without_workspace_is_a_warning(monkeypatch):
     # no shipped config lacks [workspace]; stand one in for the lookup
     from hrcdsl.lang import checker
-    from hrcdsl.lang.robots import RobotInfo
+    from hrcdsl.robotmodel import RobotInfo
 
     monkeypatch.setattr(checker, "robot_info", lambda name: RobotInfo(name, None))
     r = check_source("robot bare\nschema(main, [(b, true)], done).\n" + OK_TAIL, "w.hrc")
@@ -263,7 +263,7 @@ def test_robot_without_workspace_is_a_warning(monkeypatch):
 
 
 def test_robot_workspace_reads_the_shipped_configs():
-    from hrcdsl.lang.robots import known_robots, robot_info
+    from hrcdsl.robotmodel import known_robots, robot_info
 
     assert "iiwa" in known_robots()
     ws = robot_info("iiwa").workspace
