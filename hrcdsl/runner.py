@@ -354,8 +354,8 @@ def run(
     targets = {k: np.asarray(t.position, dtype=float) for k, t in program.targets.items()}
     if not targets:
         raise HrcError("the program declares no targets: nothing for the robot to do")
-    for key, pos in targets.items():
-        why = rcfg.workspace.violation(tuple(pos))
+    for key, why in rcfg.workspace.unreachable_targets({k: tuple(p) for k, p in targets.items()}):
+        pos = targets[key]
         if why is not None:
             raise HrcError(
                 f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m {why} "

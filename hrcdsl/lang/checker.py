@@ -1143,9 +1143,9 @@ class Checker:
             )
             return
         t.workspace = info.workspace
-        for key, td in t.targets.items():
-            p = (float(td.position[0]), float(td.position[1]), float(td.position[2]))
-            why = info.workspace.violation(p)
+        points = {key: tuple(float(v) for v in td.position[:3]) for key, td in t.targets.items()}
+        for key, why in info.workspace.unreachable_targets(points):
+            p = points[key]
             if why is not None:
                 decl = t.target_decls[key]
                 self.error(

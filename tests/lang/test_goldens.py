@@ -44,12 +44,12 @@ def test_error_example_matches_golden(path, capsys):
     expected = expected_file.read_text(encoding="utf-8")
     assert out == expected
     assert rc == (1 if re.search(r": error\[", expected) else 0)
-    # the file demonstrates the code it is named after
-    assert f"[{path.stem}]" in out
+    # the file demonstrates the code it is named after (NAME or NAME-variant)
+    assert f"[{path.stem.split('-')[0]}]" in out
 
 
 def test_every_code_has_an_example():
-    have = {p.stem for p in ERRORS}
+    have = {p.stem.split("-")[0] for p in ERRORS}
     missing = set(CODES) - have - set(NO_GOLDEN)
     assert not missing, f"codes without examples/errors/CODE.hrc: {sorted(missing)}"
 
