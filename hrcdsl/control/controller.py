@@ -9,6 +9,8 @@ position mode, run at the control rate (default 1 kHz)::
     ‖ẋ_cmd‖ ≤ v_max,  x_cmd ∈ workspace                      Cartesian limits
     q_cmd = DLS-IK step toward (x_cmd, R_hold) from q_cmd⁻   joint command (rad)
     q_min ≤ q_cmd ≤ q_max,  |q_cmd − q_cmd⁻| ≤ dq_max·dt     joint limits
+    q_cmd = q_cmd⁻ + s·Δq, s ∈ [0, 1]: ‖FK(q_cmd) − FK(q_cmd⁻)‖ ≤ v_max·dt,
+        FK(q_cmd) ∈ workspace, |Δq − Δq⁻| ≤ ddq_max·dt²        post-IK step limit
 
 ``x_c``/``ẋ_c`` in Eq. 7 are the admittance's own state, i.e. the commanded
 end-effector motion the position-controlled robot tracks (this keeps the loop
@@ -103,6 +105,14 @@ class CartesianController:
         self._zero_q = np.zeros(kin.nq)
         self._q_shape = (kin.nq,)
         self._initialised = False
+        self._next: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+        self._fkj_last: tuple[FloatArray, FloatArray, FloatArray] = (
+            self._zero3, np.eye(3), np.zeros((6, kin.nq)))
+
+    def _fk_next(self, q: FloatArray) -> list[float]:
+        """FK + Jacobian of a candidate command into the kinematics' second buffer."""
+        self._fkj_last = self.kin.fk_jacobian_next(q)
+        return self._fkj_last[0].tolist()  # type: ignore[no-any-return,unused-ignore]
 
     # ------------------------------------------------------------------ state
 
@@ -118,6 +128,7 @@ class CartesianController:
         self.admittance.reset(x, 0.0)
         self.admittance.set_equilibrium(x)
         self._ff = [0.0, 0.0, 0.0]
+        self.safety.held()
         self._initialised = True
 
     def reset_stop(self, t: float, q: FloatArray) -> Event:
@@ -150,6 +161,7 @@ class CartesianController:
         """Hold the last safe command with zero velocity."""
         adm = self.admittance
         adm.v[:] = 0.0
+        self.safety.held()
         return ControlOutput(
             q_cmd=self.q_cmd, dq_cmd=self._zero_q.copy(), x_cmd=adm.x.copy(),
             v_cmd=self._zero3.copy(), f_a=self._zero3.copy(), f_h=self._zero3.copy(),
@@ -257,7 +269,11 @@ class CartesianController:
         # IK from the previous command toward the commanded point.
         kin = self.kin
         q_prev = self.q_cmd
-        x_ach, R_ach, J = kin.fk_jacobian(q_prev)
+        nxt = self._next
+        if nxt is not None and nxt[0] is q_prev:  # the post-IK check evaluated it last tick
+            x_ach, R_ach, J = nxt[1], nxt[2], nxt[3]
+        else:
+            x_ach, R_ach, J = kin.fk_jacobian(q_prev)
         c0, c1, c2 = x_ach.tolist()
         l0, l1, l2 = xs[0] - c0, xs[1] - c1, xs[2] - c2
         lag = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
@@ -273,7 +289,10 @@ class CartesianController:
         adm.v[:] = vs
         q_new = kin.dls(q_prev, x_ach, R_ach, J, x_adm, dt=dt, R_des=self.R_hold)
         safety.limit_joints(t, q_new, q_prev)
+        if not safety.limit_step(t, q_new, q_prev, [c0, c1, c2], self._fk_next):
+            self._fk_next(q_new)
         q_new.flags.writeable = False
+        self._next = (q_new, *self._fkj_last)
         dq_cmd = q_new - q_prev
         dq_cmd *= self._inv_dt
         self.q_cmd = q_new

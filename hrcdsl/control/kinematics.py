@@ -109,6 +109,12 @@ class Kinematics:
         # frame-placement vector of ``data``; its elements update in place).
         self._cfj = pin.computeFrameJacobian
         self._oMf = self.data.oMf
+        self._fkin = pin.forwardKinematics
+        self._ufp = pin.updateFramePlacement
+        # A second buffer for the controller's post-IK check: FK + Jacobian of the new
+        # command, reused by the next tick (nothing else writes it).
+        self.data_next = model.createData()
+        self._oMf_next = self.data_next.oMf
         self._q_lo_list = self._q_lo.tolist()
         self._q_hi_list = self._q_hi.tolist()
         self._damp3 = self._lam2 * np.eye(3)
@@ -141,6 +147,17 @@ class Kinematics:
         pin.forwardKinematics(self.model, self.data, self._check_q(q))
         pose = pin.updateFramePlacement(self.model, self.data, self.frame_id)
         return np.array(pose.translation), np.array(pose.rotation)
+
+    def fk_list(self, q: FloatArray) -> list[float]:
+        """End-effector position (m) at ``q`` (rad, (nq,) float64) as a 3-list (cheapest)."""
+        self._fkin(self.model, self.data, q)
+        return self._ufp(self.model, self.data, self.frame_id).translation.tolist()  # type: ignore[no-any-return,unused-ignore]
+
+    def fk_jacobian_next(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`fk_jacobian` into :attr:`data_next` (views valid until its next call)."""
+        J = self._cfj(self.model, self.data_next, q, self.frame_id, self._lwa)
+        pose = self._oMf_next[self.frame_id]
+        return pose.translation, pose.rotation, J
 
     def jacobian(self, q: FloatArray) -> FloatArray:
         """(6, nq) ``LOCAL_WORLD_ALIGNED`` frame Jacobian (linear rows first) at ``q``."""

@@ -60,10 +60,16 @@ FloatArray = NDArray[np.float64]
 DEFAULTS: dict[str, dict[str, Any]] = {
     "admittance": {"mass": 5.0, "damping": 25.0, "stiffness": 0.0},
     "shared": {"kp": 200.0, "kd": 40.0},
-    "safety": {"cartesian_speed_limit": 0.25, "force_limit": 50.0, "force_limit_time": 0.1},
+    "safety": {"cartesian_speed_limit": 0.25, "force_limit": 50.0, "force_limit_time": 0.1,
+               "transient_force_limit": 100.0, "transient_force_time": 0.005,
+               "tracking_margin": 0.002},
     "force_filter": {"alpha": 0.05, "deadband": 1.5},
     "ik": {"damping": 0.02, "orientation_weight": 0.3, "posture_gain": 2.0},
 }
+
+
+#: Joint acceleration limit (rad/s²) when a robot file gives none.
+_DEFAULT_DDQ = 10.0
 
 
 def _frozen(values: Any, n: int | None = None, what: str = "", src: str = "") -> FloatArray:
@@ -98,8 +104,12 @@ class RobotConfig:
 
     Units: positions in m, angles in rad, ``dq_max`` in rad/s, ``tau_max`` in
     N·m, ``M`` in kg, ``D`` and ``Kd`` in N·s/m, ``K`` and ``Kp`` in N/m,
-    ``cartesian_speed_limit`` in m/s, ``force_limit`` in N held for
-    ``force_limit_time`` s, ``force_deadband`` in N, ``force_alpha`` the
+    ``cartesian_speed_limit`` in m/s, ``force_limit`` in N: the quasi-static
+    limit on the mean force over a sliding ``force_limit_time`` s window,
+    ``transient_force_limit`` in N the limit on the mean over the last
+    ``transient_force_time`` s, ``tracking_margin`` in m how far above the
+    workspace floor the command stays (the tracking error under a push),
+    ``joint_acceleration_limit`` in rad/s², ``force_deadband`` in N, ``force_alpha`` the
     exponential smoothing factor per control tick (dimensionless, (0, 1]).
     ``ik_damping`` is the damped-least-squares λ (m), ``orientation_weight``
     converts orientation error to task units (m/rad; 0 = position only) and
@@ -131,6 +141,10 @@ class RobotConfig:
     posture_gain: float = 2.0
     locked_joints: tuple[tuple[str, float], ...] = ()
     links: tuple[str, ...] = field(default=(), repr=False)
+    transient_force_limit: float = 100.0
+    transient_force_time: float = 0.005
+    tracking_margin: float = 0.002
+    ddq_max: FloatArray | None = None
 
     @property
     def nq(self) -> int:
@@ -327,9 +341,13 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
     else:
         dq = jt.get("velocity_limit", [j.velocity for j in active])
     dq_max = _frozen(dq, nq, "joints.velocity_limit", src)
+    ddq_max = _frozen(
+        np.radians(jt["acceleration_limit_deg"]) if "acceleration_limit_deg" in jt
+        else jt.get("acceleration_limit", [_DEFAULT_DDQ] * nq),
+        nq, "joints.acceleration_limit", src)
     tau_max = _frozen(jt.get("torque_limit", [j.effort for j in active]), nq,
                       "joints.torque_limit", src)
-    if np.any(dq_max <= 0) or np.any(tau_max <= 0):
+    if np.any(dq_max <= 0) or np.any(tau_max <= 0) or np.any(ddq_max <= 0):
         raise RobotConfigError(src, "joint velocity and torque limits must be > 0")
     home_default = np.clip(np.zeros(nq), q_min, q_max)
     home = _frozen(jt.get("home", home_default), nq, "joints.home", src)
@@ -383,6 +401,10 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
         cartesian_speed_limit=_number(sf, "cartesian_speed_limit", "safety", src, positive=True),
         force_limit=_number(sf, "force_limit", "safety", src, positive=True),
         force_limit_time=_number(sf, "force_limit_time", "safety", src),
+        transient_force_limit=_number(sf, "transient_force_limit", "safety", src, positive=True),
+        transient_force_time=_number(sf, "transient_force_time", "safety", src),
+        tracking_margin=_number(sf, "tracking_margin", "safety", src),
+        ddq_max=ddq_max,
         force_alpha=alpha,
         force_deadband=_number(ff, "deadband", "force_filter", src),
         ik_damping=_number(ik, "damping", "ik", src, positive=True),

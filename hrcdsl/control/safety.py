@@ -9,21 +9,33 @@ limit             rule                                                       eve
 ================  =========================================================  ===============
 finite inputs     a NaN/inf joint state, force or reference → the last safe  ``fault``
                   command is held (zero velocity), nothing is propagated
-human force       ‖f_ext‖ > ``force_limit`` (N) continuously for              ``protective_stop``
-                  ``force_limit_time`` (s) → protective stop: the command is
-                  held until :meth:`SafetyMonitor.reset` (latched)
+human force       the mean of ‖f_ext‖ over the last ``force_limit_time`` (s)   ``protective_stop``
+                  > ``force_limit`` (N, quasi-static), or over the last
+                  ``transient_force_time`` > ``transient_force_limit``
+                  (transient) → protective stop: the command is held until
+                  :meth:`SafetyMonitor.reset` (latched). A sliding mean (an
+                  impulse over the window), so a short dip cannot reset it
 Cartesian speed   ‖ẋ_cmd‖ ≤ ``cartesian_speed_limit`` (m/s), scaled down      ``speed_limit``
-workspace         x_cmd inside ``box_min``…``box_max`` and within ``reach`` of  ``workspace_limit``
-                  ``center`` (m); the outward velocity is removed
+workspace         x_cmd inside ``box_min``…``box_max`` (floor raised by         ``workspace_limit``
+                  ``tracking_margin``), within ``reach`` of ``center`` and out
+                  of the keep-outs (m); the outward velocity is removed
 kinematic reach   the commanded point stays within the controller's            ``reach_limit``
                   ``lag_limit`` of what the joints achieve
 joint limits      q_min ≤ q_cmd ≤ q_max (rad) and |Δq| ≤ dq_max·dt (rad/s)    ``joint_limit``
+after IK          the joint step as a whole (direction kept) is scaled so     ``step_limit``
+                  that FK(q_cmd) moves ≤ ``cartesian_speed_limit``, stays in
+                  the workspace, and |Δq − Δq⁻| ≤ ddq_max·dt²; when the
+                  acceleration bound cannot be met with the other limits the
+                  step brakes along the previous one (``accel_limit`` event
+                  if even that breaks a limit and the acceleration gives way)
 ================  =========================================================  ===============
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +47,7 @@ FloatArray = NDArray[np.float64]
 
 EVENT_KINDS = (
     "fault", "protective_stop", "speed_limit", "workspace_limit", "reach_limit", "joint_limit",
-    "reset",
+    "step_limit", "accel_limit", "reset",
 )
 
 
@@ -82,10 +94,32 @@ class SafetyMonitor:
         self._reach_sq = self.reach**2
         self._speed_limit_sq = self.speed_limit**2
         self._force_limit_sq = self.force_limit**2
+        self.transient_force_limit = float(cfg.transient_force_limit)
+        self._n_win = max(1, round(self.force_limit_time / self.dt))
+        self._n_tr = max(1, min(self._n_win, round(cfg.transient_force_time / self.dt)))
+        self._win_sum_limit = self.force_limit * self._n_win
+        self._tr_sum_limit = self.transient_force_limit * self._n_tr
+        self._fbuf = [0.0] * self._n_win
+        self._fi = 0
+        self._fsum = 0.0
+        self._fsum_tr = 0.0
+        # Post-IK step limits: the FK speed and workspace of the command, joint acceleration.
+        ws = cfg.workspace
+        self.workspace = dataclasses.replace(
+            ws, box_min=(ws.box_min[0], ws.box_min[1], ws.box_min[2] + cfg.tracking_margin))
+        self._box_min[2] = self.workspace.box_min[2]
+        self._base_sq = ws.base_radius**2
+        self._shoulder_sq = ws.shoulder_radius**2
+        self._base_r = ws.base_radius
+        self._shoulder_r = ws.shoulder_radius
+        ddq = cfg.ddq_max if cfg.ddq_max is not None else np.full(cfg.nq, 10.0)
+        self.ddq_max = np.array(ddq)
+        self._acc_step = (self.ddq_max * self.dt * self.dt).tolist()
+        self._step_sq = (self.speed_limit * self.dt) ** 2
+        self._step_prev = [0.0] * cfg.nq
         self.stopped = False
         self.faults = 0
         self.stops = 0
-        self._over_time = 0.0
         self._active: set[str] = set()
         self.events: list[Event] = []
 
@@ -142,29 +176,52 @@ class SafetyMonitor:
         return self.check_force_sq(t, float(np.dot(f_ext, f_ext)))
 
     def check_force_sq(self, t: float, mag_sq: float) -> bool:
-        """:meth:`check_force` given ‖f_ext‖² (N²)."""
+        """:meth:`check_force` given ‖f_ext‖² (N²).
+
+        Sliding means of ‖f_ext‖ over the last ``force_limit_time`` s
+        (quasi-static) and ``transient_force_time`` s (transient): the stop
+        trips when either exceeds its limit, i.e. when the impulse over the
+        window exceeds limit × window. A dip lowers the mean by its share of
+        the window only.
+        """
         if self.stopped:
             return False
-        if mag_sq > self._force_limit_sq:
-            self._over_time += self.dt
-            if self._over_time >= self.force_limit_time - 1e-12:
-                self.stopped = True
-                self.stops += 1
-                self._active.add("protective_stop")
-                self.events.append(Event(
-                    t, "protective_stop",
-                    f"human force {math.sqrt(mag_sq):.1f} N > {self.force_limit:g} N for "
-                    f"{self.force_limit_time:g} s: robot stopped; reset to continue",
-                ))
-                return True
+        m = math.sqrt(mag_sq) if mag_sq == mag_sq else math.inf
+        buf, i = self._fbuf, self._fi
+        self._fsum_tr += m - buf[i - self._n_tr]
+        self._fsum += m - buf[i]
+        buf[i] = m
+        i += 1
+        if i == self._n_win:
+            i = 0
+            self._fsum = math.fsum(buf)  # no drift of the running sums
+            self._fsum_tr = math.fsum(buf[-self._n_tr:])
+        self._fi = i
+        if self._fsum > self._win_sum_limit:
+            why = (f"mean human force {self._fsum / self._n_win:.1f} N over the last "
+                   f"{self.force_limit_time:g} s > {self.force_limit:g} N (quasi-static limit)")
+        elif self._fsum_tr > self._tr_sum_limit:
+            why = (f"mean human force {self._fsum_tr / self._n_tr:.1f} N over the last "
+                   f"{self._n_tr * self.dt * 1000:g} ms > {self.transient_force_limit:g} N "
+                   "(transient limit)")
         else:
-            self._over_time = 0.0
-        return False
+            return False
+        self.stopped = True
+        self.stops += 1
+        self._active.add("protective_stop")
+        self.events.append(Event(t, "protective_stop", f"{why}: robot stopped; reset to continue"))
+        return True
+
+    def _clear_force(self) -> None:
+        self._fbuf = [0.0] * self._n_win
+        self._fi = 0
+        self._fsum = self._fsum_tr = 0.0
 
     def reset(self, t: float) -> Event:
         """Clear a latched protective stop (the caller re-synchronises its state)."""
         self.stopped = False
-        self._over_time = 0.0
+        self._clear_force()
+        self._step_prev = [0.0] * self.cfg.nq
         self._active.discard("protective_stop")
         ev = Event(t, "reset", "protective stop cleared")
         self.events.append(ev)
@@ -205,7 +262,8 @@ class SafetyMonitor:
         x0, x1, x2 = x
         r0, r1, r2 = x0 - c[0], x1 - c[1], x2 - c[2]
         if (lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and lo[2] <= x2 <= hi[2]
-                and r0 * r0 + r1 * r1 + r2 * r2 <= self._reach_sq):
+                and self._base_sq <= r0 * r0 + r1 * r1
+                and self._shoulder_sq <= r0 * r0 + r1 * r1 + r2 * r2 <= self._reach_sq):
             # Fast path (the common case): inside the box and the sphere, nothing clamped.
             if "workspace_limit" in self._active:
                 self._active.discard("workspace_limit")
@@ -233,6 +291,27 @@ class SafetyMonitor:
             radial = v[0] * r0 + v[1] * r1 + v[2] * r2
             if radial > 0:
                 v[0], v[1], v[2] = v[0] - radial * r0, v[1] - radial * r1, v[2] - radial * r2
+        # Out of the keep-outs (radially: the column about the base axis, the shoulder sphere).
+        r0, r1 = x[0] - c[0], x[1] - c[1]
+        rh = math.hypot(r0, r1)
+        if rh < self._base_r:
+            hit = True
+            u0, u1 = (r0 / rh, r1 / rh) if rh > 1e-9 else (1.0, 0.0)
+            x[0], x[1] = c[0] + self._base_r * u0, c[1] + self._base_r * u1
+            inward = v[0] * u0 + v[1] * u1
+            if inward < 0:
+                v[0], v[1] = v[0] - inward * u0, v[1] - inward * u1
+        r0, r1, r2 = x[0] - c[0], x[1] - c[1], x[2] - c[2]
+        d = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if d < self._shoulder_r:
+            hit = True
+            u = (r0 / d, r1 / d, r2 / d) if d > 1e-9 else (1.0, 0.0, 0.0)
+            for k in range(3):
+                x[k] = c[k] + self._shoulder_r * u[k]
+            inward = v[0] * u[0] + v[1] * u[1] + v[2] * u[2]
+            if inward < 0:
+                for k in range(3):
+                    v[k] -= inward * u[k]
         if hit:
             if "workspace_limit" not in self._active:
                 self._edge("workspace_limit", True, t,
@@ -275,3 +354,123 @@ class SafetyMonitor:
         elif not at_limit and "joint_limit" in self._active:
             self._active.discard("joint_limit")
         return at_limit
+
+    # ------------------------------------------------------------------ after IK
+
+    def inside(self, p: list[float]) -> bool:
+        """Fast test: point ``p`` (m) is in the commandable region (== ``workspace.contains``)."""
+        lo, hi, c = self._box_min, self._box_max, self._center
+        x0, x1, x2 = p
+        r0, r1, r2 = x0 - c[0], x1 - c[1], x2 - c[2]
+        h = r0 * r0 + r1 * r1
+        d = h + r2 * r2
+        return (lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and lo[2] <= x2 <= hi[2]
+                and h >= self._base_sq and self._shoulder_sq <= d <= self._reach_sq)
+
+    def held(self) -> None:
+        """The command was held (stop, fault, reset): the next step starts from rest."""
+        self._step_prev = [0.0] * self.cfg.nq
+
+    def limit_step(self, t: float, q_new: FloatArray, q_prev: FloatArray,
+                   x_prev: list[float], fk: Callable[[FloatArray], list[float]]) -> bool:
+        """Scale the joint step ``q_new − q_prev`` (rad, in place) as a whole, direction kept.
+
+        After IK and :meth:`limit_joints`: the end-effector motion the command
+        implies, ``fk(q_new) − x_prev`` (``x_prev = FK(q_prev)``, m), must stay
+        within ``cartesian_speed_limit·dt``; ``fk(q_new)`` must lie in the
+        commandable workspace (or, if ``q_prev`` already lies outside, no
+        farther out); and ``|Δq_i − Δq⁻_i| ≤ ddq_max_i·dt²``. The scale is the
+        largest in [0, 1] meeting the acceleration bound; speed and workspace
+        then shrink it (FK re-evaluated, bisection when the workspace binds).
+        When no scale meets the acceleration bound, the step brakes along the
+        previous step at the acceleration limit. Speed, workspace and joint
+        velocity always hold; if they force a step the acceleration bound
+        cannot accept, an ``accel_limit`` event says so.
+
+        Returns True when the last ``fk`` call was at the final ``q_new``.
+        """
+        qn = q_new.tolist()
+        q0 = q_prev.tolist()
+        p = self._step_prev
+        acc = self._acc_step
+        d = [a - b for a, b in zip(qn, q0, strict=True)]
+        fast = True
+        for di, pi, ai in zip(d, p, acc, strict=True):
+            if not -ai <= di - pi <= ai:  # also catches NaN
+                fast = False
+                break
+        if fast:
+            x = fk(q_new)
+            e0, e1, e2 = x[0] - x_prev[0], x[1] - x_prev[1], x[2] - x_prev[2]
+            if e0 * e0 + e1 * e1 + e2 * e2 <= self._step_sq and self.inside(x):
+                self._step_prev = d
+                if self._active and "step_limit" in self._active:
+                    self._active.discard("step_limit")
+                    self._active.discard("accel_limit")
+                return True
+        return self._limit_step_slow(t, q_new, q0, d, x_prev, fk)
+
+    def _limit_step_slow(self, t: float, qa: FloatArray, q0: list[float], d: list[float],
+                         x_prev: list[float], fk: Callable[[FloatArray], list[float]]) -> bool:
+        """:meth:`limit_step` when a limit binds."""
+        p = self._step_prev
+        acc = self._acc_step
+        lo_s, hi_s = 0.0, 1.0
+        for di, pi, ai in zip(d, p, acc, strict=True):
+            if di > 0.0:
+                lo_s = max(lo_s, (pi - ai) / di)
+                hi_s = min(hi_s, (pi + ai) / di)
+            elif di < 0.0:
+                lo_s = max(lo_s, (pi + ai) / di)
+                hi_s = min(hi_s, (pi - ai) / di)
+            elif pi > ai or pi < -ai:
+                lo_s, hi_s = 1.0, 0.0
+        base: list[float]
+        if lo_s <= hi_s:
+            base, s = d, hi_s
+        else:  # brake along the previous step, as hard as the acceleration limit allows
+            k = min((ai / abs(pi) for pi, ai in zip(p, acc, strict=True) if pi != 0.0),
+                    default=1.0)
+            base, s = p, max(0.0, 1.0 - k)
+
+        def at(scale: float) -> list[float]:
+            qa[:] = [min(max(a + scale * b, lo), hi) for a, b, lo, hi in
+                     zip(q0, base, self._q_min_l, self._q_max_l, strict=True)]
+            return fk(qa)
+
+        x = at(s)
+        exact = True
+        e0, e1, e2 = x[0] - x_prev[0], x[1] - x_prev[1], x[2] - x_prev[2]
+        moved_sq = e0 * e0 + e1 * e1 + e2 * e2
+        tries = 0
+        while moved_sq > self._step_sq and tries < 6:  # FK speed: shrink, re-evaluate
+            s *= 0.999 * math.sqrt(self._step_sq / moved_sq)
+            x = at(s)
+            e0, e1, e2 = x[0] - x_prev[0], x[1] - x_prev[1], x[2] - x_prev[2]
+            moved_sq = e0 * e0 + e1 * e1 + e2 * e2
+            tries += 1
+        if moved_sq > self._step_sq:
+            s = 0.0
+            x = at(s)
+        if s > 0.0 and not self.inside(x):
+            floor = self.workspace.excess(x_prev)
+            if self.workspace.excess(x) > floor:
+                good, bad = 0.0, s  # bisection: s = 0 is q_prev itself
+                for _ in range(10):
+                    mid = 0.5 * (good + bad)
+                    if self.workspace.excess(at(mid)) > floor:
+                        bad = mid
+                    else:
+                        good = mid
+                s = good
+                x = at(s)
+        step = [a - b for a, b in zip(qa.tolist(), q0, strict=True)]
+        accel_ok = all(-ai - 1e-15 <= b - pi <= ai + 1e-15
+                       for b, pi, ai in zip(step, p, acc, strict=True))
+        self._step_prev = step
+        self._edge("step_limit", True, t,
+                   f"joint step scaled to {s:.3f} after IK (end-effector speed, workspace or "
+                   "joint acceleration)")
+        self._edge("accel_limit", not accel_ok, t,
+                   "a joint acceleration limit gave way to the speed/workspace limits")
+        return exact

@@ -100,15 +100,17 @@ def test_wrong_shapes_are_clear_errors() -> None:
 # ---------------------------------------------------------------- protective stop
 
 
-def test_force_above_limit_for_100_ms_triggers_a_latched_protective_stop() -> None:
+def test_mean_force_above_limit_over_100_ms_triggers_a_latched_protective_stop() -> None:
     ctl = make()
     outs = run(ctl, [60.0, 0.0, 0.0], 150)
-    stop_at = [o.events[0].t for o in outs if o.events and o.events[0].kind == "protective_stop"]
+    stop_at = [e.t for o in outs for e in o.events if e.kind == "protective_stop"]
     assert len(stop_at) == 1
-    assert stop_at[0] == pytest.approx(0.099, abs=1.5e-3)  # the 100th tick above 50 N
-    assert "60.0 N > 50 N" in outs[99].events[0].message
+    # the sliding 100 ms mean (zeros before the push) first exceeds 50 N at the 84th tick
+    assert stop_at[0] == pytest.approx(0.083, abs=1e-9)
+    msg = next(e.message for e in outs[83].events if e.kind == "protective_stop")
+    assert "mean human force 50.4 N over the last 0.1 s > 50 N" in msg
     held = [o for o in outs if o.held]
-    assert len(held) == 51 and all(o.stopped for o in held)
+    assert len(held) == 67 and all(o.stopped for o in held)
     q_stop = held[0].q_cmd
     # Latched: the force is gone, the robot still holds.
     after = run(ctl, [0.0, 0.0, 0.0], 50, t0=0.15)
@@ -147,13 +149,14 @@ def test_workspace_box_floor() -> None:
     x0 = ctl.admittance.x.copy()
     outs = run(ctl, [0.0, 0.0, -20.0], 4000)  # push the flange down into the table
     z = [o.x_cmd[2] for o in outs]
-    assert min(z) >= CFG.workspace.box_min[2] - 1e-12
-    assert z[-1] == pytest.approx(CFG.workspace.box_min[2])
+    floor = CFG.workspace.box_min[2] + CFG.tracking_margin  # the command keeps the margin
+    assert min(z) >= floor - 1e-12
+    assert z[-1] == pytest.approx(floor)
     assert outs[-1].v_cmd[2] == 0.0
     assert "workspace_limit" in kinds(outs)
     assert x0[2] > CFG.workspace.box_min[2] + 0.2
     # The arm really is there (the IK followed the clamped command).
-    assert KIN.fk(outs[-1].q_cmd)[2] == pytest.approx(CFG.workspace.box_min[2], abs=2e-3)
+    assert floor - 1e-9 <= KIN.fk(outs[-1].q_cmd)[2] <= floor + 2e-3
 
 
 def test_workspace_reach_sphere_and_box_in_the_monitor() -> None:
