@@ -83,7 +83,7 @@ def test_a_45_N_push_down_keeps_the_flange_above_the_floor():
 
 
 def dipping(t):  # 80 N with a 1 ms dip to 0 every 100 ms (issue 15: moved 195 mm before)
-    return np.array([0.0, 80.0 if int(round(t * 1000)) % 100 != 99 else 0.0, 0.0])
+    return np.array([0.0, 80.0 if round(t * 1000) % 100 != 99 else 0.0, 0.0])
 
 
 def ramping(t):  # 0 → 120 N over 2 s
