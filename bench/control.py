@@ -7,7 +7,9 @@ and, in brackets, the thread's CPU time, which is less disturbed by other
 processes on a shared machine). The controller tick runs a realistic closed
 loop: a perfect position-controlled robot (q = q_cmd), the operator pushing
 with a slowly turning 6 N force, and a minimum-jerk reach reference.
-Goal (issue 4): one control step (admittance + IK) under 30 µs.
+The controller tick includes every limit, the post-IK step check (FK of the
+command, workspace, joint acceleration; issue 15) among them.
+Goal (issues 4, 15): one control step (admittance + IK + limits) under 30 µs.
 """
 
 from __future__ import annotations

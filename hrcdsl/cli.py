@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "train": "train the intention classifiers (Algorithm 1)",
     "study": "run the simulated user study (passive vs guided vs proactive)",
     "lsp": "start the language server on stdio",
+    "audit": "check a run's trace against the robot's declared limits",
 }
 
 

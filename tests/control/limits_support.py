@@ -41,6 +41,8 @@ class Record:
     events: list[tuple[str, ...]] = field(default_factory=list)
     held: list[bool] = field(default_factory=list)
     active: list[frozenset[str]] = field(default_factory=list)
+    qd_meas: list[np.ndarray] = field(default_factory=list)
+    wrench: list[np.ndarray] = field(default_factory=list)
     stop_tick: int | None = None
 
     def kinds(self) -> list[str]:
@@ -73,8 +75,8 @@ def closed_loop(name: str, force: Callable[[float], np.ndarray], n: int,
             f = np.asarray(force(t), dtype=float)
             pb.apply_external_force(f)
             js = pb.joint_state()
-            out = ctl.step(t, js.q, js.dq, pb.wrench(), pr.reference(t) if target is not None
-                           else None)
+            w = pb.wrench()
+            out = ctl.step(t, js.q, js.dq, w, pr.reference(t) if target is not None else None)
             pb.command(out.q_cmd, out.dq_cmd)
             pb.step()
             rec.q_cmd.append(np.array(out.q_cmd))
@@ -84,6 +86,8 @@ def closed_loop(name: str, force: Callable[[float], np.ndarray], n: int,
             rec.events.append(tuple(e.kind for e in out.events))
             rec.held.append(out.held)
             rec.active.append(ctl.safety.active)
+            rec.qd_meas.append(np.array(js.dq))
+            rec.wrench.append(np.array(w))
             if out.stopped and rec.stop_tick is None:
                 rec.stop_tick = k
     return rec
@@ -120,3 +124,22 @@ def violations(rec: Record, q0: np.ndarray) -> list[str]:
                        f"{np.abs(step - prev_step).max() / DT / DT:.2f} rad/s² unreported")
         prev_q, prev_step, prev_x = q, (np.zeros(cfg.nq) if rec.held[k] else step), x
     return bad
+
+
+def trace_v2(rec: Record, every: int = 10) -> list[dict]:
+    """The record as trace v2 tick objects (docs/trace.md), one per ``every`` control ticks."""
+    out = []
+    pending: list[dict] = []
+    for k in range(len(rec.q_cmd)):
+        pending += [{"kind": e, "cause": ""} for e in rec.events[k]]
+        if k % every:
+            continue
+        out.append({
+            "tick": len(out) + 1, "t": round(k * DT, 6),
+            "q": rec.q_meas[k].tolist(), "qd": rec.qd_meas[k].tolist(),
+            "q_cmd": rec.q_cmd[k].tolist(),
+            "ee_pose": [*rec.x_meas[k].tolist(), 0.0, 0.0, 0.0, 1.0],
+            "wrench_raw": rec.wrench[k].tolist(), "events": pending,
+        })
+        pending = []
+    return out

@@ -142,7 +142,7 @@ def test_a_shove_trips_a_protective_stop_that_clears_after_the_hand_lets_go(prog
     times = [float(e.split()[0][2:]) for e in r.events]
     stop_t = times[kinds.index("protective_stop")]
     reset_t = times[kinds.index("reset")]
-    assert stop_t == pytest.approx(0.6, abs=0.005)  # above 50 N for 100 ms
+    assert stop_t == pytest.approx(0.572, abs=0.005)  # 100 ms mean > 50 N: 70 N for 72 ms
     assert reset_t - 0.8 == pytest.approx(1.0, abs=0.1)  # 1 s below 2 N clears it
 
 
