@@ -106,13 +106,6 @@ class CartesianController:
         self._q_shape = (kin.nq,)
         self._initialised = False
         self._next: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
-        self._fkj_last: tuple[FloatArray, FloatArray, FloatArray] = (
-            self._zero3, np.eye(3), np.zeros((6, kin.nq)))
-
-    def _fk_next(self, q: FloatArray) -> list[float]:
-        """FK + Jacobian of a candidate command into the kinematics' second buffer."""
-        self._fkj_last = self.kin.fk_jacobian_next(q)
-        return self._fkj_last[0].tolist()  # type: ignore[no-any-return,unused-ignore]
 
     # ------------------------------------------------------------------ state
 
@@ -289,10 +282,12 @@ class CartesianController:
         adm.v[:] = vs
         q_new = kin.dls(q_prev, x_ach, R_ach, J, x_adm, dt=dt, R_des=self.R_hold)
         safety.limit_joints(t, q_new, q_prev)
-        if not safety.limit_step(t, q_new, q_prev, [c0, c1, c2], self._fk_next):
-            self._fk_next(q_new)
+        fkn = kin.fk_jacobian_next
+        res = safety.limit_step(t, q_new, q_prev, [c0, c1, c2], fkn)
+        if res is None:
+            res = fkn(q_new)
         q_new.flags.writeable = False
-        self._next = (q_new, *self._fkj_last)
+        self._next = (q_new, res[0], res[1], res[2])
         dq_cmd = q_new - q_prev
         dq_cmd *= self._inv_dt
         self.q_cmd = q_new

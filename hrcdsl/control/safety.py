@@ -44,6 +44,8 @@ from numpy.typing import NDArray
 from hrcdsl.control.robot import RobotConfig
 
 FloatArray = NDArray[np.float64]
+FkResult = tuple[FloatArray, FloatArray, FloatArray]
+"""(position (3,) m, rotation (3, 3), Jacobian (6, nq)) of a joint vector."""
 
 EVENT_KINDS = (
     "fault", "protective_stop", "speed_limit", "workspace_limit", "reach_limit", "joint_limit",
@@ -117,6 +119,8 @@ class SafetyMonitor:
         self._acc_step = (self.ddq_max * self.dt * self.dt).tolist()
         self._step_sq = (self.speed_limit * self.dt) ** 2
         self._step_prev = [0.0] * cfg.nq
+        self._d = [0.0] * cfg.nq
+        self._accel_ok = False
         self.stopped = False
         self.faults = 0
         self.stops = 0
@@ -335,15 +339,22 @@ class SafetyMonitor:
         qs = q_cmd.tolist()
         changed = False
         at_limit = False
-        for i, (v, p, lo, hi, step) in enumerate(zip(qs, q_prev.tolist(), self._q_min_l,
-                                                     self._q_max_l, self._dq_step_l,
-                                                     strict=True)):
+        accel_ok = True
+        ds = self._d
+        for i, (v, p, lo, hi, step, dp, acc) in enumerate(zip(
+                qs, q_prev.tolist(), self._q_min_l, self._q_max_l, self._dq_step_l,
+                self._step_prev, self._acc_step, strict=True)):
             d = v - p
             if not (-step <= d <= step and lo < v < hi):  # also catches NaN
                 v = min(max(lo, p - step, v if v == v else p), hi, p + step)
                 qs[i] = v
                 changed = True
                 at_limit = at_limit or v <= lo or v >= hi
+                d = v - p
+            ds[i] = d
+            if accel_ok and not -acc <= d - dp <= acc:  # for limit_step
+                accel_ok = False
+        self._accel_ok = accel_ok
         if changed:
             q_cmd[:] = qs
         if at_limit and "joint_limit" not in self._active:
@@ -372,7 +383,7 @@ class SafetyMonitor:
         self._step_prev = [0.0] * self.cfg.nq
 
     def limit_step(self, t: float, q_new: FloatArray, q_prev: FloatArray,
-                   x_prev: list[float], fk: Callable[[FloatArray], list[float]]) -> bool:
+                   x_prev: list[float], fk: Callable[[FloatArray], FkResult]) -> FkResult | None:
         """Scale the joint step ``q_new − q_prev`` (rad, in place) as a whole, direction kept.
 
         After IK and :meth:`limit_joints`: the end-effector motion the command
@@ -387,31 +398,34 @@ class SafetyMonitor:
         velocity always hold; if they force a step the acceleration bound
         cannot accept, an ``accel_limit`` event says so.
 
-        Returns True when the last ``fk`` call was at the final ``q_new``.
+        ``fk(q)`` returns ``(position, rotation, Jacobian)`` (only the position
+        is read). Call it right after :meth:`limit_joints` on the same step
+        (which checks the acceleration bound on its way). Returns the ``fk``
+        result of the final ``q_new`` when the last call was there, else None.
         """
-        qn = q_new.tolist()
-        q0 = q_prev.tolist()
-        p = self._step_prev
-        acc = self._acc_step
-        d = [a - b for a, b in zip(qn, q0, strict=True)]
-        fast = True
-        for di, pi, ai in zip(d, p, acc, strict=True):
-            if not -ai <= di - pi <= ai:  # also catches NaN
-                fast = False
-                break
-        if fast:
-            x = fk(q_new)
-            e0, e1, e2 = x[0] - x_prev[0], x[1] - x_prev[1], x[2] - x_prev[2]
-            if e0 * e0 + e1 * e1 + e2 * e2 <= self._step_sq and self.inside(x):
-                self._step_prev = d
+        if self._accel_ok:  # computed by limit_joints on this step
+            res = fk(q_new)
+            x0, x1, x2 = res[0].tolist()
+            e0, e1, e2 = x0 - x_prev[0], x1 - x_prev[1], x2 - x_prev[2]
+            lo, hi, c = self._box_min, self._box_max, self._center
+            r0, r1, r2 = x0 - c[0], x1 - c[1], x2 - c[2]
+            h = r0 * r0 + r1 * r1
+            if (e0 * e0 + e1 * e1 + e2 * e2 <= self._step_sq
+                    and lo[0] <= x0 <= hi[0] and lo[1] <= x1 <= hi[1] and lo[2] <= x2 <= hi[2]
+                    and h >= self._base_sq
+                    and self._shoulder_sq <= h + r2 * r2 <= self._reach_sq):  # == inside(x)
+                self._d, self._step_prev = self._step_prev, self._d
                 if self._active and "step_limit" in self._active:
                     self._active.discard("step_limit")
                     self._active.discard("accel_limit")
-                return True
-        return self._limit_step_slow(t, q_new, q0, d, x_prev, fk)
+                return res
+        d = (q_new - q_prev).tolist()
+        self._limit_step_slow(t, q_new, q_prev.tolist(), d, x_prev,
+                              lambda q: fk(q)[0].tolist())  # type: ignore[no-any-return,unused-ignore]
+        return None
 
     def _limit_step_slow(self, t: float, qa: FloatArray, q0: list[float], d: list[float],
-                         x_prev: list[float], fk: Callable[[FloatArray], list[float]]) -> bool:
+                         x_prev: list[float], fk: Callable[[FloatArray], list[float]]) -> None:
         """:meth:`limit_step` when a limit binds."""
         p = self._step_prev
         acc = self._acc_step
@@ -439,7 +453,6 @@ class SafetyMonitor:
             return fk(qa)
 
         x = at(s)
-        exact = True
         e0, e1, e2 = x[0] - x_prev[0], x[1] - x_prev[1], x[2] - x_prev[2]
         moved_sq = e0 * e0 + e1 * e1 + e2 * e2
         tries = 0
@@ -473,4 +486,3 @@ class SafetyMonitor:
                    "joint acceleration)")
         self._edge("accel_limit", not accel_ok, t,
                    "a joint acceleration limit gave way to the speed/workspace limits")
-        return exact
