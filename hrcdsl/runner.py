@@ -47,6 +47,17 @@ holds the last safe command and reports a ``fault``.
 
 Everything is seeded (operator, sensor noise), so a run is deterministic per
 :attr:`RunConfig.seed`.
+
+**Pieces.** :class:`ClosedLoop` runs the periods and ticks over
+:class:`LoopParts`: a :class:`DriveTracker` (the executive's drive → the
+running primitive, its :class:`~hrcdsl.control.trajectory.ReferenceWarp` and
+``primitive_done``), a :class:`StopLatch` (when a protective stop may clear),
+an :class:`OperatorHand` (applies the hand force, integrates the effort), a
+:class:`TraceWriter` (one JSON line per tick) and a :class:`Tally` (counts,
+builds the :class:`RunResult`). Which targets a tick finished, the operator
+order's feasibility and the default order's visit groups are questions about
+the task, answered by :mod:`hrcdsl.executive.structure`; the default order
+itself is :func:`hrcdsl.sim.operator.default_order`.
 """
 
 from __future__ import annotations
@@ -54,27 +65,27 @@ from __future__ import annotations
 import json
 import math
 import time as _time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import IO, TYPE_CHECKING, Any, Literal, Protocol
+from typing import IO, TYPE_CHECKING, Literal, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.control.primitives import PrimitiveRunner, TapSettings
+from hrcdsl.control.trajectory import MinJerkPath, ReferenceWarp, TargetPaths
 from hrcdsl.errors import HrcError, UsageError
+from hrcdsl.executive import Decision, Drive, Executive, IntentionSource, Observation
+from hrcdsl.executive.structure import check_order, finished_targets, index, visit_groups
 from hrcdsl.ltm import MODES, Mode, Primitive, Program
-from hrcdsl.sim.operator import (
-    OperatorParams,
-    SimulatedOperator,
-    order_from_visits,
-    resolve_order,
-)
+from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, default_order, resolve_order
 
 if TYPE_CHECKING:
+    from hrcdsl.control.controller import CartesianController
     from hrcdsl.control.kinematics import Kinematics
     from hrcdsl.control.robot import RobotConfig
-    from hrcdsl.control.trajectory import MinJerkPath
-    from hrcdsl.sim.backend import Backend
+    from hrcdsl.control.safety import Event
+    from hrcdsl.sim.backend import Backend, ForceInjector, JointState
 
 Vec = npt.NDArray[np.float64]
 IntentionChoice = Literal["lstm", "geometric", "none"]
@@ -211,7 +222,7 @@ Progress = Callable[[float, int], None]
 """Progress callback: ``(simulated time s, targets accomplished)``."""
 
 
-def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
+def make_intention(choice: IntentionChoice | None) -> tuple[IntentionSource | None, str]:
     """The intention source for ``choice`` and its name.
 
     ``None`` is ``lstm``: the shipped LSTM (:func:`~hrcdsl.intention.load_default_source`,
@@ -231,98 +242,355 @@ def make_intention(choice: IntentionChoice | None) -> tuple[Any, str]:
     return load_default_source(), "lstm"
 
 
-class _Paths:
-    """The kept planned path per target and Eq. 4's remaining length ``d(i)``.
+@dataclass(frozen=True)
+class RunHeader:
+    """What ran: ``mode``, ``balance`` (``m_h``), intention and robot names, operator's order."""
 
-    Paths are straight, so the remaining length from ``x`` is computed for all
-    targets at once: the distance to the closest path point plus the rest of
-    the path beyond it.
+    mode: str
+    balance: float
+    intention: str
+    robot: str
+    operator_order: tuple[str, ...]
+
+
+class DriveTracker:
+    """Turns the executive's ``drive`` into the running motion primitive.
+
+    A primitive (:class:`~hrcdsl.control.primitives.PrimitiveRunner`) is
+    started from the admittance position whenever the driven node, primitive
+    or target changes; a path-planning primitive (``reach``, ``tap``) gets a
+    :class:`~hrcdsl.control.trajectory.ReferenceWarp` and its path becomes
+    the target's kept path in ``paths``. Once it has finished,
+    :attr:`done_nodes` reports the node back to the executive
+    (``primitive_done``) until the drive changes. ``reach_speed`` (m/s) is
+    the mean speed of the planned paths.
     """
 
-    def __init__(self, targets: Mapping[str, Vec], n_points: int) -> None:
-        self.keys = list(targets)
-        self.goals = np.array([targets[k] for k in self.keys], dtype=float).reshape(-1, 3)
-        self.n = n_points
-        self.polylines: dict[str, Vec] = {}
-        self._start = np.zeros_like(self.goals)
-        self._dir = np.zeros_like(self.goals)
-        self._len = np.zeros(len(self.keys))
-        self._have = np.zeros(len(self.keys), dtype=bool)
+    def __init__(self, program: Program, paths: TargetPaths, prim: PrimitiveRunner,
+                 reach_speed: float) -> None:
+        self._program = program
+        self._paths = paths
+        self._targets = frozenset(paths.keys)
+        self._prim = prim
+        self._speed = reach_speed
+        self._zero = np.zeros(3)
+        self.key: tuple[str, str, str | None] | None = None
+        """The drive being executed (node, primitive, target); ``None``: none."""
+        self.target: str | None = None
+        self.primitive: Primitive | None = None
+        self.done_nodes: frozenset[str] = frozenset()
+        self.warp = ReferenceWarp()
 
-    def clear(self) -> None:
-        """Forget every path (after an accomplishment): re-planned at the next update."""
-        self.polylines.clear()
-        self._have[:] = False
+    def follow(self, drive: Drive | None, t: float, x: Vec, operator_target: str | None) -> bool:
+        """Execute ``drive`` at tick time ``t`` (s) from the admittance position ``x`` (m).
 
-    def set(self, key: str, path: MinJerkPath) -> None:
-        """Keep ``path`` as the planned path of target ``key``."""
-        i = self.keys.index(key)
-        self._start[i] = path.start
-        self._dir[i] = path.direction
-        self._len[i] = path.length
-        self._have[i] = True
-        self.polylines[key] = path.points(self.n)
+        Returns whether a path-planning drive toward a target other than
+        ``operator_target`` (the person's) was started: a wrong approach.
+        """
+        key = None if drive is None else (str(drive.node), str(drive.primitive),
+                                          None if drive.target is None else str(drive.target))
+        wrong = False
+        if key != self.key:
+            self.key = key
+            self.done_nodes = frozenset()
+            wrong = self._start(drive, t, x, operator_target)
+        elif (drive is not None and self.primitive is not None and self.primitive.plans_path
+              and self._prim.done(t + self.warp.advance)):
+            self.done_nodes = frozenset({str(drive.node)})
+        if self.key is not None:
+            self.warp.update(t, x)
+        return wrong
 
-    def update(self, x: Vec) -> dict[str, float]:
-        """Plan the missing paths from ``x`` (m); ``d(i)`` (m) per target key."""
-        if not self._have.all():
-            from hrcdsl.control.trajectory import MinJerkPath
+    def _start(self, drive: Drive | None, t: float, x: Vec, operator_target: str | None) -> bool:
+        prim = self._prim
+        if drive is None or not drive.primitive.moves:
+            prim.stop()
+            self.target = self.primitive = None
+            return False
+        self.primitive = primitive = Primitive(drive.primitive)
+        self.target = target = None if drive.target is None else str(drive.target)
+        if primitive == Primitive.FOLLOW or drive.position is None:
+            prim.stop()
+            return False
+        start = x.copy()
+        goal = np.asarray(drive.position, dtype=float)
+        if primitive == Primitive.TAP:
+            prim.tap = TapSettings(depth=_tap_depth(self._program, target))
+        prim.start(primitive, goal, start, t)
+        reach = MinJerkPath(start, goal, speed=self._speed)
+        self.warp = ReferenceWarp(reach if primitive.plans_path else None, t)
+        if target is not None and target in self._targets:
+            self._paths.set(target, reach)
+        return (target is not None and operator_target is not None
+                and target != operator_target and primitive.plans_path)
 
-            for i in np.flatnonzero(~self._have).tolist():
-                self.set(self.keys[i], MinJerkPath(x, self.goals[i]))
-        s = np.einsum("ij,ij->i", x - self._start, self._dir)
-        np.minimum(np.maximum(s, 0.0, out=s), self._len, out=s)  # np.clip, without its overhead
-        off = x - (self._start + s[:, None] * self._dir)
-        d = np.sqrt(np.einsum("ij,ij->i", off, off)) + (self._len - s)
-        return dict(zip(self.keys, d.tolist(), strict=True))
+    def halt(self) -> None:
+        """Drop the primitive (a protective stop); the next tick restarts the drive."""
+        self._prim.stop()
+        self.key = None
+
+    def invalidate(self) -> None:
+        """Forget the executed drive (a stop cleared): the next tick starts it afresh."""
+        self.key = None
+
+    def reference(self, t: float) -> tuple[Vec, Vec] | None:
+        """``(x_d, ẋ_d)`` (m, m/s) at control time ``t`` (s); ``None``: fully compliant."""
+        if self.key is None:
+            return None
+        ref = self._prim.reference(t + self.warp.advance)
+        if ref is not None and self.warp.waiting:
+            return ref[0], self._zero
+        return ref
+
+    def taps(self, target: str | None) -> bool:
+        """Whether the executed primitive is a tap at ``target``."""
+        return (self.primitive == Primitive.TAP and self.target is not None
+                and self.target == target)
+
+    def goal(self) -> Vec | None:
+        """Where the running primitive goes (m), ``None`` when none runs."""
+        return self._prim.goal()
 
 
-class _Warp:
-    """Time scaling of a primitive's reach segment along the robot's planned path.
+class StopLatch:
+    """When a latched protective stop may clear.
 
-    The reference ``x_d(t)`` of Eq. 7 is sampled at ``t + advance``. If the
-    operator pushes the end effector further along the path than the
-    reference has got, the reference skips ahead to the end effector's
-    projection; if the operator holds it back, the reference waits at most
-    ``lead`` (m) ahead of the projection (and its velocity ``ẋ_d`` is zeroed
-    while it waits). So Eq. 7 constrains the robot *to* the path without
-    pulling against the hand *along* it; sideways deviations are still pulled
-    back. The min-jerk time law is inverted on a grid.
+    It may once the measured force stayed below ``clear_force`` (N) for
+    ``clear_time`` (s): the operator has let go.
     """
 
-    _TAU = np.linspace(0.0, 1.0, 401)
-    _S = _TAU**3 * (10.0 - 15.0 * _TAU + 6.0 * _TAU**2)
+    def __init__(self, clear_force: float, clear_time: float) -> None:
+        self.clear_force = clear_force
+        self.clear_time = clear_time
+        self.quiet_since: float | None = None
 
-    def __init__(self, path: MinJerkPath | None = None, t0: float = 0.0,
-                 lead: float = 0.03) -> None:
-        self.path = path
-        self.t0 = t0
-        self.lead = lead
-        self.advance = 0.0
-        self.waiting = False
+    def should_clear(self, t: float, f_meas: Vec) -> bool:
+        """Feed the measured force ``f_meas`` (N) at ``t`` (s) while stopped; True: clear now.
 
-    def update(self, t: float, x: Vec) -> None:
-        """Re-time the reference at time ``t`` (s) for the admittance position ``x`` (m)."""
-        p = self.path
-        self.waiting = False
-        if p is None or p.length <= 0.0 or p.duration <= 0.0:
+        A non-finite reading counts as a large force (not quiet).
+        """
+        mag = float(np.linalg.norm(f_meas)) if np.all(np.isfinite(f_meas)) else math.inf
+        if mag >= self.clear_force:
+            self.quiet_since = None
+            return False
+        if self.quiet_since is None:
+            self.quiet_since = t
+        if t - self.quiet_since >= self.clear_time:
+            self.quiet_since = None
+            return True
+        return False
+
+
+class OperatorHand:
+    """Applies the operator's hand force to the end effector; integrates the effort ∫‖F_h‖dt (N·s).
+
+    A non-finite force is a sensor failure: nothing is applied and
+    :attr:`sensor_bad` tells the loop to read the sensor as NaN. Without an
+    ``injector`` (a real robot) nothing is applied or counted.
+    """
+
+    def __init__(self, injector: ForceInjector | None, dt: float) -> None:
+        self._injector = injector
+        self._dt = dt
+        self._zero = np.zeros(3)
+        self.effort = 0.0
+        self.sensor_bad = False
+
+    def apply(self, f_h: Vec) -> None:
+        """Apply ``f_h`` (3,) N for the coming control period."""
+        injector = self._injector
+        if injector is None:
             return
-        local = t + self.advance - self.t0
-        if local >= p.duration:
-            return
-        _, s_proj = p.closest(x)
-        frac = s_proj / p.length
-        s_ref = p.profile(local)[0]
-        lead = self.lead / p.length
-        if frac > s_ref:
-            want = frac
-        elif s_ref > frac + lead:
-            want = frac + lead
-            self.waiting = True
+        f2 = float(f_h @ f_h)
+        if math.isfinite(f2):
+            injector.apply_external_force(f_h)
+            self.effort += math.sqrt(f2) * self._dt
+            self.sensor_bad = False
         else:
+            injector.apply_external_force(self._zero)
+            self.sensor_bad = True
+
+
+class Tally:
+    """Counts what a run did and builds its :class:`RunResult`."""
+
+    def __init__(self) -> None:
+        self.order: list[str] = []
+        self.events: list[str] = []
+        self.faults = 0
+        self.stops = 0
+        self.wrong = 0
+        self.ticks = 0
+        self.finished_nodes: set[str] = set()
+
+    def finish(self, node: str, key: str) -> None:
+        """Behavior ``node`` finished target ``key``."""
+        self.finished_nodes.add(node)
+        self.order.append(key)
+
+    def event(self, ev: Event) -> None:
+        """Record a safety event (faults and protective stops are counted)."""
+        self.events.append(str(ev))
+        if ev.kind == "fault":
+            self.faults += 1
+        elif ev.kind == "protective_stop":
+            self.stops += 1
+
+    def result(self, header: RunHeader, *, accomplished: bool, sim_time: float, effort: float,
+               wall_time: float) -> RunResult:
+        """The run's :class:`RunResult`."""
+        return RunResult(
+            accomplished=accomplished, order=tuple(self.order),
+            operator_order=header.operator_order, execution_time=sim_time, effort=effort,
+            protective_stops=self.stops, faults=self.faults, wrong_approaches=self.wrong,
+            ticks=self.ticks, sim_time=sim_time, wall_time=wall_time, mode=header.mode,
+            balance=float(header.balance), intention=header.intention, robot=header.robot,
+            events=tuple(self.events),
+        )
+
+
+class TraceWriter:
+    """Writes one JSON line per executive tick (``docs/trace.md``).
+
+    Each line is the executive's record plus the robot side.
+    """
+
+    def __init__(self, fh: IO[str]) -> None:
+        self._fh = fh
+
+    def write(self, record: Mapping[str, object], ee_position: Vec, human_force: Vec) -> None:
+        """``record`` (``Executive.record()``), ``ee_position`` (m), the ``human_force`` (N)."""
+        rec = dict(record)
+        rec["ee_position"] = [round(float(c), 6) for c in ee_position]
+        rec["human_force"] = [round(float(c), 4) for c in human_force]
+        self._fh.write(json.dumps(rec, default=_json_default) + "\n")
+
+
+@dataclass
+class LoopParts:
+    """The pieces one :class:`ClosedLoop` wires together."""
+
+    executive: Executive
+    controller: CartesianController
+    backend: Backend
+    operator: OperatorLike
+    kin: Kinematics
+    paths: TargetPaths
+    drive: DriveTracker
+    latch: StopLatch
+    hand: OperatorHand
+    trace: TraceWriter | None = None
+
+
+class ClosedLoop:
+    """One run: ``n_steps`` control periods of ``dt`` s, an executive tick every ``every``."""
+
+    def __init__(self, parts: LoopParts, header: RunHeader, *, dt: float, every: int,
+                 n_steps: int, pace: bool = False, progress: Progress | None = None) -> None:
+        self.p = parts
+        self.header = header
+        self.dt, self.every, self.n_steps = dt, every, n_steps
+        self.pace = pace
+        self.progress = progress
+        self.tally = Tally()
+        q0 = parts.backend.joint_state().q
+        parts.controller.reset(q0)
+        self.x_cmd = parts.kin.fk(q0)
+        self.v_cmd = np.zeros(3)
+        self.f_h_filt = np.zeros(3)  # the observation's human force: the filtered f_h (N)
+        self._last_progress = -1.0
+        self._zero = np.zeros(3)
+
+    def run(self) -> RunResult:
+        """Run to the root's accomplishment or ``n_steps``; the :class:`RunResult`."""
+        wall0 = _time.perf_counter()
+        backend, hand, dt = self.p.backend, self.p.hand, self.dt
+        read_joints, read_wrench, step_physics = backend.joint_state, backend.wrench, backend.step
+        nan3 = np.full(3, np.nan)
+        finished_at: float | None = None
+        for k in range(self.n_steps):
+            t = k * dt
+            js = read_joints()
+            wrench = read_wrench()
+            f_meas = nan3 if hand.sensor_bad else wrench[:3]
+            if k % self.every == 0 and self._tick(t, js):
+                finished_at = t
+                break
+            self._control(t, js, f_meas)
+            step_physics()
+            if self.pace:
+                lag = (k + 1) * dt - (_time.perf_counter() - wall0)
+                if lag > 0:
+                    _time.sleep(lag)
+        sim_time = finished_at if finished_at is not None else self.n_steps * dt
+        if self.progress is not None:
+            self.progress(sim_time, len(self.tally.order))
+        return self.tally.result(self.header, accomplished=finished_at is not None,
+                                 sim_time=sim_time, effort=hand.effort,
+                                 wall_time=_time.perf_counter() - wall0)
+
+    def _tick(self, t: float, js: JointState) -> bool:
+        """One executive tick at ``t`` (s); True when the root task is accomplished."""
+        p, tally = self.p, self.tally
+        x_ee, _, J = p.kin.fk_jacobian(js.q)
+        x_ee = np.array(x_ee)
+        v_ee = np.asarray(J[:3] @ js.dq, dtype=float)
+        lengths = p.paths.update(x_ee)
+        obs = Observation(
+            time=t, ee_position=x_ee, ee_velocity=v_ee, human_force=self.f_h_filt.copy(),
+            path_lengths=lengths, paths=dict(p.paths.polylines),
+            primitive_done=p.drive.done_nodes,
+        )
+        decision = p.executive.tick(obs)
+        tally.ticks += 1
+        self._credit(decision, t)
+        if p.trace is not None:
+            p.trace.write(p.executive.record(), x_ee, self.f_h_filt)
+        if decision.accomplished:
+            return True
+        drive = None if p.controller.stopped else decision.drive
+        if p.drive.follow(drive, t, p.controller.admittance.x, p.operator.target):
+            tally.wrong += 1
+        if self.progress is not None and t - self._last_progress >= 0.5:
+            self._last_progress = t
+            self.progress(t, len(tally.order))
+        return False
+
+    def _credit(self, decision: Decision, t: float) -> None:
+        """Credit the targets finished this tick and tell the operator."""
+        if not decision.newly_accomplished:  # most ticks
             return
-        tau = float(np.interp(want, self._S, self._TAU))
-        self.advance = tau * p.duration - (t - self.t0)
+        views = index(self.p.executive.views())
+        done = finished_targets(views, decision.newly_accomplished, self.tally.finished_nodes)
+        for node, key in done:
+            self.tally.finish(node, key)
+            self.p.operator.notify_accomplished(key, t)
+        if done:
+            self.p.paths.clear()
+
+    def _control(self, t: float, js: JointState, f_meas: Vec) -> None:
+        """One control period at ``t`` (s): Eq. 7 + admittance, command, stop latch, hand force."""
+        p, drive = self.p, self.p.drive
+        controller = p.controller
+        ref = drive.reference(t)
+        out = controller.step(t, js.q, js.dq, f_meas, ref)
+        for ev in out.events:
+            self.tally.event(ev)
+            if ev.kind == "protective_stop":
+                drive.halt()
+        if not out.held:
+            self.x_cmd, self.v_cmd = out.x_cmd, out.v_cmd
+            self.f_h_filt = out.f_h
+        else:
+            self.f_h_filt = self._zero
+        p.backend.command(out.q_cmd, out.dq_cmd)
+        if controller.safety.stopped and p.latch.should_clear(t, f_meas):
+            self.tally.events.append(str(controller.reset_stop(t, p.backend.joint_state().q)))
+            drive.invalidate()
+        driving = ref is not None and not out.held
+        f_h = p.operator.force(t, self.x_cmd, self.v_cmd, driving and drive.taps(p.operator.target),
+                               drive.goal() if driving else None)
+        p.hand.apply(f_h)
 
 
 def run(
@@ -331,7 +599,7 @@ def run(
     *,
     backend: Backend | None = None,
     operator: OperatorLike | None = None,
-    intention: Any = None,
+    intention: IntentionSource | None = None,
     progress: Progress | None = None,
 ) -> RunResult:
     """Run ``program`` to accomplishment or ``config.duration``; see the module docstring.
@@ -341,16 +609,57 @@ def run(
     following ``config.operator``; ``intention`` overrides ``config.intention``
     with a ready ``IntentionSource``. Raises :class:`HrcError` for bad input.
     """
-    cfg = config or RunConfig()
     from hrcdsl.control.kinematics import Kinematics
     from hrcdsl.control.robot import load_robot
     from hrcdsl.executive import Executive
 
-    robot_name = cfg.robot or program.robot or "iiwa"
-    rcfg = load_robot(robot_name, cfg.ee_frame)
+    cfg = config or RunConfig()
+    rcfg = load_robot(cfg.robot or program.robot or "iiwa", cfg.ee_frame)
     kin = Kinematics(rcfg)
+    targets = _reachable_targets(program, kin, rcfg)
+    source: IntentionSource | None = intention
+    intention_name = type(intention).__name__
+    if source is None:
+        source, intention_name = make_intention(cfg.intention)
+    balance = cfg.balance if cfg.balance is not None else program.balance
+    executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
+                          hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
+    order = _operator_order(executive, cfg, list(targets))
+    if operator is None:
+        operator = SimulatedOperator(
+            targets, order, cfg.operator_params, seed=cfg.seed,
+            radii={k: t.radius for k, t in program.targets.items()},
+        )
+    header = RunHeader(mode=cfg.mode or program.mode, balance=balance,
+                       intention=intention_name, robot=rcfg.name, operator_order=order)
     dt = 1.0 / cfg.control_rate
-    every = round(cfg.control_rate / cfg.executive_rate)
+    own_backend = backend is None
+    if backend is None:
+        backend = _pybullet_backend(program, cfg, rcfg, dt)
+    trace_fh: IO[str] | None = None
+    try:
+        if abs(backend.dt - dt) > 1e-12:
+            raise HrcError(f"the back end steps at {backend.dt} s but the control period is {dt} s")
+        if cfg.trace:
+            try:
+                trace_fh = open(cfg.trace, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as exc:
+                raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
+        parts = _loop_parts(program, cfg, rcfg, kin, executive, backend, operator, targets, dt)
+        if trace_fh is not None:
+            parts.trace = TraceWriter(trace_fh)
+        loop = ClosedLoop(parts, header, dt=dt, every=round(cfg.control_rate / cfg.executive_rate),
+                          n_steps=round(cfg.duration / dt), pace=cfg.gui, progress=progress)
+        return loop.run()
+    finally:
+        if trace_fh is not None:
+            trace_fh.close()
+        if own_backend:
+            backend.close()
+
+
+def _reachable_targets(program: Program, kin: Kinematics, rcfg: RobotConfig) -> dict[str, Vec]:
+    """The target positions (m) by key; :class:`HrcError` if none or one is unreachable."""
     targets = {k: np.asarray(t.position, dtype=float) for k, t in program.targets.items()}
     if not targets:
         raise HrcError("the program declares no targets: nothing for the robot to do")
@@ -360,358 +669,50 @@ def run(
                 f"target {key} at ({', '.join(f'{c:.3f}' for c in pos)}) m is outside the "
                 f"{rcfg.name} workspace; move it within reach"
             )
-    if intention is not None:
-        source, intention_name = intention, type(intention).__name__
-    else:
-        source, intention_name = make_intention(cfg.intention)
-    mode: str = cfg.mode or program.mode
-    balance = cfg.balance if cfg.balance is not None else program.balance
-    executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
-                          hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
+    return targets
+
+
+def _operator_order(executive: Executive, cfg: RunConfig, keys: list[str]) -> tuple[str, ...]:
+    """The operator's order: ``cfg.operator`` checked against the task, else the seeded default."""
+    views = executive.views()
     if cfg.operator is not None:
-        order = resolve_order(cfg.operator, list(targets), seed=cfg.seed)
-        check_order(executive, order)
-    else:
-        order = default_order(executive, list(targets), cfg.seed)
-    if operator is None:
-        operator = SimulatedOperator(
-            targets, order, cfg.operator_params, seed=cfg.seed,
-            radii={k: t.radius for k, t in program.targets.items()},
-        )
-
-    own_backend = backend is None
-    if backend is None:
-        from hrcdsl.sim.pybullet_backend import PybulletBackend, SensorModel
-        from hrcdsl.sim.scene import build_scene
-
-        pb = PybulletBackend(
-            rcfg.urdf_path, rcfg.ee_frame, tau_max=rcfg.tau_max, q0=rcfg.home_q, dt=dt,
-            gui=cfg.gui, sensor=SensorModel(noise_force=cfg.sensor_noise), seed=cfg.seed,
-            joint_names=rcfg.joint_names, locked_joints=rcfg.locked_joints,
-        )
-        build_scene(pb.client_id, program.targets)
-        backend = pb
-    if abs(backend.dt - dt) > 1e-12:
-        raise HrcError(f"the back end steps at {backend.dt} s but the control period is {dt} s")
-    injector = backend if hasattr(backend, "apply_external_force") else None
-
-    trace_fh: IO[str] | None = None
-    try:
-        if cfg.trace:
-            try:
-                trace_fh = open(cfg.trace, "w", encoding="utf-8")  # noqa: SIM115
-            except OSError as exc:
-                raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
-        return _loop(program, cfg, rcfg.name, mode, balance, intention_name, order, backend,
-                     injector, operator, executive, kin, rcfg, targets, dt, every,
-                     trace_fh, progress)
-    finally:
-        if trace_fh is not None:
-            trace_fh.close()
-        if own_backend:
-            backend.close()
+        order = resolve_order(cfg.operator, keys, seed=cfg.seed)
+        check_order(views, order)
+        return order
+    return default_order(keys, cfg.seed, visit_groups(views))
 
 
-def _loop(program: Program, cfg: RunConfig, robot_name: str, mode: str, balance: float,
-          intention_name: str, order: tuple[str, ...], backend: Backend, injector: Any,
-          operator: OperatorLike, executive: Any, kin: Kinematics, rcfg: RobotConfig,
-          targets: Mapping[str, Vec], dt: float, every: int, trace_fh: IO[str] | None,
-          progress: Progress | None) -> RunResult:
-    from hrcdsl.control.controller import CartesianController
-    from hrcdsl.control.primitives import PrimitiveRunner, TapSettings
-    from hrcdsl.control.trajectory import MinJerkPath
-    from hrcdsl.executive import Observation
+def _pybullet_backend(program: Program, cfg: RunConfig, rcfg: RobotConfig, dt: float) -> Backend:
+    """The default back end: pybullet with the program's scene."""
+    from hrcdsl.sim.pybullet_backend import PybulletBackend, SensorModel
+    from hrcdsl.sim.scene import build_scene
 
-    wall0 = _time.perf_counter()
-    controller = CartesianController(rcfg, kin, dt)
-    prim = PrimitiveRunner(speed=cfg.reach_speed)
-    js = backend.joint_state()
-    controller.reset(js.q)
-    paths = _Paths(targets, cfg.path_points)
-    n_steps = round(cfg.duration / dt)
-    nan3 = np.full(3, np.nan)
-    zero3 = np.zeros(3)
-
-    effort = 0.0
-    accomplished_order: list[str] = []
-    events: list[str] = []
-    drive_key: tuple[str, str, str | None] | None = None
-    drive_target: str | None = None
-    drive_primitive: Primitive | None = None
-    done_nodes: frozenset[str] = frozenset()
-    finished_nodes: set[str] = set()
-    wrong = 0
-    ticks = 0
-    faults = 0
-    stops = 0
-    quiet_since: float | None = None
-    finished_at: float | None = None
-    x_cmd = kin.fk(js.q)
-    v_cmd = np.zeros(3)
-    f_h_filt = np.zeros(3)  # the observation's human force: the controller's filtered f_h (N)
-    last_progress = -1.0
-    pace = cfg.gui
-    sensor_bad = False
-    warp = _Warp()
-    # Bound once: these run every control period (1 kHz).
-    read_joints, read_wrench = backend.joint_state, backend.wrench
-    send_command, step_physics = backend.command, backend.step
-    control_step, hand_force = controller.step, operator.force
-    safety = controller.safety
-
-    for k in range(n_steps):
-        t = k * dt
-        js = read_joints()
-        wrench = read_wrench()
-        f_meas = nan3 if sensor_bad else wrench[:3]
-
-        if k % every == 0:
-            x_ee, _, J = kin.fk_jacobian(js.q)
-            x_ee = np.array(x_ee)
-            v_ee = np.asarray(J[:3] @ js.dq, dtype=float)
-            lengths = paths.update(x_ee)
-            obs = Observation(
-                time=t, ee_position=x_ee, ee_velocity=v_ee, human_force=f_h_filt.copy(),
-                path_lengths=lengths, paths=dict(paths.polylines), primitive_done=done_nodes,
-            )
-            decision = executive.tick(obs)
-            ticks += 1
-            newly = _finished_targets(executive, decision, finished_nodes)
-            for key in newly:
-                accomplished_order.append(key)
-                operator.notify_accomplished(key, t)
-            if newly:
-                paths.clear()
-            if trace_fh is not None:
-                rec = dict(executive.record())
-                rec["ee_position"] = [round(float(c), 6) for c in x_ee]
-                rec["human_force"] = [round(float(c), 4) for c in f_h_filt]
-                trace_fh.write(json.dumps(rec, default=_json_default) + "\n")
-            if _root_accomplished(decision):
-                finished_at = t
-                break
-            drive = decision.drive
-            if controller.stopped:
-                drive = None
-            new_key = None if drive is None else (str(drive.node), str(drive.primitive),
-                                                   None if drive.target is None
-                                                   else str(drive.target))
-            if new_key != drive_key:
-                drive_key = new_key
-                done_nodes = frozenset()
-                if drive is None or not drive.primitive.moves:
-                    prim.stop()
-                    drive_target = drive_primitive = None
-                else:
-                    drive_primitive = Primitive(drive.primitive)
-                    drive_target = None if drive.target is None else str(drive.target)
-                    if drive_primitive == Primitive.FOLLOW or drive.position is None:
-                        prim.stop()
-                    else:
-                        start = controller.admittance.x.copy()
-                        goal = np.asarray(drive.position, dtype=float)
-                        if drive_primitive == Primitive.TAP:
-                            prim.tap = TapSettings(depth=_tap_depth(program, drive_target))
-                        prim.start(drive_primitive, goal, start, t)
-                        reach = MinJerkPath(start, goal, speed=cfg.reach_speed)
-                        warp = _Warp(reach if drive_primitive.plans_path else None, t)
-                        if drive_target is not None and drive_target in targets:
-                            paths.set(drive_target, reach)
-                        if (drive_target is not None and operator.target is not None
-                                and drive_target != operator.target
-                                and drive_primitive.plans_path):
-                            wrong += 1
-            elif (drive is not None and drive_primitive is not None and drive_primitive.plans_path
-                  and prim.done(t + warp.advance)):
-                done_nodes = frozenset({str(drive.node)})
-            if drive_key is not None:
-                warp.update(t, controller.admittance.x)
-            if progress is not None and t - last_progress >= 0.5:
-                last_progress = t
-                progress(t, len(accomplished_order))
-
-        ref = prim.reference(t + warp.advance) if drive_key is not None else None
-        if ref is not None and warp.waiting:
-            ref = (ref[0], zero3)
-        out = control_step(t, js.q, js.dq, f_meas, ref)
-        for ev in out.events:
-            events.append(str(ev))
-            if ev.kind == "fault":
-                faults += 1
-            elif ev.kind == "protective_stop":
-                stops += 1
-                prim.stop()
-                drive_key = None
-        if not out.held:
-            x_cmd, v_cmd = out.x_cmd, out.v_cmd
-            f_h_filt = out.f_h
-        else:
-            f_h_filt = zero3
-        send_command(out.q_cmd, out.dq_cmd)
-
-        if safety.stopped:
-            mag = float(np.linalg.norm(f_meas)) if np.all(np.isfinite(f_meas)) else math.inf
-            if mag < cfg.stop_clear_force:
-                quiet_since = t if quiet_since is None else quiet_since
-                if t - quiet_since >= cfg.stop_clear_time:
-                    ev = controller.reset_stop(t, backend.joint_state().q)
-                    events.append(str(ev))
-                    quiet_since = None
-                    drive_key = None  # the next tick restarts the executive's drive
-            else:
-                quiet_since = None
-
-        driving = ref is not None and not out.held
-        tapping = (driving and drive_primitive == Primitive.TAP and drive_target is not None
-                   and drive_target == operator.target)
-        f_h = hand_force(t, x_cmd, v_cmd, tapping, prim.goal() if driving else None)
-        if injector is not None:
-            f2 = float(f_h @ f_h)
-            if math.isfinite(f2):
-                injector.apply_external_force(f_h)
-                effort += math.sqrt(f2) * dt
-                sensor_bad = False
-            else:
-                injector.apply_external_force(zero3)
-                sensor_bad = True
-        step_physics()
-        if pace:
-            lag = (k + 1) * dt - (_time.perf_counter() - wall0)
-            if lag > 0:
-                _time.sleep(lag)
-
-    sim_time = finished_at if finished_at is not None else n_steps * dt
-    if progress is not None:
-        progress(sim_time, len(accomplished_order))
-    return RunResult(
-        accomplished=finished_at is not None,
-        order=tuple(accomplished_order),
-        operator_order=order,
-        execution_time=sim_time,
-        effort=effort,
-        protective_stops=stops,
-        faults=faults,
-        wrong_approaches=wrong,
-        ticks=ticks,
-        sim_time=sim_time,
-        wall_time=_time.perf_counter() - wall0,
-        mode=mode,
-        balance=float(balance),
-        intention=intention_name,
-        robot=robot_name,
-        events=tuple(events),
+    pb = PybulletBackend(
+        rcfg.urdf_path, rcfg.ee_frame, tau_max=rcfg.tau_max, q0=rcfg.home_q, dt=dt,
+        gui=cfg.gui, sensor=SensorModel(noise_force=cfg.sensor_noise), seed=cfg.seed,
+        joint_names=rcfg.joint_names, locked_joints=rcfg.locked_joints,
     )
+    build_scene(pb.client_id, program.targets)
+    return pb
 
 
-def _finished_targets(executive: Any, decision: Any, seen: set[str]) -> list[str]:
-    """Targets finished this tick, as the operator sees them (in the run's order).
+def _loop_parts(program: Program, cfg: RunConfig, rcfg: RobotConfig, kin: Kinematics,
+                executive: Executive, backend: Backend, operator: OperatorLike,
+                targets: Mapping[str, Vec], dt: float) -> LoopParts:
+    """Wire the controller, paths, drive tracker, stop latch and hand for one run."""
+    from hrcdsl.control.controller import CartesianController
+    from hrcdsl.control.primitives import PrimitiveRunner
 
-    A target is finished when a ``reach`` or ``tap`` behavior on it was
-    accomplished this tick and no sibling behavior on the same target is still
-    open (not accomplished, no accomplished ancestor): in the tapping task the
-    hole is finished by its tap, not by the approach that reached it; a
-    ``visit(ID)`` that only reaches its waypoint finishes it; a pick-and-place
-    finishes the object with the grasp and the basket with the drop. A
-    behavior inside a task accomplished on an earlier tick does not count (a
-    finished pick's ``carry`` reached again). Each behavior finishes its
-    target once per run (``seen`` collects them: a
-    ``reach`` is accomplished again whenever the robot comes back).
-    """
-    ids = [str(n) for n in decision.newly_accomplished]
-    if not ids:  # most ticks
-        return []
-    out: list[str] = []
-    newly = set(ids)
-    for nid in ids:
-        if nid in seen:
-            continue
-        view = executive.view(nid)
-        spec = view.spec
-        if spec is None or spec.target is None or not spec.primitive.finishes_target:
-            continue
-        if _in_finished_task(executive, view, newly):
-            continue  # a reach of a task finished earlier, reached again
-        key = str(spec.target)
-        if key in out:
-            continue
-        if view.parent is not None:
-            siblings = (executive.view(c) for c in executive.view(view.parent).children)
-            if any(
-                s.id != view.id and s.spec is not None and s.spec.target is not None
-                and str(s.spec.target) == key and not s.accomplished
-                and not s.ancestor_accomplished
-                for s in siblings
-            ):
-                continue
-        seen.add(view.id)
-        out.append(key)
-    return out
-
-
-def visit_groups(executive: Any) -> list[tuple[str, ...]] | None:
-    """The tasks' tap targets, when some target is tapped by several tasks; else ``None``.
-
-    One tuple per task (WM node) holding ``tap`` behaviors, its tap targets in
-    listed order: ``pick_two.hrc`` gives ``(object(1), basket)`` and
-    ``(object(2), basket)``; ``tapping.hrc`` (each hole tapped once) ``None``.
-    """
-    groups: dict[str, list[str]] = {}
-    for v in executive.views():
-        spec = v.spec
-        if spec is not None and spec.primitive == Primitive.TAP and spec.target is not None \
-                and v.parent is not None:
-            groups.setdefault(v.parent, []).append(str(spec.target))
-    flat = [k for g in groups.values() for k in g]
-    if len(flat) == len(set(flat)):
-        return None
-    return [tuple(g) for g in groups.values()]
-
-
-def default_order(executive: Any, keys: Sequence[str], seed: int) -> tuple[str, ...]:
-    """The simulated operator's order when none is given, drawn from ``seed``.
-
-    A permutation of the targets (:func:`~hrcdsl.sim.operator.resolve_order`)
-    when every target is tapped by at most one behavior (the tapping task).
-    When some target is tapped by several — a basket that every
-    pick-and-place drops into — the person takes the tasks holding ``tap``
-    behaviors in a random order and visits each task's tap targets in its
-    listed order (object, basket, other object, basket; :func:`visit_groups`).
-    """
-    visits = visit_groups(executive)
-    if visits is None:
-        return resolve_order(None, keys, seed=seed)
-    return order_from_visits(visits, np.random.default_rng(seed))
-
-
-def check_order(executive: Any, order: Sequence[str]) -> None:
-    """Refuse an operator order that lists a target more often than the task can finish it.
-
-    A target can be finished once per task that holds a ``reach`` or ``tap``
-    behavior on it (see :func:`_finished_targets`): a hole once, the basket of
-    ``pick_two.hrc`` once per object. Raises :class:`UsageError`.
-    """
-    tasks: dict[str, set[str]] = {}
-    for v in executive.views():
-        spec = v.spec
-        if spec is not None and spec.target is not None and spec.primitive.finishes_target:
-            tasks.setdefault(str(spec.target), set()).add(str(v.parent))
-    for key in dict.fromkeys(order):
-        n, cap = order.count(key), len(tasks.get(key, ()))
-        if n > cap:
-            times = "once" if cap == 1 else f"{cap} times"
-            what = (f"finishes it {times}" if cap else "has no reach or tap behavior on it")
-            raise UsageError(f"--operator lists {key} {n} times, but the task {what}")
-
-
-def _in_finished_task(executive: Any, view: Any, newly: set[str]) -> bool:
-    """Whether an ancestor of ``view`` was accomplished before this tick."""
-    parent = view.parent
-    while parent is not None:
-        pv = executive.view(parent)
-        if pv.accomplished and pv.id not in newly:
-            return True
-        parent = pv.parent
-    return False
+    paths = TargetPaths(targets, cfg.path_points)
+    injector = cast("ForceInjector", backend) if hasattr(backend, "apply_external_force") else None
+    return LoopParts(
+        executive=executive, controller=CartesianController(rcfg, kin, dt), backend=backend,
+        operator=operator, kin=kin, paths=paths,
+        drive=DriveTracker(program, paths, PrimitiveRunner(speed=cfg.reach_speed),
+                           cfg.reach_speed),
+        latch=StopLatch(cfg.stop_clear_force, cfg.stop_clear_time),
+        hand=OperatorHand(injector, dt),
+    )
 
 
 def _tap_depth(program: Program, target: str | None) -> float:
@@ -722,11 +723,6 @@ def _tap_depth(program: Program, target: str | None) -> float:
     """
     t = program.targets.get(target) if target is not None else None
     return 0.03 if t is None else min(0.03, 0.75 * float(t.radius))
-
-
-def _root_accomplished(decision: Any) -> bool:
-    acc = getattr(decision, "accomplished", False)
-    return bool(acc) if isinstance(acc, bool) else False
 
 
 def _json_default(o: object) -> object:

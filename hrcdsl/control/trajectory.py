@@ -12,11 +12,17 @@ For such a straight path the planned trajectory's length equals the
 Euclidean distance between its ends, so Eq. 4's ``d(i)`` (the length of the
 *planned* trajectory to node i's target) is :func:`path_length`; a planner
 with curved paths would return the arc length instead.
+
+:class:`TargetPaths` keeps one planned path per target and answers Eq. 4's
+remaining length ``d(i)`` for all of them at once; :class:`ReferenceWarp`
+re-times a primitive's reach segment so the reference follows the hand along
+the path (the closed loop, :mod:`hrcdsl.runner`, uses both).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +33,10 @@ FloatArray = NDArray[np.float64]
 
 #: Peak-to-mean speed ratio of the minimum-jerk profile (max of ds/dτ = 15/8).
 PEAK_TO_MEAN = 1.875
+
+# The time law s(τ) tabulated on a grid, for its inverse (MinJerkPath.time_at).
+_GRID_TAU = np.linspace(0.0, 1.0, 401)
+_GRID_S = _GRID_TAU**3 * (10.0 - 15.0 * _GRID_TAU + 6.0 * _GRID_TAU**2)
 
 
 def _point(x: object, what: str) -> FloatArray:
@@ -95,6 +105,14 @@ class MinJerkPath:
         ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2) / T
         return s, ds
 
+    def time_at(self, s: float) -> float:
+        """The time (s) at which the path parameter reaches ``s`` ∈ [0, 1]: ``profile``'s inverse.
+
+        Interpolated on a 401-point grid of τ (error below 1e-5·``duration``);
+        ``s`` outside [0, 1] is clamped.
+        """
+        return float(np.interp(s, _GRID_S, _GRID_TAU)) * self.duration
+
     def sample(self, t: float) -> tuple[FloatArray, FloatArray]:
         """Desired position ``x_d`` (m) and velocity ``ẋ_d`` (m/s) at time ``t`` (s) from the start.
 
@@ -121,3 +139,96 @@ class MinJerkPath:
     def __repr__(self) -> str:
         return (f"MinJerkPath(start={self.start.tolist()}, goal={self.goal.tolist()}, "
                 f"length={self.length:.3f} m, duration={self.duration:.3f} s)")
+
+
+class TargetPaths:
+    """The kept planned path per target and Eq. 4's remaining length ``d(i)`` (m).
+
+    ``targets`` maps target keys to goal positions (m); ``n_points`` is the
+    size of each path's polyline (for the intention features). A target's
+    path is planned from the end effector when it first needs one and kept
+    until :meth:`clear` (after an accomplishment) or :meth:`set` (the robot's
+    own planned path when it starts driving there). Paths are straight, so
+    the remaining length from ``x`` is computed for all targets at once: the
+    distance to the closest path point plus the rest of the path beyond it.
+    """
+
+    def __init__(self, targets: Mapping[str, FloatArray], n_points: int) -> None:
+        self.keys = list(targets)
+        self.goals = np.array([targets[k] for k in self.keys], dtype=float).reshape(-1, 3)
+        self.n = n_points
+        self.polylines: dict[str, FloatArray] = {}
+        self._start = np.zeros_like(self.goals)
+        self._dir = np.zeros_like(self.goals)
+        self._len = np.zeros(len(self.keys))
+        self._have = np.zeros(len(self.keys), dtype=bool)
+
+    def clear(self) -> None:
+        """Forget every path (after an accomplishment): re-planned at the next update."""
+        self.polylines.clear()
+        self._have[:] = False
+
+    def set(self, key: str, path: MinJerkPath) -> None:
+        """Keep ``path`` as the planned path of target ``key``."""
+        i = self.keys.index(key)
+        self._start[i] = path.start
+        self._dir[i] = path.direction
+        self._len[i] = path.length
+        self._have[i] = True
+        self.polylines[key] = path.points(self.n)
+
+    def update(self, x: FloatArray) -> dict[str, float]:
+        """Plan the missing paths from ``x`` (m); ``d(i)`` (m) per target key."""
+        if not self._have.all():
+            for i in np.flatnonzero(~self._have).tolist():
+                self.set(self.keys[i], MinJerkPath(x, self.goals[i]))
+        s = np.einsum("ij,ij->i", x - self._start, self._dir)
+        np.minimum(np.maximum(s, 0.0, out=s), self._len, out=s)  # np.clip, without its overhead
+        off = x - (self._start + s[:, None] * self._dir)
+        d = np.sqrt(np.einsum("ij,ij->i", off, off)) + (self._len - s)
+        return dict(zip(self.keys, d.tolist(), strict=True))
+
+
+class ReferenceWarp:
+    """Time scaling of a primitive's reach segment along the robot's planned path.
+
+    The reference ``x_d(t)`` of Eq. 7 is sampled at ``t + advance`` (s). If
+    the operator pushes the end effector further along ``path`` than the
+    reference has got, the reference skips ahead to the end effector's
+    projection; if the operator holds it back, the reference waits at most
+    ``lead`` (m) ahead of the projection (``waiting`` is then true and the
+    caller zeroes ``ẋ_d``). So Eq. 7 constrains the robot *to* the path
+    without pulling against the hand *along* it; sideways deviations are
+    still pulled back. ``path`` ``None`` (a primitive without a planned
+    reach) never warps; ``t0`` (s) is when the path started.
+    """
+
+    def __init__(self, path: MinJerkPath | None = None, t0: float = 0.0,
+                 lead: float = 0.03) -> None:
+        self.path = path
+        self.t0 = t0
+        self.lead = lead
+        self.advance = 0.0
+        self.waiting = False
+
+    def update(self, t: float, x: FloatArray) -> None:
+        """Re-time the reference at time ``t`` (s) for the admittance position ``x`` (m)."""
+        p = self.path
+        self.waiting = False
+        if p is None or p.length <= 0.0 or p.duration <= 0.0:
+            return
+        local = t + self.advance - self.t0
+        if local >= p.duration:
+            return
+        _, s_proj = p.closest(x)
+        frac = s_proj / p.length
+        s_ref = p.profile(local)[0]
+        lead = self.lead / p.length
+        if frac > s_ref:
+            want = frac
+        elif s_ref > frac + lead:
+            want = frac + lead
+            self.waiting = True
+        else:
+            return
+        self.advance = p.time_at(want) - (t - self.t0)

@@ -193,6 +193,23 @@ def order_from_visits(visits: Sequence[Sequence[str]],
     return tuple(k for i in perm for k in visits[int(i)])
 
 
+def default_order(keys: Sequence[str], seed: int,
+                  visits: Sequence[Sequence[str]] | None = None) -> tuple[str, ...]:
+    """The simulated operator's order when none is given, drawn from ``seed``.
+
+    A permutation of the target ``keys`` (:func:`resolve_order`) when every
+    target is tapped by at most one behavior (the tapping task). When some
+    target is tapped by several — a basket that every pick-and-place drops
+    into — ``visits`` holds each task's tap targets in listed order
+    (:func:`hrcdsl.executive.structure.visit_groups`) and the person takes
+    the tasks in a random order (:func:`order_from_visits`): object, basket,
+    other object, basket.
+    """
+    if visits is None:
+        return resolve_order(None, keys, seed=seed)
+    return order_from_visits(visits, np.random.default_rng(seed))
+
+
 def _split_top(spec: str) -> list[str | int]:
     parts: list[str | int] = []
     depth, cur = 0, ""

@@ -244,15 +244,15 @@ def fixed_order(program: Program, spec: str, wm: Executive | None = None) -> tup
 
     An order the task cannot finish (a hole listed twice) is bad input, not
     a study of stuck runs: raises :class:`HrcError` (see
-    :func:`hrcdsl.runner.check_order`). ``wm`` reuses an executive of
+    :func:`hrcdsl.executive.structure.check_order`). ``wm`` reuses an executive of
     ``program``.
     """
     from hrcdsl.executive import Executive
-    from hrcdsl.runner import check_order
+    from hrcdsl.executive.structure import check_order
     from hrcdsl.sim.operator import resolve_order
 
     order = resolve_order(spec, list(program.targets))
-    check_order(wm if wm is not None else Executive(program), order)
+    check_order((wm if wm is not None else Executive(program)).views(), order)
     return order
 
 
@@ -274,11 +274,11 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     if not keys:
         raise HrcError(f"{path} declares no targets: there is nothing to study")
     from hrcdsl.executive import Executive
-    from hrcdsl.runner import visit_groups
+    from hrcdsl.executive.structure import visit_groups
 
     wm = Executive(program)
     fixed = fixed_order(program, cfg.order, wm) if cfg.order is not None else None
-    people = sample_population(cfg.people, cfg.seed, keys, fixed, visit_groups(wm))
+    people = sample_population(cfg.people, cfg.seed, keys, fixed, visit_groups(wm.views()))
     tdir = None
     if trace_dir is not None and cfg.trace_person is not None:
         tdir = Path(trace_dir)

@@ -60,7 +60,7 @@ def sample_person(study_seed: int, index: int, targets: Sequence[str],
     ``targets`` are the task's target keys; the person's order is a uniform
     random permutation of them unless ``order`` fixes it for everyone, or,
     for a task that taps a target from several tasks (a basket after each
-    object), ``visits`` (:func:`hrcdsl.runner.visit_groups`): the tasks in a
+    object), ``visits`` (:func:`hrcdsl.executive.structure.visit_groups`): the tasks in a
     random order, each with its targets in order.
     """
     _check_seed(study_seed)

@@ -12,8 +12,10 @@ from pathlib import Path
 import pytest
 import torch
 
+from hrcdsl.executive.structure import visit_groups
 from hrcdsl.lang import load
-from hrcdsl.runner import RunConfig, default_order, run
+from hrcdsl.runner import RunConfig, run
+from hrcdsl.sim.operator import default_order
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -44,12 +46,13 @@ def test_default_order_visits_a_shared_target_once_per_task_and_is_seeded():
     from hrcdsl.executive import Executive
 
     pick = Executive(load(ROOT / "examples" / "pick_two.hrc"))
-    orders = {default_order(pick, ["object(1)", "object(2)", "basket"], s) for s in range(8)}
+    keys = ["object(1)", "object(2)", "basket"]
+    orders = {default_order(keys, s, visit_groups(pick.views())) for s in range(8)}
     assert orders == {("object(1)", "basket", "object(2)", "basket"),
                       ("object(2)", "basket", "object(1)", "basket")}
     tapping = load(ROOT / "examples" / "tapping.hrc")
     keys = list(tapping.targets)
-    got = default_order(Executive(tapping), keys, 0)
+    got = default_order(keys, 0, visit_groups(Executive(tapping).views()))
     assert sorted(got) == sorted(keys) and got == ("hole(3)", "hole(5)", "hole(4)", "hole(1)",
                                                    "hole(2)")  # a permutation, as before
 

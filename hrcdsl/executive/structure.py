@@ -1,0 +1,145 @@
+"""Questions about a task's structure, answered from the executive's node views.
+
+Pure functions over :class:`~hrcdsl.executive.NodeView` snapshots (what
+``Executive.views()`` returns); none of them keeps state or touches the
+executive. The closed loop asks :func:`finished_targets` after each tick;
+the run command and the study ask :func:`visit_groups` and
+:func:`check_order` before a run.
+
+A *target is finished* when a behavior whose primitive finishes a target
+(``reach`` or ``tap``, :attr:`~hrcdsl.ltm.Primitive.finishes_target`) on it
+is accomplished and no sibling behavior on the same target is still open:
+in the tapping task a hole is finished by its tap, not by the approach that
+reached it; a ``visit(ID)`` that only reaches its waypoint finishes it; a
+pick-and-place finishes the object with the grasp and the basket with the
+drop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence, Set
+
+from hrcdsl.errors import UsageError
+from hrcdsl.executive.executive import NodeView
+from hrcdsl.ltm import Primitive
+
+
+def index(views: Iterable[NodeView]) -> dict[str, NodeView]:
+    """The views by node id."""
+    return {v.id: v for v in views}
+
+
+def finished_targets(views: Mapping[str, NodeView], newly: Sequence[str],
+                     seen: Set[str] = frozenset()) -> list[tuple[str, str]]:
+    """``(node id, target key)`` of the targets finished this tick, in ``newly``'s order.
+
+    ``views`` are the node views after the tick (by id, :func:`index`);
+    ``newly`` the node ids accomplished this tick
+    (``Decision.newly_accomplished``); ``seen`` the behavior ids that already
+    finished their target earlier in the run (a ``reach`` is accomplished
+    again whenever the robot comes back: each behavior finishes its target
+    once). A behavior inside a task accomplished on an earlier tick does not
+    count (a finished pick's ``carry`` reached again); each target appears
+    at most once per tick.
+    """
+    out: list[tuple[str, str]] = []
+    if not newly:
+        return out
+    now = set(newly)
+    keys: set[str] = set()
+    for nid in newly:
+        if nid in seen:
+            continue
+        view = views[nid]
+        spec = view.spec
+        if spec is None or spec.target is None or not spec.primitive.finishes_target:
+            continue
+        if _in_task_finished_before(views, view, now):
+            continue
+        key = str(spec.target)
+        if key in keys or _open_sibling_on(views, view, key):
+            continue
+        keys.add(key)
+        out.append((view.id, key))
+    return out
+
+
+def visit_groups(views: Iterable[NodeView]) -> list[tuple[str, ...]] | None:
+    """The tasks' tap targets, when some target is tapped by several tasks; else ``None``.
+
+    One tuple per task (WM node) holding ``tap`` behaviors, its tap targets in
+    listed order: ``pick_two.hrc`` gives ``(object(1), basket)`` and
+    ``(object(2), basket)``; ``tapping.hrc`` (each hole tapped once) ``None``.
+    """
+    groups: dict[str, list[str]] = {}
+    for v in views:
+        spec = v.spec
+        if spec is not None and spec.primitive == Primitive.TAP and spec.target is not None \
+                and v.parent is not None:
+            groups.setdefault(v.parent, []).append(str(spec.target))
+    flat = [k for g in groups.values() for k in g]
+    if len(flat) == len(set(flat)):
+        return None
+    return [tuple(g) for g in groups.values()]
+
+
+def finish_capacity(views: Iterable[NodeView]) -> dict[str, int]:
+    """How often the task can finish each target: once per task with a reach/tap on it.
+
+    A hole once; the basket of ``pick_two.hrc`` once per object. Targets no
+    ``reach``/``tap`` behavior names are absent.
+    """
+    tasks: dict[str, set[str]] = {}
+    for v in views:
+        spec = v.spec
+        if spec is not None and spec.target is not None and spec.primitive.finishes_target:
+            tasks.setdefault(str(spec.target), set()).add(str(v.parent))
+    return {k: len(t) for k, t in tasks.items()}
+
+
+def order_problem(views: Iterable[NodeView], order: Sequence[str]) -> str | None:
+    """Why the operator order ``order`` (target keys) cannot be followed, or ``None``.
+
+    An order that lists a target more often than the task can finish it
+    (:func:`finish_capacity`) is a problem.
+    """
+    cap = finish_capacity(views)
+    for key in dict.fromkeys(order):
+        n, c = order.count(key), cap.get(key, 0)
+        if n > c:
+            times = "once" if c == 1 else f"{c} times"
+            what = f"finishes it {times}" if c else "has no reach or tap behavior on it"
+            return f"--operator lists {key} {n} times, but the task {what}"
+    return None
+
+
+def check_order(views: Iterable[NodeView], order: Sequence[str]) -> None:
+    """Raise :class:`~hrcdsl.errors.UsageError` when :func:`order_problem` finds one."""
+    problem = order_problem(views, order)
+    if problem is not None:
+        raise UsageError(problem)
+
+
+def _in_task_finished_before(views: Mapping[str, NodeView], view: NodeView,
+                             now: Set[str]) -> bool:
+    """Whether an ancestor of ``view`` was accomplished before this tick."""
+    parent = view.parent
+    while parent is not None:
+        pv = views[parent]
+        if pv.accomplished and pv.id not in now:
+            return True
+        parent = pv.parent
+    return False
+
+
+def _open_sibling_on(views: Mapping[str, NodeView], view: NodeView, key: str) -> bool:
+    """Whether a sibling behavior on ``key`` is still open (not accomplished, nor an ancestor)."""
+    if view.parent is None:
+        return False
+    for cid in views[view.parent].children:
+        s = views[cid]
+        if (s.id != view.id and s.spec is not None and s.spec.target is not None
+                and str(s.spec.target) == key and not s.accomplished
+                and not s.ancestor_accomplished):
+            return True
+    return False
