@@ -45,6 +45,22 @@ current drive is started afresh. A non-finite operator force is treated as
 a sensor failure: nothing is applied, the sensor reads NaN, the controller
 holds the last safe command and reports a ``fault``.
 
+**Never fight the person (yield).** In every mode and with every intention
+source, when the filtered human force is at least ``yield_force`` (N,
+default :data:`YIELD_FORCE` = 10 N) and points more than 60° away from the
+robot's own motion (toward its running primitive's goal) for
+``yield_time`` (s, default :data:`YIELD_TIME` = 0.5 s), the robot *yields*:
+it stops driving its reference and stays fully compliant (admittance only)
+while the executive keeps ticking. It yields until the person lets go (the
+force stays below :data:`YIELD_RELEASE_FORCE` = 2 N for
+:data:`YIELD_RELEASE_TIME` = 0.3 s; the executive's drive then starts
+afresh) or the estimate agrees with them (the executive's drive changes to
+another behavior, which the robot then drives). So a person never holds
+more than ``yield_force`` against the robot's motion for longer than
+``yield_time`` plus one executive period. Each yield and its end are events
+(``yield``/``yield_end``) in the summary and the trace (a ``yielding`` field
+on the ticks while the robot yields).
+
 Everything is seeded (operator, sensor noise), so a run is deterministic per
 :attr:`RunConfig.seed`.
 
@@ -76,7 +92,14 @@ from hrcdsl.control.primitives import PrimitiveRunner, TapSettings
 from hrcdsl.control.trajectory import MinJerkPath, ReferenceWarp, TargetPaths
 from hrcdsl.errors import HrcError, UsageError
 from hrcdsl.executive import Decision, Drive, Executive, IntentionSource, Observation
-from hrcdsl.executive.structure import check_order, finished_targets, index, visit_groups
+from hrcdsl.executive.orders import dry_run, feasible_order
+from hrcdsl.executive.structure import (
+    check_order,
+    finished_targets,
+    index,
+    visit_groups,
+    why_unfinished,
+)
 from hrcdsl.ltm import MODES, Mode, Primitive, Program
 from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, default_order, resolve_order
 
@@ -89,6 +112,21 @@ if TYPE_CHECKING:
 
 Vec = npt.NDArray[np.float64]
 IntentionChoice = Literal["lstm", "geometric", "none"]
+
+YIELD_FORCE = 10.0
+"""N: a push this strong against the robot's motion, held :data:`YIELD_TIME`, makes it yield.
+
+Well above the guided mode's hand-guidance threshold (3 N) and incidental
+contact, well below the 50 N protective stop of the packaged robots.
+"""
+YIELD_TIME = 0.5
+"""s: how long the push must be held before the robot yields (the bound on fighting)."""
+YIELD_COS = 0.5
+"""A push is *against* the robot's motion when its cosine with the robot's heading is below this."""
+YIELD_RELEASE_FORCE = 2.0
+"""N: the person has let go once the force stays below this for :data:`YIELD_RELEASE_TIME`."""
+YIELD_RELEASE_TIME = 0.3
+"""s: see :data:`YIELD_RELEASE_FORCE`."""
 
 
 @dataclass(frozen=True)
@@ -109,7 +147,9 @@ class RunConfig:
     target once the operator lets go of a robot heading there);
     ``stop_clear_force`` (N) and ``stop_clear_time`` (s) clear a protective
     stop; ``path_points`` the polyline size of each planned path;
-    ``reach_speed`` mean speed (m/s) of the robot's planned paths.
+    ``reach_speed`` mean speed (m/s) of the robot's planned paths;
+    ``yield_force`` (N) and ``yield_time`` (s) when the robot yields to a
+    push against its motion (module docstring; ``yield_force=inf`` never).
     """
 
     mode: Mode | None = None
@@ -131,6 +171,8 @@ class RunConfig:
     stop_clear_time: float = 1.0
     path_points: int = 20
     reach_speed: float = 0.12
+    yield_force: float = YIELD_FORCE
+    yield_time: float = YIELD_TIME
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration) and self.duration > 0):
@@ -155,6 +197,8 @@ class RunConfig:
             raise UsageError("sensor_noise must be >= 0 N")
         if self.path_points < 2:
             raise UsageError("path_points must be >= 2")
+        if not (self.yield_force > 0 and self.yield_time >= 0 and math.isfinite(self.yield_time)):
+            raise UsageError("yield_force must be > 0 N and yield_time a finite time >= 0 s")
 
 
 @dataclass(frozen=True)
@@ -169,7 +213,12 @@ class RunResult:
     ``wrong_approaches`` drives started toward a target other than the
     operator's current one; ``ticks`` executive ticks; ``mode``, ``balance``,
     ``intention`` what actually ran; ``wall_time`` s of real time;
-    ``events`` the safety events as text.
+    ``events`` the safety and yield events as text; ``yields`` how often
+    the robot yielded to a push against its motion, ``yielding_at_end``
+    whether it still did when the run ended; ``why`` the reasons a run
+    that was not accomplished was not, from the executive's state at the
+    end (the unmet postcondition, the releaser that blocks, the contention
+    lost, the target never reached, the yield that never ended).
     """
 
     accomplished: bool
@@ -188,11 +237,19 @@ class RunResult:
     intention: str
     robot: str
     events: tuple[str, ...] = ()
+    yields: int = 0
+    yielding_at_end: bool = False
+    why: tuple[str, ...] = ()
 
     @property
     def in_operator_order(self) -> bool:
         """True when the targets were accomplished exactly in the operator's order."""
         return self.order == self.operator_order
+
+    @property
+    def follows_operator_order(self) -> bool:
+        """True when the targets accomplished so far are the start of the operator's order."""
+        return self.order == self.operator_order[:len(self.order)]
 
     @property
     def realtime_factor(self) -> float:
@@ -381,6 +438,98 @@ class StopLatch:
         return False
 
 
+class YieldGuard:
+    """Whether the robot must yield to the person: never fight a sustained push (module docstring).
+
+    :meth:`filter` is called once per executive tick with the executive's
+    drive and returns the drive the robot should execute: ``None`` while it
+    yields. ``force`` (N) held at a cosine below ``cos`` with the robot's
+    heading for ``time`` (s) starts a yield; it ends when the force stays
+    below ``release_force`` (N) for ``release_time`` (s) or the executive
+    drives another behavior. :attr:`events` collects ``yield``/``yield_end``
+    events for the caller to drain.
+    """
+
+    def __init__(self, force: float = YIELD_FORCE, time: float = YIELD_TIME,
+                 cos: float = YIELD_COS, release_force: float = YIELD_RELEASE_FORCE,
+                 release_time: float = YIELD_RELEASE_TIME) -> None:
+        self.force, self.time, self.cos = force, time, cos
+        self.release_force, self.release_time = release_force, release_time
+        self.node: str | None = None
+        """The behavior the robot yielded from (``None``: not yielding)."""
+        self.target: str | None = None
+        self.since: float | None = None
+        self.quiet_since: float | None = None
+        self.count = 0
+        self.events: list[Event] = []
+
+    @property
+    def yielding(self) -> bool:
+        """Whether the robot yields now."""
+        return self.node is not None
+
+    def filter(self, t: float, drive: Drive | None, f_h: Vec, x: Vec,
+               goal: Vec | None) -> Drive | None:
+        """The drive to execute at ``t`` (s) given the filtered human force ``f_h`` (N).
+
+        ``x`` is the end effector (m), ``goal`` where the running primitive
+        goes (m; ``None`` when the robot does not drive).
+        """
+        f = math.sqrt(float(f_h @ f_h))
+        if self.node is not None:
+            return self._while_yielding(t, drive, f)
+        if drive is None or goal is None or f < self.force:
+            self.since = None
+            return drive
+        u = goal - x
+        dist = math.sqrt(float(u @ u))
+        if dist < 1e-3 or float(f_h @ u) >= self.cos * f * dist:
+            self.since = None
+            return drive
+        if self.since is None:
+            self.since = t
+        if t - self.since < self.time:
+            return drive
+        self.node, self.target = drive.node, drive.target
+        self.since = self.quiet_since = None
+        self.count += 1
+        self.events.append(_event(
+            t, "yield", f"{f:.1f} N against the robot's motion toward {drive.target or 'its goal'} "
+            f"for {self.time:g} s: robot stops driving {_short(drive.node)} and stays compliant"))
+        return None
+
+    def _while_yielding(self, t: float, drive: Drive | None, f: float) -> Drive | None:
+        if drive is None or drive.node != self.node:
+            what = "nothing" if drive is None else f"{_short(drive.node)}"
+            self._end(t, f"the executive now drives {what}")
+            return drive
+        if f >= self.release_force:
+            self.quiet_since = None
+            return None
+        if self.quiet_since is None:
+            self.quiet_since = t
+        if t - self.quiet_since < self.release_time:
+            return None
+        self._end(t, f"the person let go (below {self.release_force:g} N for "
+                     f"{self.release_time:g} s); driving {_short(drive.node)} again")
+        return drive
+
+    def _end(self, t: float, why: str) -> None:
+        self.events.append(_event(t, "yield_end", why))
+        self.node = self.target = None
+        self.quiet_since = None
+
+
+def _event(t: float, kind: str, message: str) -> Event:
+    from hrcdsl.control.safety import Event
+
+    return Event(t, kind, message)
+
+
+def _short(node_id: str) -> str:
+    return node_id.rsplit("/", 1)[-1]
+
+
 class OperatorHand:
     """Applies the operator's hand force to the end effector; integrates the effort ∫‖F_h‖dt (N·s).
 
@@ -437,7 +586,8 @@ class Tally:
             self.stops += 1
 
     def result(self, header: RunHeader, *, accomplished: bool, sim_time: float, effort: float,
-               wall_time: float) -> RunResult:
+               wall_time: float, yields: int = 0, yielding_at_end: bool = False,
+               why: tuple[str, ...] = ()) -> RunResult:
         """The run's :class:`RunResult`."""
         return RunResult(
             accomplished=accomplished, order=tuple(self.order),
@@ -445,7 +595,7 @@ class Tally:
             protective_stops=self.stops, faults=self.faults, wrong_approaches=self.wrong,
             ticks=self.ticks, sim_time=sim_time, wall_time=wall_time, mode=header.mode,
             balance=float(header.balance), intention=header.intention, robot=header.robot,
-            events=tuple(self.events),
+            events=tuple(self.events), yields=yields, yielding_at_end=yielding_at_end, why=why,
         )
 
 
@@ -458,11 +608,18 @@ class TraceWriter:
     def __init__(self, fh: IO[str]) -> None:
         self._fh = fh
 
-    def write(self, record: Mapping[str, object], ee_position: Vec, human_force: Vec) -> None:
-        """``record`` (``Executive.record()``), ``ee_position`` (m), the ``human_force`` (N)."""
+    def write(self, record: Mapping[str, object], ee_position: Vec, human_force: Vec,
+              yielding: str | None = None) -> None:
+        """``record`` (``Executive.record()``), ``ee_position`` (m), the ``human_force`` (N).
+
+        ``yielding`` (the behavior the robot yields from) is written only
+        while the robot yields.
+        """
         rec = dict(record)
         rec["ee_position"] = [round(float(c), 6) for c in ee_position]
         rec["human_force"] = [round(float(c), 4) for c in human_force]
+        if yielding is not None:
+            rec["yielding"] = yielding
         self._fh.write(json.dumps(rec, default=_json_default) + "\n")
 
 
@@ -479,6 +636,7 @@ class LoopParts:
     drive: DriveTracker
     latch: StopLatch
     hand: OperatorHand
+    guard: YieldGuard
     trace: TraceWriter | None = None
 
 
@@ -500,6 +658,8 @@ class ClosedLoop:
         self.f_h_filt = np.zeros(3)  # the observation's human force: the filtered f_h (N)
         self._last_progress = -1.0
         self._zero = np.zeros(3)
+        self._resources = tuple(parts.executive.program.resources)
+        self._open: frozenset[str] = frozenset()  # behaviors competing at the last tick
 
     def run(self) -> RunResult:
         """Run to the root's accomplishment or ``n_steps``; the :class:`RunResult`."""
@@ -525,9 +685,36 @@ class ClosedLoop:
         sim_time = finished_at if finished_at is not None else self.n_steps * dt
         if self.progress is not None:
             self.progress(sim_time, len(self.tally.order))
+        guard = self.p.guard
+        why: tuple[str, ...] = ()
+        if finished_at is None:
+            why = (f"the run ended after {sim_time:g} s (--duration) with the task open",
+                   *self._why())
         return self.tally.result(self.header, accomplished=finished_at is not None,
                                  sim_time=sim_time, effort=hand.effort,
-                                 wall_time=_time.perf_counter() - wall0)
+                                 wall_time=_time.perf_counter() - wall0, yields=guard.count,
+                                 yielding_at_end=guard.yielding, why=why)
+
+    def _why(self) -> tuple[str, ...]:
+        """Why the run ended unaccomplished: the robot's side, then the executive's state."""
+        p = self.p
+        ex, guard, tracker, target = p.executive, p.guard, p.drive, p.operator.target
+        lines: list[str] = []
+        if guard.yielding:
+            lines.append(f"the robot was still yielding to the person's push (from "
+                         f"{guard.node}); it never let go and the executive never changed its "
+                         "drive")
+        if p.controller.stopped:
+            lines.append("a protective stop was still latched: the force never stayed low "
+                         "long enough to clear it")
+        if target is not None and tracker.key is not None and tracker.target == target:
+            goal = p.paths.goals[p.paths.keys.index(target)]
+            gap = float(np.linalg.norm(goal - self.x_cmd))
+            lines.append(f"the robot drove to {target} but never reached it ({gap:.3f} m away "
+                         "at the end)")
+        winners = {r: ex.winner_of(r) for r in self._resources}
+        lines.extend(why_unfinished(index(ex.views()), ex.root, winners, target))
+        return tuple(lines)
 
     def _tick(self, t: float, js: JointState) -> bool:
         """One executive tick at ``t`` (s); True when the root task is accomplished."""
@@ -544,11 +731,15 @@ class ClosedLoop:
         decision = p.executive.tick(obs)
         tally.ticks += 1
         self._credit(decision, t)
+        competitors = p.executive.competitors
+        self._open = frozenset(b for r in self._resources for b in competitors(r))
+        drive = None if p.controller.stopped else decision.drive
+        if not decision.accomplished:
+            drive = self._guard(t, drive)
         if p.trace is not None:
-            p.trace.write(p.executive.record(), x_ee, self.f_h_filt)
+            p.trace.write(p.executive.record(), x_ee, self.f_h_filt, p.guard.node)
         if decision.accomplished:
             return True
-        drive = None if p.controller.stopped else decision.drive
         if p.drive.follow(drive, t, p.controller.admittance.x, p.operator.target):
             tally.wrong += 1
         if self.progress is not None and t - self._last_progress >= 0.5:
@@ -556,12 +747,24 @@ class ClosedLoop:
             self.progress(t, len(tally.order))
         return False
 
+    def _guard(self, t: float, drive: Drive | None) -> Drive | None:
+        """The drive after the yield guard; its events go to the tally."""
+        guard, tracker = self.p.guard, self.p.drive
+        out = guard.filter(t, drive, self.f_h_filt, self.x_cmd,
+                           tracker.goal() if tracker.key is not None else None)
+        if guard.events:
+            for ev in guard.events:
+                self.tally.event(ev)
+            guard.events.clear()
+        return out
+
     def _credit(self, decision: Decision, t: float) -> None:
         """Credit the targets finished this tick and tell the operator."""
         if not decision.newly_accomplished:  # most ticks
             return
         views = index(self.p.executive.views())
-        done = finished_targets(views, decision.newly_accomplished, self.tally.finished_nodes)
+        done = finished_targets(views, decision.newly_accomplished, self.tally.finished_nodes,
+                                self._open)
         for node, key in done:
             self.tally.finish(node, key)
             self.p.operator.notify_accomplished(key, t)
@@ -624,7 +827,7 @@ def run(
     balance = cfg.balance if cfg.balance is not None else program.balance
     executive = Executive(program, balance=balance, mode=cfg.mode, intention=source,
                           hysteresis=cfg.hysteresis, d_max=rcfg.workspace.d_max)
-    order = _operator_order(executive, cfg, list(targets))
+    order = _operator_order(program, executive, cfg, list(targets))
     if operator is None:
         operator = SimulatedOperator(
             targets, order, cfg.operator_params, seed=cfg.seed,
@@ -672,14 +875,32 @@ def _reachable_targets(program: Program, kin: Kinematics, rcfg: RobotConfig) -> 
     return targets
 
 
-def _operator_order(executive: Executive, cfg: RunConfig, keys: list[str]) -> tuple[str, ...]:
-    """The operator's order: ``cfg.operator`` checked against the task, else the seeded default."""
+def _operator_order(program: Program, executive: Executive, cfg: RunConfig,
+                    keys: list[str]) -> tuple[str, ...]:
+    """The operator's order: ``cfg.operator`` checked against the task, else the seeded default.
+
+    A given order that the task cannot follow (a target listed more often
+    than it can be finished, one whose behaviors are not released when its
+    turn comes, too short to accomplish the root; :func:`~hrcdsl.executive.orders.dry_run`)
+    is a :class:`UsageError` before anything runs, and so is one longer
+    than the task needs. The default order (a seeded permutation, or task
+    by task for a shared target) is cut to what the task needs, and
+    replaced by a seeded order the task can follow when the dry run finds
+    it cannot be followed.
+    """
     views = executive.views()
     if cfg.operator is not None:
         order = resolve_order(cfg.operator, keys, seed=cfg.seed)
         check_order(views, order)
+        problem = dry_run(program, order).problem
+        if problem is not None:
+            raise UsageError(problem)
         return order
-    return default_order(keys, cfg.seed, visit_groups(views))
+    order = default_order(keys, cfg.seed, visit_groups(views))
+    check = dry_run(program, order)
+    if check.accomplished:
+        return order[:check.used]  # a target shared by two tasks may be needed only once
+    return feasible_order(program, cfg.seed) or order
 
 
 def _pybullet_backend(program: Program, cfg: RunConfig, rcfg: RobotConfig, dt: float) -> Backend:
@@ -712,6 +933,7 @@ def _loop_parts(program: Program, cfg: RunConfig, rcfg: RobotConfig, kin: Kinema
                            cfg.reach_speed),
         latch=StopLatch(cfg.stop_clear_force, cfg.stop_clear_time),
         hand=OperatorHand(injector, dt),
+        guard=YieldGuard(cfg.yield_force, cfg.yield_time),
     )
 
 
@@ -738,7 +960,13 @@ def _json_default(o: object) -> object:
 def summary_lines(result: RunResult) -> list[str]:
     """The human-readable summary of ``result`` (one item per line)."""
     status = "accomplished" if result.accomplished else "NOT accomplished"
-    ok = "in the operator's order" if result.in_operator_order else "NOT in the operator's order"
+    if result.accomplished and result.in_operator_order:
+        ok = "in the operator's order"
+    elif not result.accomplished and result.follows_operator_order:
+        ok = (f"{len(result.order)} of the operator's {len(result.operator_order)}, "
+              "in their order so far")
+    else:
+        ok = "NOT in the operator's order"
     lines = [
         f"task {status} in {result.execution_time:.2f} s simulated "
         f"({result.mode} mode, m_h = {result.balance:g}, intention: {result.intention}, "
@@ -749,6 +977,11 @@ def summary_lines(result: RunResult) -> list[str]:
         f"protective stops:     {result.protective_stops}",
         f"wrong-target approaches: {result.wrong_approaches}",
         f"faults held:          {result.faults}",
+        f"yields to the person: {result.yields}"
+        + (" (still yielding at the end)" if result.yielding_at_end else ""),
         f"real-time factor:     {result.realtime_factor:.1f}x ({result.ticks} executive ticks)",
     ]
+    if result.why:
+        lines.append("why not accomplished:")
+        lines.extend(f"  - {w}" for w in result.why)
     return lines

@@ -30,7 +30,8 @@ def index(views: Iterable[NodeView]) -> dict[str, NodeView]:
 
 
 def finished_targets(views: Mapping[str, NodeView], newly: Sequence[str],
-                     seen: Set[str] = frozenset()) -> list[tuple[str, str]]:
+                     seen: Set[str] = frozenset(),
+                     open_before: Set[str] | None = None) -> list[tuple[str, str]]:
     """``(node id, target key)`` of the targets finished this tick, in ``newly``'s order.
 
     ``views`` are the node views after the tick (by id, :func:`index`);
@@ -41,6 +42,12 @@ def finished_targets(views: Mapping[str, NodeView], newly: Sequence[str],
     once). A behavior inside a task accomplished on an earlier tick does not
     count (a finished pick's ``carry`` reached again); each target appears
     at most once per tick.
+
+    ``open_before`` (the behaviors competing at the previous tick: enabled,
+    not accomplished) makes the credit honest: a behavior accomplishes its
+    target only when it was enabled — competing before this tick, or enabled
+    now. A ``reach`` whose releaser never held is not credited when the end
+    effector merely passes through its target (``None``: no such test).
     """
     out: list[tuple[str, str]] = []
     if not newly:
@@ -54,6 +61,8 @@ def finished_targets(views: Mapping[str, NodeView], newly: Sequence[str],
         spec = view.spec
         if spec is None or spec.target is None or not spec.primitive.finishes_target:
             continue
+        if open_before is not None and not view.enabled and nid not in open_before:
+            continue  # accomplished while disabled: it never ran
         if _in_task_finished_before(views, view, now):
             continue
         key = str(spec.target)
@@ -143,3 +152,73 @@ def _open_sibling_on(views: Mapping[str, NodeView], view: NodeView, key: str) ->
                 and not s.ancestor_accomplished):
             return True
     return False
+
+
+def why_unfinished(views: Mapping[str, NodeView], root: str, winners: Mapping[str, str | None],
+                   target: str | None) -> tuple[str, ...]:
+    """Why the task is not accomplished, from the executive's node views after a tick.
+
+    ``root`` is the root's id, ``winners`` the winner per resource, and
+    ``target`` the target the person wants next (``None``: unknown or none
+    left). Names the unmet root postcondition, then for ``target`` (else for
+    every target still open) what stops a behavior on it: already finished,
+    the releaser that blocks it, or the contention it loses (Eq. 2: whose μ
+    beats it on which resource). An empty tuple when the root is
+    accomplished.
+    """
+    rv = views[root]
+    if rv.accomplished:
+        return ()
+    lines: list[str] = []
+    if rv.postcondition is not None:
+        lines.append(f"the root's postcondition `{rv.postcondition.text}` is still false")
+    # open: not accomplished, or "accomplished" while disabled (it never ran)
+    open_b = [v for v in views.values() if v.spec is not None and v.spec.target is not None
+              and v.spec.primitive.finishes_target
+              and (not v.accomplished or not v.enabled) and not v.ancestor_accomplished]
+    if target is not None:
+        mine = [v for v in open_b if str(v.spec.target) == target]  # type: ignore[union-attr]
+        if not mine:
+            lines.append(f"no open reach or tap behavior is left on the person's next target "
+                         f"{target}")
+            return tuple(lines)
+        open_b = mine
+    for v in open_b[:4]:
+        lines.append(_why_behavior(views, v, winners))
+    return tuple(lines)
+
+
+def _why_behavior(views: Mapping[str, NodeView], v: NodeView,
+                  winners: Mapping[str, str | None]) -> str:
+    assert v.spec is not None
+    name, key = short_name(v.id), str(v.spec.target)
+    blocker = blocking_node(views, v)
+    if blocker is not None:
+        whose = "its" if blocker is v else f"its task {short_name(blocker.id)}'s"
+        return (f"{name} on {key} is not released: {whose} releaser "
+                f"`{blocker.releaser.text}` is false")
+    for r in v.spec.resources:
+        w = winners.get(r)
+        if w is not None and w != v.id:
+            wv = views.get(w)
+            mu = f" (μ {wv.mu:.3f} > {v.mu:.3f})" if wv is not None else ""
+            return f"{name} on {key} loses the contention for {r} to {short_name(w)}{mu}"
+    return f"{name} on {key} holds its resources but is not accomplished yet"
+
+
+def blocking_node(views: Mapping[str, NodeView], v: NodeView) -> NodeView | None:
+    """The topmost node from the root down to ``v`` whose releaser is false, if any."""
+    chain: list[NodeView] = []
+    cur: NodeView | None = v
+    while cur is not None:
+        chain.append(cur)
+        cur = views[cur.parent] if cur.parent is not None else None
+    for n in reversed(chain):
+        if not n.released:
+            return n
+    return None
+
+
+def short_name(node_id: str) -> str:
+    """The last segment of a node id (``tappingTask(3)/approach(3)`` → ``approach(3)``)."""
+    return node_id.rsplit("/", 1)[-1]

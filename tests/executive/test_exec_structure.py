@@ -97,3 +97,20 @@ def test_an_order_listing_a_target_too_often_is_refused(views):
     with pytest.raises(UsageError, match=r"finishes it once"):
         check_order(vs, ["hole(1)", "hole(1)"])
     check_order(vs, ["hole(3)"])
+
+
+def test_why_unfinished_names_the_postcondition_releaser_and_contention(views):
+    from hrcdsl.executive.structure import why_unfinished
+
+    root = "tapping"
+    a1, a2 = APPROACH.format(i=1), APPROACH.format(i=2)
+    lines = why_unfinished(views, root, {"arm": a2}, "hole(1)")
+    assert lines[0].startswith("the root's postcondition `")
+    assert any(line.startswith("approach(1) on hole(1) loses the contention for arm to "
+                               "approach(2)") for line in lines), lines
+    assert any("executeTapping(1) on hole(1) is not released: its releaser `" in line
+               for line in lines), lines
+    got = why_unfinished(_done(views, TASK.format(i=1)), root, {"arm": None}, "hole(1)")
+    assert got[-1] == "no open reach or tap behavior is left on the person's next target hole(1)"
+    assert why_unfinished(_done(views, root), root, {}, None) == ()
+    assert a1 in views

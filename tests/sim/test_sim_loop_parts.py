@@ -144,3 +144,49 @@ def test_the_trace_writer_adds_the_robot_side():
     rec = json.loads(fh.getvalue())
     assert rec == {"tick": 3, "s": ["a"], "ee_position": [0.123457, 0.0, 1.0],
                    "human_force": [0.1235, 0.0, 0.0]}
+
+
+def _guarded(guard, t, drive, f, x=X0, goal=None):
+    goal = TARGETS["hole(1)"] if goal is None else goal
+    return guard.filter(t, drive, np.asarray(f, dtype=float), x, goal)
+
+
+def test_a_sustained_push_against_the_robot_makes_it_yield_then_let_go_resumes():
+    from hrcdsl.runner import YieldGuard
+
+    guard = YieldGuard(force=10.0, time=0.5)
+    d = _drive(1)
+    away = -(TARGETS["hole(1)"] - X0)
+    away = 12.0 * away / np.linalg.norm(away)  # 12 N straight back
+    t = 0.0
+    while t < 0.49:
+        assert _guarded(guard, t, d, away) is d
+        t += 0.01
+    assert _guarded(guard, 0.5, d, away) is None and guard.yielding and guard.count == 1
+    assert guard.events[-1].kind == "yield"
+    assert _guarded(guard, 0.6, d, np.zeros(3)) is None  # let go: still yielding for 0.3 s
+    assert _guarded(guard, 0.85, d, np.zeros(3)) is None
+    assert _guarded(guard, 0.9, d, np.zeros(3)) is d and not guard.yielding
+    assert guard.events[-1].kind == "yield_end" and "let go" in guard.events[-1].message
+
+
+def test_a_push_along_the_robots_motion_or_a_weak_one_never_yields():
+    from hrcdsl.runner import YieldGuard
+
+    guard = YieldGuard(force=10.0, time=0.5)
+    d = _drive(1)
+    along = 30.0 * (TARGETS["hole(1)"] - X0) / np.linalg.norm(TARGETS["hole(1)"] - X0)
+    for k in range(200):
+        assert _guarded(guard, k * 0.01, d, along) is d
+        assert _guarded(guard, k * 0.01 + 0.005, d, [0.0, 0.0, 9.0]) is d  # sideways, 9 N
+    assert guard.count == 0
+
+
+def test_a_yield_ends_when_the_executive_drives_another_behavior():
+    from hrcdsl.runner import YieldGuard
+
+    guard = YieldGuard(force=10.0, time=0.0)
+    assert _guarded(guard, 0.0, _drive(1), [0.0, 0.0, 20.0]) is None
+    other = _drive(4, node="n4")
+    assert _guarded(guard, 0.01, other, [0.0, 0.0, 20.0]) is other
+    assert not guard.yielding and "now drives n4" in guard.events[-1].message
