@@ -92,6 +92,11 @@ def visit_groups(views: Iterable[NodeView]) -> list[tuple[str, ...]] | None:
     return [tuple(g) for g in groups.values()]
 
 
+def moving_behaviors(views: Iterable[NodeView]) -> tuple[str, ...]:
+    """Ids of the behaviors that move the robot (:attr:`~hrcdsl.ltm.Primitive.moves`), any name."""
+    return tuple(v.id for v in views if v.spec is not None and v.spec.primitive.moves)
+
+
 def finish_capacity(views: Iterable[NodeView]) -> dict[str, int]:
     """How often the task can finish each target: once per task with a reach/tap on it.
 

@@ -70,11 +70,26 @@ def write_outputs(result: StudyResult, out: Path, keep_traces: bool = False) -> 
     files["time.png"] = box_plot(result.records, modes, "execution_time", out / "time.png")
     if result.traces:
         p = result.config.trace_person
-        series = {m: read_trace(result.traces[m]) for m in modes if m in result.traces}
+        moving = _moving_behaviors(result.file)
+        series = {m: read_trace(result.traces[m], moving) for m in modes if m in result.traces}
         files["traces.png"] = trace_plot(
-            series, out / "traces.png", title=f"person {p}: hand force and approach activations")
+            series, out / "traces.png",
+            title=f"person {p}: hand force and the activations of the moving behaviors")
         files["traces.csv"] = write_trace_csv(series, out / "traces.csv")
         if not keep_traces:
             for path in result.traces.values():
                 path.unlink(missing_ok=True)
     return files
+
+
+def _moving_behaviors(file: str) -> tuple[str, ...] | None:
+    """The node ids of the task's behaviors that move the robot (``None``: read from the traces)."""
+    from hrcdsl.errors import HrcError
+    from hrcdsl.executive import Executive
+    from hrcdsl.executive.structure import moving_behaviors
+    from hrcdsl.lang import load
+
+    try:
+        return moving_behaviors(Executive(load(file)).views())
+    except (HrcError, OSError):
+        return None

@@ -4,7 +4,8 @@
   value drawn over it and the paired values of each person joined by a
   faint line;
 * :func:`trace_plot` — one person's hand-force magnitude ‖F_h‖ (N) and the
-  activation μ of every ``approach`` behavior over time, one row per mode,
+  activation μ of every behavior that moves the robot (whatever its name)
+  over time, one row per mode,
   read from the runs' per-tick traces (:func:`read_trace`), also written as
   a compact CSV (:func:`write_trace_csv`).
 """
@@ -14,7 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -90,18 +91,27 @@ class TraceSeries:
     winner: tuple[str, ...]
 
 
-def read_trace(path: str | os.PathLike[str], prefix: str = "approach") -> TraceSeries:
-    """Force and the activations of the nodes whose name starts with ``prefix``.
+def read_trace(path: str | os.PathLike[str],
+               behaviors: Collection[str] | None = None) -> TraceSeries:
+    """Force and the activations of the behaviors that move the robot.
 
-    Understands the executive's ``record()`` (``time``, ``nodes`` with ``mu``
-    per node id, ``winners`` per resource) plus the runner's ``human_force``.
-    Raises :class:`HrcError` for a missing or malformed trace.
+    ``behaviors`` are their node ids (:func:`hrcdsl.executive.structure.moving_behaviors`
+    of the task); without them, every node that ever competed for a
+    resource or won one in the trace, or, in a trace without ``competing``
+    fields, every leaf node. Activations are keyed by the node's last id
+    segment (``approach(3)``). Understands the executive's ``record()``
+    (``time``, ``nodes`` with ``mu`` per node id, ``winners`` per resource)
+    plus the runner's ``human_force``. Raises :class:`HrcError` for a
+    missing or malformed trace.
     """
     src = Path(path)
     times: list[float] = []
     forces: list[float] = []
     mus: list[dict[str, float]] = []
     winners: list[str] = []
+    moving: set[str] = set()  # node ids seen competing or winning
+    seen: set[str] = set()
+    has_competing = False
     try:
         with src.open(encoding="utf-8") as fh:
             for lineno, line in enumerate(fh, start=1):
@@ -112,18 +122,48 @@ def read_trace(path: str | os.PathLike[str], prefix: str = "approach") -> TraceS
                     times.append(float(rec["time"]))
                     f = rec.get("human_force") or [math.nan] * 3
                     forces.append(float(np.linalg.norm(np.asarray(f, dtype=float))))
-                    mus.append(_activations(rec.get("nodes"), prefix))
+                    nodes = rec.get("nodes")
+                    mus.append(_activations(nodes))
                     winners.append(_winner(rec.get("winners")))
+                    has_competing = _note_moving(nodes, rec.get("winners"), moving, seen) \
+                        or has_competing
                 except (ValueError, KeyError, TypeError) as exc:
                     raise HrcError(f"{src}:{lineno}: not a trace record ({exc})") from None
     except OSError as exc:
         raise HrcError(f"cannot read the trace {src}: {exc}") from None
-    names = sorted({k for m in mus for k in m})
-    act = {k: np.array([m.get(k, math.nan) for m in mus]) for k in names}
+    if behaviors is not None:
+        keep = set(behaviors)
+    elif has_competing:
+        keep = moving
+    else:  # no competition recorded: every leaf
+        keep = {k for k in seen if not any(o.startswith(k + "/") for o in seen)}
+    mus = [{k: v for k, v in m.items() if k in keep} for m in mus]
+    names = sorted({_short(k) for m in mus for k in m})
+    act = {n: np.array([next((v for k, v in m.items() if _short(k) == n), math.nan)
+                        for m in mus]) for n in names}
     return TraceSeries(np.array(times), np.array(forces), act, tuple(winners))
 
 
-def _activations(nodes: Any, prefix: str) -> dict[str, float]:
+def _short(node_id: str) -> str:
+    return node_id.rsplit("/", 1)[-1]
+
+
+def _note_moving(nodes: Any, winners: Any, moving: set[str], seen: set[str]) -> bool:
+    """Add the node ids competing or winning in one record; True if it records competition."""
+    found = False
+    if isinstance(nodes, Mapping):
+        for k, v in nodes.items():
+            seen.add(str(k))
+            if isinstance(v, Mapping) and "competing" in v:
+                found = True
+                if v["competing"]:
+                    moving.add(str(k))
+    if isinstance(winners, Mapping):
+        moving.update(str(w) for w in winners.values() if w)
+    return found
+
+
+def _activations(nodes: Any) -> dict[str, float]:
     out: dict[str, float] = {}
     items: list[tuple[str, Any]]
     if isinstance(nodes, Mapping):
@@ -133,11 +173,10 @@ def _activations(nodes: Any, prefix: str) -> dict[str, float]:
     else:
         return out
     for key, v in items:
-        name = key.rsplit("/", 1)[-1]
-        if name.startswith(prefix) and isinstance(v, Mapping):
+        if isinstance(v, Mapping):
             mu = v.get("mu", v.get("μ"))
             if mu is not None:
-                out[name] = float(mu)
+                out[key] = float(mu)
     return out
 
 
@@ -150,7 +189,7 @@ def _winner(winners: Any) -> str:
 
 def trace_plot(series: Mapping[str, TraceSeries], path: str | os.PathLike[str],
                title: str = "") -> Path:
-    """One row per mode: ‖F_h‖ (upper axis) and μ of each approach behavior (lower axis)."""
+    """One row per mode: ‖F_h‖ (upper axis) and μ of each moving behavior (lower axis)."""
     if not series:
         raise HrcError("no traces to plot")
     fig = _figure(10.0, 3.4 * len(series))
@@ -175,7 +214,7 @@ def trace_plot(series: Mapping[str, TraceSeries], path: str | os.PathLike[str],
 
 
 def write_trace_csv(series: Mapping[str, TraceSeries], path: str | os.PathLike[str]) -> Path:
-    """The plotted series as CSV: ``mode,time,force,winner,<μ per approach node>``."""
+    """The plotted series as CSV: ``mode,time,force,winner,<μ per moving behavior>``."""
     import csv
 
     names = sorted({k for s in series.values() for k in s.activation})

@@ -162,3 +162,33 @@ def test_malformed_trace_names_the_line(tmp_path):
         read_trace(p)
     with pytest.raises(HrcError, match="cannot read"):
         read_trace(tmp_path / "missing.jsonl")
+
+
+def test_traces_show_every_moving_behavior_whatever_its_name(tmp_path):
+    path = tmp_path / "renamed.jsonl"
+    with path.open("w", encoding="utf-8") as fh:
+        for k in range(10):
+            fh.write(json.dumps({
+                "time": k * 0.01, "human_force": [0.0, 0.0, 1.0],
+                "nodes": {"t": {"mu": 1.0, "competing": False},
+                          "t/job(1)/goThere(1)": {"mu": 0.2, "competing": True},
+                          "t/job(1)/poke(1)": {"mu": 0.1, "competing": k > 5},
+                          "t/job(1)/watch(1)": {"mu": 0.3, "competing": False}},
+                "winners": {"arm": "t/job(1)/goThere(1)"},
+            }) + "\n")
+    assert sorted(read_trace(path).activation) == ["goThere(1)", "poke(1)"]
+    chosen = read_trace(path, ["t/job(1)/watch(1)"])
+    assert list(chosen.activation) == ["watch(1)"]
+    csv_path = write_trace_csv({"guided": read_trace(path)}, tmp_path / "r.csv")
+    assert csv_path.read_text(encoding="utf-8").splitlines()[0] == (
+        "mode,time,force,winner,goThere(1),poke(1)")
+
+
+def test_the_moving_behaviors_of_a_task_come_from_its_primitives():
+    from hrcdsl.executive import Executive
+    from hrcdsl.executive.programs import tapping_program
+    from hrcdsl.executive.structure import moving_behaviors
+
+    names = {i.rsplit("/", 1)[-1] for i in moving_behaviors(Executive(tapping_program()).views())}
+    assert names == {f"approach({i})" for i in range(1, 6)} | {
+        f"executeTapping({i})" for i in range(1, 6)}
