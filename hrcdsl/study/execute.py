@@ -242,18 +242,47 @@ def study_tasks(file: str, config: StudyConfig, people: Sequence[Person],
 def fixed_order(program: Program, spec: str, wm: Executive | None = None) -> tuple[str, ...]:
     """``--operator``'s one order for everyone, as target keys, checked against the task.
 
-    An order the task cannot finish (a hole listed twice) is bad input, not
-    a study of stuck runs: raises :class:`HrcError` (see
-    :func:`hrcdsl.executive.structure.check_order`). ``wm`` reuses an executive of
+    An order the task cannot finish (a hole listed twice, too short, not
+    released in turn, longer than needed) is bad input, not a study of stuck
+    runs: raises :class:`HrcError` (see
+    :func:`hrcdsl.executive.structure.check_order` and
+    :func:`hrcdsl.executive.orders.dry_run`). ``wm`` reuses an executive of
     ``program``.
     """
     from hrcdsl.executive import Executive
+    from hrcdsl.executive.orders import dry_run
     from hrcdsl.executive.structure import check_order
     from hrcdsl.sim.operator import resolve_order
 
     order = resolve_order(spec, list(program.targets))
     check_order((wm if wm is not None else Executive(program)).views(), order)
+    problem = dry_run(program, order).problem
+    if problem is not None:
+        raise UsageError(problem)
     return order
+
+
+def followable(program: Program, people: Sequence[Person]) -> tuple[Person, ...]:
+    """The people with orders the task can follow (the run command's default-order rule).
+
+    A drawn order is cut to what the task needs (a subtask shared by two
+    tasks is done once) and, when releasers forbid it, replaced by a seeded
+    order the task can follow (:func:`hrcdsl.executive.orders.feasible_order`
+    from the person's seed). Tapping and pick-and-place orders are unchanged.
+    """
+    from dataclasses import replace
+
+    from hrcdsl.executive.orders import dry_run, feasible_order
+
+    out: list[Person] = []
+    for person in people:
+        check = dry_run(program, person.order)
+        if check.accomplished:
+            order = person.order[:check.used]
+        else:
+            order = feasible_order(program, person.seed) or person.order
+        out.append(person if order == person.order else replace(person, order=order))
+    return tuple(out)
 
 
 def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *,
@@ -278,7 +307,8 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
 
     wm = Executive(program)
     fixed = fixed_order(program, cfg.order, wm) if cfg.order is not None else None
-    people = sample_population(cfg.people, cfg.seed, keys, fixed, visit_groups(wm.views()))
+    people = followable(program, sample_population(cfg.people, cfg.seed, keys, fixed,
+                                                   visit_groups(wm.views())))
     tdir = None
     if trace_dir is not None and cfg.trace_person is not None:
         tdir = Path(trace_dir)
