@@ -88,7 +88,7 @@ def test_assistance_lowers_the_operators_effort(program, results):
 def test_same_seed_same_trace(program, tmp_path):
     def traced(name, seed):
         path = tmp_path / name
-        cfg = RunConfig(mode="proactive", operator="2,1", seed=seed, duration=8.0,
+        cfg = RunConfig(mode="proactive", operator="2,1,3,4,5", seed=seed, duration=8.0,
                         trace=str(path))
         res = run(program, cfg)
         return res, path.read_text(encoding="utf-8")
@@ -116,7 +116,8 @@ class NanOperator(SimulatedOperator):
 def test_nan_operator_force_is_held_as_a_fault_and_the_run_goes_on(program):
     targets = {k: t.position for k, t in program.targets.items()}
     op = NanOperator(targets, ["hole(2)"], seed=0)
-    r = run(program, RunConfig(mode="proactive", operator="2", seed=0, intention="geometric",
+    r = run(program, RunConfig(mode="proactive", operator="2,1,3,4,5", seed=0,
+                               intention="geometric",
                                duration=3.0), operator=op)
     assert r.faults >= 1
     assert any("fault" in e for e in r.events)
@@ -133,7 +134,8 @@ class ShoveOperator(SimulatedOperator):
 def test_a_shove_trips_a_protective_stop_that_clears_after_the_hand_lets_go(program):
     targets = {k: t.position for k, t in program.targets.items()}
     op = ShoveOperator(targets, ["hole(2)"], seed=0)
-    r = run(program, RunConfig(mode="proactive", operator="2", seed=0, intention="geometric",
+    r = run(program, RunConfig(mode="proactive", operator="2,1,3,4,5", seed=0,
+                               intention="geometric",
                                duration=2.5), operator=op)
     assert r.protective_stops == 1
     kinds = [e.split()[2].rstrip(":") for e in r.events]
