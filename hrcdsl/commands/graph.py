@@ -43,22 +43,20 @@ def _read_record(spec: str) -> dict[str, object]:
         raise UsageError(f"--at: tick must be an integer, got {tick_s!r}") from None
     if tick < 0:
         raise UsageError(f"--at: tick must be >= 0, got {tick}")
+    from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
+
     count = 0
-    try:
-        with open(path, encoding="utf-8") as fh:
-            for i, line in enumerate(fh):
-                count = i + 1
-                if i == tick:
-                    try:
-                        rec = json.loads(line)
-                    except json.JSONDecodeError as exc:
-                        msg = f"{path}:{i + 1}: not a JSON trace record ({exc})"
-                        raise UsageError(msg) from None
-                    if not isinstance(rec, dict):
-                        raise UsageError(f"{path}:{i + 1}: not a JSON trace record")
-                    return rec
-    except OSError as exc:
-        raise UsageError(f"cannot read trace {path!r}: {exc.strerror}") from None
+    for i, line in enumerate(iter_lines_bounded(path, TRACE_FILE_LIMIT, "trace")):
+        count = i + 1
+        if i == tick:
+            try:
+                rec = json.loads(line)
+            except (json.JSONDecodeError, RecursionError) as exc:
+                msg = f"{path}:{i + 1}: not a JSON trace record ({exc})"
+                raise UsageError(msg) from None
+            if not isinstance(rec, dict):
+                raise UsageError(f"{path}:{i + 1}: not a JSON trace record")
+            return rec
     raise UsageError(f"trace {path!r} has no record {tick} (it has {count})")
 
 

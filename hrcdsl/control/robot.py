@@ -416,13 +416,18 @@ def _build(data: dict[str, Any], src: str, base_dir: Path | None,
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    from hrcdsl.files import ROBOT_FILE_LIMIT, FileReadError, read_text_bounded
+
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise RobotConfigError(str(path), "robot file not found") from None
+        return tomllib.loads(read_text_bounded(path, ROBOT_FILE_LIMIT, "robot file"))
+    except FileReadError as exc:
+        if exc.reason == "no such file":
+            raise RobotConfigError(str(path), "robot file not found") from None
+        raise RobotConfigError(str(path), exc.reason) from None
     except tomllib.TOMLDecodeError as exc:
         raise RobotConfigError(str(path), f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise RobotConfigError(str(path), "not valid TOML (nested too deeply)") from None
 
 
 def _bare_urdf(path: Path, ee_frame: str | None) -> RobotConfig:

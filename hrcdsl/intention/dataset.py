@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.files import (
+    DATASET_FILE_LIMIT,
+    DATASET_META_LIMIT,
+    FileReadError,
+    iter_lines_bounded,
+    read_text_bounded,
+)
 from hrcdsl.intention.errors import DatasetError
 from hrcdsl.intention.features import normalise, sequence_snapshots
 from hrcdsl.intention.rule import CLASSES
@@ -190,64 +197,109 @@ def _floats(row: dict[str, str], keys: Iterable[str], where: str, path: Path) ->
     return out
 
 
+def _csv_rows(path: Path, columns: tuple[str, ...]) -> Iterator[tuple[int, dict[str, str]]]:
+    """``(line, row)`` of a dataset CSV read through bounded, strict-UTF-8 reads.
+
+    Every malformed input (not UTF-8, a field over the csv module's limit, an
+    unterminated quote, a row with missing or extra fields, a missing header
+    column) is a :class:`DatasetError` naming the file and line.
+    """
+    try:
+        lines = iter_lines_bounded(path, DATASET_FILE_LIMIT, "dataset file")
+        reader = csv.reader(lines, strict=True)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise DatasetError(path, "empty file (no header)") from None
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise DatasetError(path, f"line 1: header lacks column(s) {', '.join(missing)}")
+        index = {c: header.index(c) for c in columns}
+        width = len(header)
+        start = reader.line_num + 1
+        for fields in reader:
+            line = start
+            start = reader.line_num + 1
+            if not fields:
+                continue
+            if len(fields) != width:
+                raise DatasetError(
+                    path,
+                    f"line {line}: {len(fields)} field(s), the header has {width}",
+                )
+            yield line, {c: fields[i] for c, i in index.items()}
+    except FileReadError as exc:
+        raise DatasetError(path, exc.reason) from None
+    except csv.Error as exc:
+        text = str(exc)
+        if "unexpected end of data" in text:
+            text = "unterminated quoted field (a \" without its closing \")"
+        raise DatasetError(path, f"line {reader.line_num}: {text}") from None
+
+
+def _read_meta(path: Path) -> dict[str, Any]:
+    try:
+        text = read_text_bounded(path, DATASET_META_LIMIT, "dataset metadata")
+    except FileReadError as exc:
+        raise DatasetError(path, exc.reason) from None
+    try:
+        meta = json.loads(text)
+    except ValueError as exc:
+        raise DatasetError(path, f"not valid JSON ({exc})") from None
+    except RecursionError:
+        raise DatasetError(path, "JSON nested too deeply") from None
+    if not isinstance(meta, dict):
+        raise DatasetError(path, "must hold a JSON object")
+    return meta
+
+
 def load_dataset(directory: str | Path) -> Dataset:
-    """Read a dataset directory; any malformed content is a :class:`DatasetError`."""
+    """Read a dataset directory; any malformed content is a :class:`DatasetError`.
+
+    Files are read with :mod:`hrcdsl.files`' bounded reads (regular files only,
+    ``samples.csv`` and ``paths.csv`` at most 1 GiB and 16 MiB a line,
+    ``meta.json`` at most 1 MiB).
+    """
     d = Path(directory)
     samples = d / "samples.csv"
-    if not samples.is_file():
+    if not samples.exists():
         raise DatasetError(d, "no samples.csv in it (is this a dataset directory?)")
     meta: dict[str, Any] = {}
-    if (d / "meta.json").is_file():
-        try:
-            meta = json.loads((d / "meta.json").read_text())
-        except ValueError as exc:
-            raise DatasetError(d / "meta.json", f"not valid JSON ({exc})") from None
-        if not isinstance(meta, dict):
-            raise DatasetError(d / "meta.json", "must hold a JSON object")
+    if (d / "meta.json").exists():
+        meta = _read_meta(d / "meta.json")
     paths: dict[str, list[tuple[int, list[float]]]] = {}
-    if (d / "paths.csv").is_file():
-        with (d / "paths.csv").open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            if reader.fieldnames is None or set(PATH_COLUMNS) - set(reader.fieldnames):
+    if (d / "paths.csv").exists():
+        for n, row in _csv_rows(d / "paths.csv", PATH_COLUMNS):
+            try:
+                idx = int(row["index"])
+            except ValueError:
                 raise DatasetError(
-                    d / "paths.csv", f"header must contain {', '.join(PATH_COLUMNS)}"
-                )
-            for n, row in enumerate(reader, start=2):
-                try:
-                    idx = int(row["index"])
-                except (TypeError, ValueError):
-                    raise DatasetError(
-                        d / "paths.csv", f"line {n}: bad index {row['index']!r}"
-                    ) from None
-                xyz = _floats(row, ("x", "y", "z"), f"line {n}", d / "paths.csv")
-                paths.setdefault(row["sequence"], []).append((idx, xyz))
+                    d / "paths.csv", f"line {n}: bad index {row['index']!r}"
+                ) from None
+            xyz = _floats(row, ("x", "y", "z"), f"line {n}", d / "paths.csv")
+            paths.setdefault(row["sequence"], []).append((idx, xyz))
     rows: dict[str, dict[str, Any]] = {}
     order: list[str] = []
-    with samples.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        if reader.fieldnames is None or set(SAMPLE_COLUMNS) - set(reader.fieldnames):
-            missing = sorted(set(SAMPLE_COLUMNS) - set(reader.fieldnames or ()))
-            raise DatasetError(samples, f"header lacks column(s) {', '.join(missing)}")
-        last: str | None = None
-        for n, row in enumerate(reader, start=2):
-            sid = row["sequence"]
-            where = f"line {n}"
-            if sid != last:
-                if sid in rows:
-                    raise DatasetError(
-                        samples, f"{where}: rows of sequence {sid!r} are not contiguous"
-                    )
-                rows[sid] = {"operator": row["operator"], "label": row["label"], "v": []}
-                order.append(sid)
-                last = sid
-            rec = rows[sid]
-            if row["label"] != rec["label"]:
-                raise DatasetError(samples, f"{where}: label changes within sequence {sid!r}")
-            if row["label"] not in CLASSES:
+    last: str | None = None
+    for n, row in _csv_rows(samples, SAMPLE_COLUMNS):
+        sid = row["sequence"]
+        where = f"line {n}"
+        if sid != last:
+            if sid in rows:
                 raise DatasetError(
-                    samples, f"{where}: label {row['label']!r} is not one of {', '.join(CLASSES)}"
+                    samples, f"{where}: rows of sequence {sid!r} are not contiguous"
                 )
-            rec["v"].append(_floats(row, SAMPLE_COLUMNS[2:12], where, samples))
+            rows[sid] = {"operator": row["operator"], "label": row["label"], "v": []}
+            order.append(sid)
+            last = sid
+        rec = rows[sid]
+        if row["label"] not in CLASSES:
+            raise DatasetError(
+                samples, f"{where}: label {row['label']!r} is not one of {', '.join(CLASSES)}"
+            )
+        if row["label"] != rec["label"]:
+            raise DatasetError(samples, f"{where}: label changes within sequence {sid!r}")
+        rec["v"].append(_floats(row, SAMPLE_COLUMNS[2:12], where, samples))
     seqs: list[InteractionSequence] = []
     for sid in order:
         rec = rows[sid]

@@ -22,6 +22,7 @@ mis-shaped file.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -31,6 +32,7 @@ from typing import Any, Literal
 import torch
 from torch import nn
 
+from hrcdsl.files import MODEL_FILE_LIMIT, FileReadError, read_bytes_bounded
 from hrcdsl.intention.errors import ModelFileError
 from hrcdsl.intention.features import FEATURE_SCALES
 from hrcdsl.intention.rule import CLASSES
@@ -150,10 +152,12 @@ def save_model(model: Model, path: str | Path, meta: dict[str, Any] | None = Non
 def load_model(path: str | Path) -> LoadedModel:
     """Read and validate a model file; any problem is a :class:`ModelFileError`."""
     p = Path(path)
-    if not p.is_file():
-        raise ModelFileError(p, "no such file")
     try:
-        payload = torch.load(p, map_location="cpu", weights_only=True)
+        raw = read_bytes_bounded(p, MODEL_FILE_LIMIT, "intention model")
+    except FileReadError as exc:
+        raise ModelFileError(p, exc.reason) from None
+    try:
+        payload = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for corrupt/unsafe files
         raise ModelFileError(p, f"not a readable model file ({type(exc).__name__})") from exc
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from hrcdsl.errors import HrcError
+from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
 from hrcdsl.study.records import RunRecord
 
 LABELS: dict[str, str] = {"effort": "overall effort ∫‖F_h‖dt (N·s)",
@@ -112,25 +113,22 @@ def read_trace(path: str | os.PathLike[str],
     moving: set[str] = set()  # node ids seen competing or winning
     seen: set[str] = set()
     has_competing = False
-    try:
-        with src.open(encoding="utf-8") as fh:
-            for lineno, line in enumerate(fh, start=1):
-                if not line.strip():
-                    continue
-                try:
-                    rec = json.loads(line)
-                    times.append(float(rec["time"]))
-                    f = rec.get("human_force") or [math.nan] * 3
-                    forces.append(float(np.linalg.norm(np.asarray(f, dtype=float))))
-                    nodes = rec.get("nodes")
-                    mus.append(_activations(nodes))
-                    winners.append(_winner(rec.get("winners")))
-                    has_competing = _note_moving(nodes, rec.get("winners"), moving, seen) \
-                        or has_competing
-                except (ValueError, KeyError, TypeError) as exc:
-                    raise HrcError(f"{src}:{lineno}: not a trace record ({exc})") from None
-    except OSError as exc:
-        raise HrcError(f"cannot read the trace {src}: {exc}") from None
+    lines = iter_lines_bounded(src, TRACE_FILE_LIMIT, "trace")
+    for lineno, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+            times.append(float(rec["time"]))
+            f = rec.get("human_force") or [math.nan] * 3
+            forces.append(float(np.linalg.norm(np.asarray(f, dtype=float))))
+            nodes = rec.get("nodes")
+            mus.append(_activations(nodes))
+            winners.append(_winner(rec.get("winners")))
+            has_competing = _note_moving(nodes, rec.get("winners"), moving, seen) \
+                or has_competing
+        except (ValueError, KeyError, TypeError, RecursionError) as exc:
+            raise HrcError(f"{src}:{lineno}: not a trace record ({exc})") from None
     if behaviors is not None:
         keep = set(behaviors)
     elif has_competing:

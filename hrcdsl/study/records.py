@@ -130,11 +130,12 @@ def read_csv(path: str | os.PathLike[str]) -> tuple[RunRecord, ...]:
     Raises :class:`HrcError` naming the line when the file is not such a CSV.
     """
     src = Path(path)
+    from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
+
     try:
-        with src.open(encoding="utf-8", newline="") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"cannot read {src}: {exc}") from None
+        rows = list(csv.reader(iter_lines_bounded(src, TRACE_FILE_LIMIT, "runs.csv"), strict=True))
+    except csv.Error as exc:
+        raise HrcError(f"{src}: not a study runs.csv ({exc})") from None
     if not rows or tuple(rows[0]) != FIELDS:
         raise HrcError(f"{src}:1: not a study runs.csv (expected the header {','.join(FIELDS)})")
     out: list[RunRecord] = []

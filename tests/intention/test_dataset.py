@@ -94,3 +94,63 @@ def test_missing_directory_and_columns(tmp_path):
     _write(tmp_path, "sequence,time\n")
     with pytest.raises(DatasetError, match="lacks column"):
         load_dataset(tmp_path)
+
+
+# -- hostile files (issue 12): every malformed input is a DatasetError with file and line --
+
+ROW = "a,p,{t},1,2,3,0,0,0,0,0,0,C\n"
+
+
+def _rows(n):
+    return "".join(ROW.format(t=i * 0.01) for i in range(n))
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (HEAD.encode() + b"a,p,0,1,2,3,0,0,0,0,0,0,C\na,p\xff,0.01,1,2,3,0,0,0,0,0,0,C\n",
+         r"samples\.csv'.*line 3, column 4: byte 0xff is not valid UTF-8"),
+        ((HEAD + _rows(2) + "a,p," + "9" * 131_073 + ",1,2,3,0,0,0,0,0,0,C\n").encode(),
+         r"samples\.csv'.*line 4: field larger than field limit"),
+        ((HEAD + _rows(2) + 'a,"p,0.02,1,2,3,0,0,0,0,0,0,C\n' + _rows(1)).encode(),
+         r"samples\.csv'.*line 5: unterminated quoted field"),
+        ((HEAD + _rows(2) + "a,p,0.02,1,2,3\n").encode(),
+         r"samples\.csv'.*line 4: 6 field\(s\), the header has 13"),
+        ((HEAD + _rows(1) + "a,p,0.02,1,2,3,0,0,0,0,0,0,C,extra\n").encode(),
+         r"samples\.csv'.*line 3: 14 field\(s\), the header has 13"),
+    ],
+    ids=["non-utf8", "huge-field", "unterminated-quote", "missing-columns", "extra-column"],
+)
+def test_hostile_samples_are_dataset_errors_with_line(tmp_path, content, message):
+    (tmp_path / "samples.csv").write_bytes(content)
+    with pytest.raises(DatasetError, match=message):
+        load_dataset(tmp_path)
+
+
+def test_deeply_nested_meta_is_a_dataset_error(tmp_path):
+    _write(tmp_path, HEAD + _rows(3))
+    (tmp_path / "meta.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(DatasetError, match=r"meta\.json'.*nested too deeply"):
+        load_dataset(tmp_path)
+
+
+def test_meta_and_paths_that_are_not_files_are_refused(tmp_path):
+    import os
+
+    _write(tmp_path, HEAD + _rows(3))
+    os.mkfifo(tmp_path / "paths.csv")
+    with pytest.raises(DatasetError, match=r"paths\.csv'.*FIFO"):
+        load_dataset(tmp_path)
+    (tmp_path / "paths.csv").unlink()
+    (tmp_path / "meta.json").symlink_to("/dev/zero")
+    with pytest.raises(DatasetError, match=r"meta\.json'.*character device"):
+        load_dataset(tmp_path)
+
+
+def test_train_cli_reports_a_bad_dataset_with_exit_2(tmp_path, capsys):
+    from hrcdsl.cli import main
+
+    (tmp_path / "samples.csv").write_bytes(HEAD.encode() + b"a,\xfe\n")
+    assert main(["train", "--data", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "samples.csv" in err and "line 2" in err
