@@ -65,5 +65,7 @@ def run(args: argparse.Namespace) -> int:
     sys.stdout = sys.stderr
     server = build_server(debounce=args.debounce / 1000.0)
     server.start_io(stdin, stdout)
+    if server.interrupted:
+        return 130
     # LSP: exit code 0 after shutdown + exit, 1 when the client left without shutdown
     return 0 if server.shut_down else 1

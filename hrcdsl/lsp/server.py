@@ -22,11 +22,13 @@ import asyncio
 import contextlib
 import functools
 import logging
+import sys
 import threading
 from collections.abc import Callable, Generator
-from typing import Any, TypeVar, cast
+from typing import Any, BinaryIO, TypeVar, cast
 
 from lsprotocol import types as lsp
+from pygls.io_ import StdoutWriter
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol
 from pygls.protocol.language_server import lsp_method
@@ -37,6 +39,7 @@ from hrcdsl.lang import ParseCache
 from hrcdsl.lsp import analysis
 from hrcdsl.lsp.analysis import Analysis
 from hrcdsl.lsp.documents import Document, DocumentStore, path_key
+from hrcdsl.lsp.framing import serve_stdio
 from hrcdsl.lsp.positions import Encoding
 
 logger = logging.getLogger("hrcdsl.lsp")
@@ -139,6 +142,28 @@ class HrcLanguageServer(LanguageServer):
         self.shut_down = False
         """Set by the ``shutdown`` request; ``exit`` without it is an unclean end (code 1)."""
         self._drain_task: asyncio.Task[None] | None = None
+        self.interrupted = False
+        """Set when Ctrl-C ended :meth:`start_io` (the command exits 130)."""
+
+    def start_io(self, stdin: BinaryIO | None = None, stdout: BinaryIO | None = None) -> None:
+        """Serve on stdio through :mod:`hrcdsl.lsp.framing` until exit, end of input or Ctrl-C.
+
+        Sets :attr:`interrupted` when Ctrl-C (SIGINT) ended it.
+        """
+        self._stop_event = threading.Event()
+        self.protocol.set_writer(StdoutWriter(stdout or sys.stdout.buffer))
+        fd = (stdin or sys.stdin.buffer).fileno()
+        try:
+            serve_stdio(self.protocol, self._stop_event, fd)
+        except BrokenPipeError:
+            logger.error("the client closed the connection; shutting down")
+        except KeyboardInterrupt:
+            logger.info("interrupted (Ctrl-C); shutting down")
+            self.interrupted = True
+        except SystemExit:
+            pass
+        finally:
+            self.shutdown()
 
     @property
     def encoding(self) -> Encoding:
