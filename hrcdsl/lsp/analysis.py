@@ -275,6 +275,10 @@ def _display(an: Analysis, file: str) -> str:
         return file
 
 
+NO_FILE = "<none>"
+"""The file name of a span that belongs to no file (the checker's program-wide diagnostics)."""
+
+
 def to_lsp_diagnostic(an: Analysis, d: Diagnostic) -> lsp.Diagnostic:
     """One checker diagnostic as published for this document.
 
@@ -287,8 +291,10 @@ def to_lsp_diagnostic(an: Analysis, d: Diagnostic) -> lsp.Diagnostic:
         for msg, s in d.notes
         if s is not None
     ]
-    if an.is_self(d.span.file):
-        rng = an.index(d.span.file).span_to_range(d.span)
+    if d.span.file == NO_FILE or an.is_self(d.span.file):
+        # a diagnostic about the program as a whole (E104) has no file: it is this document's
+        file = an.path if d.span.file == NO_FILE else d.span.file
+        rng = an.index(file).span_to_range(d.span)
         message = d.message
     else:
         inc = _include_line_for(an, d.span.file)

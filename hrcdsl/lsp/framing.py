@@ -160,7 +160,8 @@ class Transport:
         problem: str | None = None
         if "params" in data and params is not None and not isinstance(params, dict | list):
             problem = "params must be an object or an array"
-        elif method is not None:
+        elif is_request:
+            # a notification's negative position is clamped to 0 like any out-of-range one
             problem = _negative_position(params)
         if problem is not None:
             if is_request:

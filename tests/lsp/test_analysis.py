@@ -135,3 +135,12 @@ def test_any_text_gives_in_range_answers_and_never_raises(parts, prefix, data):
     analysis.references(an, pos, True)
     analysis.document_symbols(an)
     analysis.completion(an)
+
+
+def test_program_wide_diagnostic_is_this_documents():
+    # E104 (no schema) has no file of its own: it is reported on this document,
+    # not as "in included file <none>" (found by tests/lsp/test_fuzz.py)
+    diags = analysis.diagnostics(_an("\n"))
+    assert [d.code for d in diags] == ["E104"]
+    assert not diags[0].message.startswith("in included file")
+    assert diags[0].range.start == lsp.Position(0, 0)
