@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -62,21 +63,43 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     return parser, mods
 
 
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hrcdsl`` console script; returns the exit code."""
+    """Entry point of the ``hrcdsl`` console script; returns the exit code.
+
+    No command: the help goes to stderr and the exit code is 2 (a usage
+    error, as argparse does for a missing required argument). A closed
+    stdout (``hrcdsl check … | head -1``) ends the command quietly with
+    exit code 141 (128 + SIGPIPE, what a program killed by the signal gives).
+    """
     parser, mods = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
-        parser.print_help()
+        parser.print_help(sys.stderr)
         return 2
     try:
-        rc: int = mods[args.command].run(args)  # type: ignore[attr-defined]
-    except HrcError as exc:
-        print(f"hrcdsl {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"hrcdsl {args.command}: interrupted", file=sys.stderr)
-        return 130
+        try:
+            rc: int = mods[args.command].run(args)  # type: ignore[attr-defined]
+            sys.stdout.flush()
+        except HrcError as exc:
+            sys.stdout.flush()
+            print(f"hrcdsl {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"hrcdsl {args.command}: interrupted", file=sys.stderr)
+            return 130
+    except BrokenPipeError:
+        _silence_stdout()
+        return 141
     return rc
 
 

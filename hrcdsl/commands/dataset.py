@@ -17,16 +17,25 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hrcdsl.commands.common import check_output_dir, seed, show_progress
 from hrcdsl.errors import UsageError
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``generate`` and ``info`` sub-commands."""
     sub = parser.add_subparsers(dest="action", metavar="ACTION")
-    g = sub.add_parser("generate", help="record simulated sequences into a dataset directory")
+    g = sub.add_parser(
+        "generate",
+        help="record simulated sequences into a dataset directory",
+        description="Record labelled interaction sequences at 100 Hz from the simulated robot "
+        "while a simulated person acts each class on purpose (C, DC, O, DO, balanced), with "
+        "person-to-person variation drawn from --seed, and write them to --out "
+        "(samples.csv, paths.csv, meta.json; format in docs/intention.md).",
+        epilog="example: hrcdsl dataset generate --out data/train --sequences 400 --seed 1",
+    )
     g.add_argument("--out", required=True, help="output directory (created)")
     g.add_argument("--sequences", type=int, default=400, help="number of sequences (default 400)")
-    g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--seed", type=seed, default=0, help="random seed >= 0 (default 0)")
     g.add_argument(
         "--operators",
         choices=("train", "heldout"),
@@ -51,10 +60,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--robot", default="iiwa", help="robot name (default iiwa)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
-    i = sub.add_parser("info", help="print counts, windows and the 80/20 split of a dataset")
+    i = sub.add_parser(
+        "info",
+        help="print counts, windows and the 80/20 split of a dataset",
+        description="Print a dataset directory's sequence counts per class and operator, "
+        "its windows of --window steps and the seeded 80/20 split.",
+    )
     i.add_argument("directory")
     i.add_argument("--window", type=int, default=120, help="window length in steps (default 120)")
-    i.add_argument("--seed", type=int, default=0, help="split seed (default 0)")
+    i.add_argument("--seed", type=seed, default=0, help="split seed >= 0 (default 0)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,13 +87,18 @@ def _generate(args: argparse.Namespace) -> int:
         raise UsageError("--people must be between 1 and --sequences")
     if not 100.0 <= args.physics_hz <= 10000.0:
         raise UsageError("--physics-hz must be between 100 and 10000")
+    check_output_dir(args.out)
     from tqdm import tqdm
 
     from hrcdsl.intention.dataset import save_dataset, slice_windows, split
     from hrcdsl.intention.generate import generate
 
     bar = tqdm(
-        total=args.sequences, desc="recording", unit="seq", disable=args.quiet, file=sys.stderr
+        total=args.sequences,
+        desc="recording",
+        unit="seq",
+        disable=not show_progress(args.quiet),
+        file=sys.stderr,
     )
     last = [0]
 

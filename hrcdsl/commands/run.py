@@ -28,6 +28,7 @@ import argparse
 import sys
 
 from hrcdsl.commands.check import print_diagnostics
+from hrcdsl.commands.common import seed
 from hrcdsl.ltm import MODES
 
 DEFAULT_DURATION = 150.0
@@ -49,7 +50,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="the operator's target order, e.g. 1,3,5,2,4 (indices into the "
                              "targets in declaration order, or keys; a target may repeat, "
                              "e.g. 1,3,2,3; default drawn from --seed)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed >= 0 (default 0)")
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION, metavar="S",
                         help=f"simulated seconds before giving up (default {DEFAULT_DURATION:g})")
     parser.add_argument("--intention", choices=("lstm", "geometric", "none"),

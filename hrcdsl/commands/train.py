@@ -22,6 +22,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from hrcdsl.commands.common import check_output_dir, check_output_file, seed, show_progress
 from hrcdsl.errors import UsageError
 
 if TYPE_CHECKING:
@@ -52,7 +53,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--lr", type=float, default=1e-2, help="Adam learning rate (default 0.01)")
     parser.add_argument("--batch", type=int, default=64, help="windows per mini-batch (default 64)")
-    parser.add_argument("--seed", type=int, default=0, help="seed for init, shuffling and split")
+    parser.add_argument(
+        "--seed", type=seed, default=0, help="seed >= 0 for init, shuffling and split"
+    )
     parser.add_argument("--window", type=int, default=120, help="window length (default 120)")
     parser.add_argument("--delta", type=int, default=40, help="Δ of the rule in steps (default 40)")
     parser.add_argument("--lam", type=float, default=0.5, help="λ of the rule (default 0.5)")
@@ -79,6 +82,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--lam must be in [0, 1)")
     if args.report and not args.heldout:
         raise UsageError("--report needs --heldout DIR (a dataset of operators not in --data)")
+    # output paths are checked before any work starts
+    for opt in ("out", "grid_out", "report_out"):
+        if getattr(args, opt):
+            check_output_file(getattr(args, opt), "--" + opt.replace("_", "-"))
+    if args.figures:
+        check_output_dir(args.figures, "--figures")
+    args.quiet = not show_progress(args.quiet)
     import torch
 
     from hrcdsl.intention.dataset import load_dataset, slice_windows, split
