@@ -104,3 +104,23 @@ def test_dataset_generate_help_has_a_description(capsys):
     out = capsys.readouterr().out
     assert "Record labelled interaction sequences" in out
     assert "example: hrcdsl dataset generate" in out
+
+
+def test_no_pybullet_banner_and_singular_wording(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, "-m", "hrcdsl.cli", "run", TAPPING, "--duration", "0.2",
+         "--intention", "none"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )
+    assert run.returncode == 1, run.stderr  # not accomplished in 0.2 s
+    assert "pybullet build time" not in run.stderr + run.stdout
+    gen = subprocess.run(
+        [sys.executable, "-m", "hrcdsl.cli", "dataset", "generate", "--out",
+         str(tmp_path / "d"), "--sequences", "1"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )
+    assert gen.returncode == 0, gen.stderr
+    assert "pybullet build time" not in gen.stderr + gen.stdout
+    assert "wrote 1 sequence (" in gen.stdout and "1 window of" in gen.stdout
+    assert "recording" not in gen.stderr  # no progress bar into a pipe

@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hrcdsl.commands.common import check_output_dir, seed, show_progress
+from hrcdsl.commands.common import check_output_dir, plural, seed, show_progress
 from hrcdsl.errors import UsageError
 
 
@@ -129,8 +129,9 @@ def _generate(args: argparse.Namespace) -> int:
     win = slice_windows(data.sequences)
     tr, te = split(win, seed=0)
     print(
-        f"wrote {len(data.sequences)} sequences ({args.backend}, {args.operators} operators) "
-        f"to {args.out}: {len(win)} windows of 120 steps, split {len(tr)} train / {len(te)} test"
+        f"wrote {plural(len(data.sequences), 'sequence')} ({args.backend}, {args.operators} "
+        f"operators) to {args.out}: {plural(len(win), 'window')} of 120 steps, split "
+        f"{len(tr)} train / {len(te)} test"
     )
     return 0
 

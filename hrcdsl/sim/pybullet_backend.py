@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import sys
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -73,8 +74,33 @@ IDEAL_SENSOR = SensorModel(noise_force=0.0, noise_torque=0.0)
 
 
 def _pybullet() -> Any:
-    import pybullet
+    """The pybullet module, imported the first time without its build banner.
 
+    pybullet's C code prints "pybullet build time: …" on fd 2 when imported;
+    fds 1 and 2 are pointed at the null device for the import only (Python's
+    own buffers are flushed first, so nothing of ours is lost).
+    """
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        saved = (os.dup(1), os.dup(2))
+    except OSError:  # pragma: no cover - keep the banner rather than fail
+        import pybullet
+
+        return pybullet
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        import pybullet
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
     return pybullet
 
 

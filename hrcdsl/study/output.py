@@ -23,6 +23,11 @@ def new_results_dir(root: str | os.PathLike[str] = "results", stem: str = "study
     raise UsageError(f"cannot find a free results folder under {base}")  # pragma: no cover
 
 
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``"1 worker"``, ``"3 workers"``; ``many`` for irregular plurals (person → people)."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
 def prepare_out_dir(out: str | os.PathLike[str] | None) -> Path:
     """``out`` created (it may exist; files in it are overwritten), or a new results folder."""
     path = Path(out) if out is not None else new_results_dir()
@@ -41,10 +46,11 @@ def report_header(result: StudyResult) -> str:
     intention = sorted({r.intention for r in result.records if r.intention}) or ["?"]
     order = f"order {c.order} for everyone" if c.order else "each person's own target order"
     return (
-        f"Simulated study of `{result.file}`: {c.people} people × {len(c.modes)} modes, "
+        f"Simulated study of `{result.file}`: {plural(c.people, 'person', 'people')} × "
+        f"{plural(len(c.modes), 'mode')}, "
         f"seed {c.seed}, m_h = {c.balance:g}, {order}, intention {', '.join(intention)}, "
-        f"duration limit {c.duration:g} s; {len(result.records)} runs on {result.workers} "
-        f"workers in {result.wall_time:.1f} s."
+        f"duration limit {c.duration:g} s; {plural(len(result.records), 'run')} on "
+        f"{plural(result.workers, 'worker')} in {result.wall_time:.1f} s."
     )
 
 

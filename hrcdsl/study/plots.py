@@ -51,6 +51,14 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
 def box_plot(records: Sequence[RunRecord], modes: Sequence[str], metric: str,
              path: str | os.PathLike[str], title: str = "") -> Path:
     """Box plot of ``metric`` (``effort`` or ``execution_time``) per mode, saved to ``path``."""
+    return _save(box_figure(records, modes, metric, title), path)
+
+
+def box_figure(records: Sequence[RunRecord], modes: Sequence[str], metric: str,
+               title: str = "") -> Any:
+    """The figure of :func:`box_plot` (a legend says which marker is the median, which the mean)."""
+    from matplotlib.lines import Line2D
+
     if metric not in LABELS:
         raise ValueError(f"unknown metric {metric!r}")
     by_person: dict[int, dict[str, float]] = {}
@@ -60,9 +68,11 @@ def box_plot(records: Sequence[RunRecord], modes: Sequence[str], metric: str,
     data = [[v[m] for v in by_person.values() if m in v] for m in modes]
     fig = _figure(1.6 + 1.4 * len(modes), 4.2)
     ax = fig.add_subplot()
+    mean_style: dict[str, Any] = {
+        "marker": "D", "markerfacecolor": "white", "markeredgecolor": "black", "markersize": 5
+    }
     ax.boxplot(data, tick_labels=[m.capitalize() for m in modes], widths=0.5,
-               showmeans=True, meanprops={"marker": "D", "markerfacecolor": "white",
-                                          "markeredgecolor": "black", "markersize": 5})
+               showmeans=True, meanprops=mean_style, medianprops={"color": "tab:orange"})
     for vals in by_person.values():
         xs = [i + 1 for i, m in enumerate(modes) if m in vals]
         ys = [vals[m] for m in modes if m in vals]
@@ -72,8 +82,22 @@ def box_plot(records: Sequence[RunRecord], modes: Sequence[str], metric: str,
     ax.set_ylim(bottom=0)
     ax.grid(axis="y", alpha=0.3)
     n = len(by_person)
-    ax.set_title(title or f"{LABELS[metric].split(' (')[0]} per mode ({n} people)")
-    return _save(fig, path)
+    people = "1 person" if n == 1 else f"{n} people"
+    ax.set_title(title or f"{LABELS[metric].split(' (')[0]} per mode ({people})")
+    ax.legend(
+        handles=[
+            Line2D([], [], color="tab:orange", label="median"),
+            Line2D([], [], linestyle="none", label="mean", marker="D", markersize=5,
+                   markerfacecolor="white", markeredgecolor="black"),
+            Line2D([], [], linestyle="none", marker="o", markersize=3, color="tab:blue",
+                   alpha=0.6, label="one person"),
+        ],
+        fontsize=7,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
+    )
+    return fig
 
 
 @dataclass(frozen=True)
@@ -188,13 +212,26 @@ def _winner(winners: Any) -> str:
 def trace_plot(series: Mapping[str, TraceSeries], path: str | os.PathLike[str],
                title: str = "") -> Path:
     """One row per mode: ‖F_h‖ (upper axis) and μ of each moving behavior (lower axis)."""
+    return _save(trace_figure(series, title), path)
+
+
+def trace_figure(series: Mapping[str, TraceSeries], title: str = "") -> Any:
+    """The figure of :func:`trace_plot`.
+
+    Every mode shares the time axis and the force and μ axes, so the modes
+    compare at a glance; the μ legend sits right of the curves, not on them.
+    """
     if not series:
         raise HrcError("no traces to plot")
-    fig = _figure(10.0, 3.4 * len(series))
+    fig = _figure(11.5, 3.4 * len(series))
     grid = fig.add_gridspec(2 * len(series), 1, height_ratios=[1, 1.3] * len(series))
+    first_f: Any = None
+    first_m: Any = None
     for row, (mode, s) in enumerate(series.items()):
-        axf = fig.add_subplot(grid[2 * row])
-        axm = fig.add_subplot(grid[2 * row + 1], sharex=axf)
+        axf = fig.add_subplot(grid[2 * row], sharex=first_f, sharey=first_f)
+        first_f = first_f or axf
+        axm = fig.add_subplot(grid[2 * row + 1], sharex=first_f, sharey=first_m)
+        first_m = first_m or axm
         axf.plot(s.time, s.force, color="tab:red", lw=0.8)
         axf.set_ylabel("‖F_h‖ (N)")
         axf.set_title(f"{mode.capitalize()}: measured hand force", fontsize=10, loc="left")
@@ -205,10 +242,11 @@ def trace_plot(series: Mapping[str, TraceSeries], path: str | os.PathLike[str],
         axm.set_xlabel("time (s)")
         axm.grid(alpha=0.3)
         if s.activation:
-            axm.legend(fontsize=7, ncol=min(5, len(s.activation)), loc="upper right")
+            axm.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                       borderaxespad=0.0)
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return fig
 
 
 def write_trace_csv(series: Mapping[str, TraceSeries], path: str | os.PathLike[str]) -> Path:

@@ -18,6 +18,14 @@ mode → ((effort mean, std) in N·s, (execution time mean, std) in s).
 """
 
 
+MIN_PAIRS_FOR_P = 6
+"""Fewest pairs for which a two-sided Wilcoxon signed-rank test can give p < 0.05.
+
+With n pairs the smallest exact two-sided p is 2 / 2**n: 0.0625 for n = 5,
+0.031 for n = 6. A p-value of fewer pairs is printed with a warning.
+"""
+
+
 def format_p(p: float) -> str:
     """A p-value for a table: ``< 0.001``, three decimals, or ``–`` when undefined."""
     if math.isnan(p):
@@ -62,11 +70,25 @@ def tests_table(tests: Sequence[PairedTest]) -> str:
         label = METRICS.get(t.metric, t.metric).split(" (")[0]
         med = "–" if math.isnan(t.median_diff) else f"{t.median_diff:+.2f} {unit}"
         w = "–" if math.isnan(t.statistic) else f"{t.statistic:g}"
+        small = " (too few pairs)" if t.n < MIN_PAIRS_FOR_P and not math.isnan(t.p_value) else ""
         lines.append(
             f"| {label} | {t.mode_a.capitalize()} − {t.mode_b.capitalize()} | {t.n} "
-            f"| {med} | {w} | {format_p(t.p_value)}{_stars(t.p_value)} |"
+            f"| {med} | {w} | {format_p(t.p_value)}{_stars(t.p_value)}{small} |"
         )
     return "\n".join(lines)
+
+
+def small_sample_note(tests: Sequence[PairedTest]) -> str | None:
+    """A warning when some test has fewer than :data:`MIN_PAIRS_FOR_P` pairs, else None."""
+    n = min((t.n for t in tests), default=MIN_PAIRS_FOR_P)
+    if n >= MIN_PAIRS_FOR_P:
+        return None
+    return (
+        f"Warning: {n} pair{'s' if n != 1 else ''} per test is too small a sample for these "
+        f"p-values to mean anything (with fewer than {MIN_PAIRS_FOR_P} pairs a two-sided "
+        "Wilcoxon test cannot reach p < 0.05); run the study with more people "
+        "(the paper had 40)."
+    )
 
 
 def paper_table() -> str:
@@ -101,4 +123,7 @@ def markdown_report(summaries: Sequence[ModeSummary], tests: Sequence[PairedTest
         parts.append("Paired Wilcoxon signed-rank tests (Pratt's zero handling, two-sided; "
                      "* p < 0.05, ** p < 0.01, *** p < 0.001):")
         parts.append(tests_table(tests))
+        note = small_sample_note(tests)
+        if note:
+            parts.append(note)
     return "\n\n".join(parts) + "\n"

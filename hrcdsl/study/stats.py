@@ -43,9 +43,11 @@ class MeanStd:
         return MeanStd(float(a.mean()), std, int(a.size))
 
     def format(self, digits: int = 2) -> str:
-        """``"97.35 ± 26.48"``."""
+        """``"97.35 ± 26.48"``; one value has no spread: ``"97.35 (n = 1)"``."""
         if self.n == 0:
             return "–"
+        if self.n == 1:
+            return f"{self.mean:.{digits}f} (n = 1)"
         return f"{self.mean:.{digits}f} ± {self.std:.{digits}f}"
 
 

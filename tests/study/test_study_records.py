@@ -108,7 +108,10 @@ def test_markdown_report_has_ratios_and_tests():
     md = markdown_report(summarize(recs, modes), paired_tests(recs, modes), "Header.")
     assert md.startswith("Header.\n\n| Modality")
     assert "Effort relative to Passive: Passive 1.00, Guided 0.55, Proactive 0.31." in md
-    assert "| overall effort | Passive − Guided | 5 | +44.00 N·s | 0 | 0.062 |" in md
+    # 5 people: the p-values are flagged as from too small a sample
+    row = "| overall effort | Passive − Guided | 5 | +44.00 N·s | 0 | 0.062 (too few pairs) |"
+    assert row in md
+    assert "Warning: 5 pairs per test is too small a sample" in md
     rows = [ln for ln in md.splitlines() if ln.startswith("|")]
     assert len(rows) == (2 + 3) + (2 + 6)  # header + rule + 3 modes; header + rule + 6 tests
 
@@ -192,3 +195,46 @@ def test_the_moving_behaviors_of_a_task_come_from_its_primitives():
     names = {i.rsplit("/", 1)[-1] for i in moving_behaviors(Executive(tapping_program()).views())}
     assert names == {f"approach({i})" for i in range(1, 6)} | {
         f"executeTapping({i})" for i in range(1, 6)}
+
+# -- issue 12: wording and plot legibility --
+
+
+def test_one_person_has_no_spread_and_six_have_no_warning():
+    from hrcdsl.study.stats import MeanStd
+
+    assert MeanStd.of([97.35]).format() == "97.35 (n = 1)"
+    modes = ("passive", "guided")
+    recs = [rec(i, m, 90.0 + 7 * i - (40 if m == "guided" else 0) + i * i)
+            for i in range(6) for m in modes]
+    md = markdown_report(summarize(recs, modes), paired_tests(recs, modes))
+    assert "Warning" not in md and "too few pairs" not in md
+
+
+def test_box_plot_legend_names_median_and_mean():
+    from hrcdsl.study.plots import box_figure
+
+    fig = box_figure(sample_records(), ("passive", "guided", "proactive"), "effort")
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[:2] == ["median", "mean"]
+    one = box_figure(sample_records()[:3], ("passive", "guided", "proactive"), "effort")
+    assert "(1 person)" in one.axes[0].get_title()
+
+
+def test_trace_plot_shares_axes_and_legend_stays_off_the_curves(tmp_path):
+    from hrcdsl.study.plots import TraceSeries, trace_figure
+
+    write_trace(tmp_path / "t.jsonl")
+    s = read_trace(tmp_path / "t.jsonl")
+    longer = TraceSeries(s.time * 3, s.force * 4, {k: v * 2 for k, v in s.activation.items()},
+                         s.winner)
+    fig = trace_figure({"passive": s, "proactive": longer})
+    fig.canvas.draw()
+    force_axes, mu_axes = fig.axes[0::2], fig.axes[1::2]
+    assert force_axes[0].get_ylim() == force_axes[1].get_ylim()
+    assert mu_axes[0].get_ylim() == mu_axes[1].get_ylim()
+    assert mu_axes[0].get_xlim() == mu_axes[1].get_xlim() == force_axes[0].get_xlim()
+    renderer = fig.canvas.get_renderer()
+    for ax in mu_axes:
+        legend_box = ax.get_legend().get_window_extent(renderer)
+        assert not legend_box.overlaps(ax.get_window_extent(renderer))
