@@ -1,6 +1,7 @@
 # Two commands do all set-up on a fresh machine (see README):
 #   make demo   -- create .venv if needed, install, check and run examples/tapping.hrc (headless)
 #   make test   -- create .venv if needed, install, run the whole test suite
+# '.[dev]' includes every extra ('all': sim, learn, view, study); the core alone is lark+numpy+pygls.
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python

@@ -15,34 +15,24 @@ from pathlib import Path
 
 from hrcdsl.errors import UsageError
 
-EXTRAS: dict[str, str] = {
-    "pybullet": "sim",
-    "pinocchio": "sim",
-    "example_robot_data": "sim",
-    "torch": "learn",
-    "scipy": "study",
-    "matplotlib": "study",
-    "tqdm": "sim",
-}
-"""Which ``pip install 'hrcdsl[EXTRA]'`` provides a heavy third-party module."""
-
 
 class MissingExtraError(UsageError):
     """A command needs an optional dependency that is not installed (exit code 2)."""
 
 
-def require_extra(command: str, *modules: str) -> None:
-    """Raise :class:`MissingExtraError` naming the extra to install if a module is missing.
+def require_extra(command: str, extra: str, *modules: str) -> None:
+    """Raise :class:`MissingExtraError` if a module of ``pip install 'hrcdsl[extra]'`` is missing.
 
     Checked with :func:`importlib.util.find_spec`, so nothing is imported.
+    The extras are declared in pyproject.toml: ``sim``, ``learn``, ``view``,
+    ``study``, ``all`` (and ``dev``).
     """
     missing = [m for m in modules if importlib.util.find_spec(m) is None]
     if missing:
-        extras = sorted({EXTRAS.get(m, "all") for m in missing})
-        hint = " ".join(f"'hrcdsl[{e}]'" for e in extras)
         raise MissingExtraError(
-            f"'hrcdsl {command}' needs {', '.join(missing)}, which is not installed; "
-            f"install it with: pip install {hint}"
+            f"'hrcdsl {command}' needs {', '.join(missing)}, which "
+            f"{'is' if len(missing) == 1 else 'are'} not installed; "
+            f"install it with: pip install 'hrcdsl[{extra}]'"
         )
 
 

@@ -17,7 +17,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hrcdsl.commands.common import check_output_dir, plural, seed, show_progress
+from hrcdsl.commands.common import (
+    check_output_dir,
+    plural,
+    require_extra,
+    seed,
+    show_progress,
+)
 from hrcdsl.errors import UsageError
 
 
@@ -81,6 +87,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
+    require_extra("dataset generate", "sim", "pinocchio", "example_robot_data", "tqdm")
+    if args.backend == "pybullet":
+        require_extra("dataset generate --backend pybullet", "sim", "pybullet")
     if args.sequences < 1:
         raise UsageError("--sequences must be >= 1")
     if args.people is not None and not 1 <= args.people <= args.sequences:

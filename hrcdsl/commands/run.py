@@ -28,7 +28,7 @@ import argparse
 import sys
 
 from hrcdsl.commands.check import print_diagnostics
-from hrcdsl.commands.common import seed
+from hrcdsl.commands.common import require_extra, seed
 from hrcdsl.ltm import MODES
 
 DEFAULT_DURATION = 150.0
@@ -80,6 +80,9 @@ def _balance(text: str) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Load, run, print the summary; 0 accomplished, 1 not within the duration, 2 bad input."""
+    require_extra("run", "sim", "pybullet", "pinocchio", "example_robot_data")
+    if args.intention in (None, "lstm"):
+        require_extra("run --intention lstm", "learn", "torch")
     from hrcdsl.errors import ProgramError
     from hrcdsl.lang import load
     from hrcdsl.runner import RunConfig, summary_lines

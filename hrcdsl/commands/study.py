@@ -34,6 +34,7 @@ import argparse
 import sys
 
 from hrcdsl.commands.check import print_diagnostics
+from hrcdsl.commands.common import require_extra
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -66,6 +67,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study, print the table and tests, write the results folder."""
+    require_extra(
+        "study", "study", "scipy", "matplotlib", "pybullet", "pinocchio", "example_robot_data"
+    )
+    if args.intention in (None, "lstm"):
+        require_extra("study --intention lstm", "learn", "torch")
     from hrcdsl.errors import ProgramError
     from hrcdsl.lang import load
     from hrcdsl.study import StudyConfig, run_study

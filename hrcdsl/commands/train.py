@@ -22,7 +22,13 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hrcdsl.commands.common import check_output_dir, check_output_file, seed, show_progress
+from hrcdsl.commands.common import (
+    check_output_dir,
+    check_output_file,
+    require_extra,
+    seed,
+    show_progress,
+)
 from hrcdsl.errors import UsageError
 
 if TYPE_CHECKING:
@@ -71,6 +77,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train, grid or report."""
+    require_extra("train", "learn", "torch", "tqdm")
+    if args.report:
+        require_extra("train --report", "view", "matplotlib")
     for name in ("steps", "epochs", "batch", "window", "delta"):
         if getattr(args, name) < 1:
             raise UsageError(f"--{name} must be >= 1")
