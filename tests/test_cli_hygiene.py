@@ -124,3 +124,14 @@ def test_no_pybullet_banner_and_singular_wording(tmp_path):
     assert "pybullet build time" not in gen.stderr + gen.stdout
     assert "wrote 1 sequence (" in gen.stdout and "1 window of" in gen.stdout
     assert "recording" not in gen.stderr  # no progress bar into a pipe
+
+
+def test_require_extra_names_the_extra():
+    from hrcdsl.commands.common import MissingExtraError, require_extra
+    from hrcdsl.errors import UsageError
+
+    require_extra("check", "sim", "json")  # present: nothing happens
+    with pytest.raises(MissingExtraError, match=r"needs no_such_mod_x, which is not installed; "
+                       r"install it with: pip install 'hrcdsl\[sim\]'"):
+        require_extra("run", "sim", "json", "no_such_mod_x")
+    assert issubclass(MissingExtraError, UsageError)

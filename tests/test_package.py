@@ -17,4 +17,5 @@ def test_cli_without_command_shows_help_and_exits_2():
         [sys.executable, "-m", "hrcdsl.cli"], capture_output=True, text=True, check=False
     )
     assert out.returncode == 2
-    assert "usage: hrcdsl" in out.stdout
+    # a usage error: the help goes to stderr, like argparse's own errors (issue 12)
+    assert "usage: hrcdsl" in out.stderr and out.stdout == ""

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    require_extra("dataset generate", "sim", "pinocchio", "example_robot_data", "tqdm")
+    require_extra("dataset generate", "sim", "pinocchio", "tqdm")
     if args.backend == "pybullet":
         require_extra("dataset generate --backend pybullet", "sim", "pybullet")
     if args.sequences < 1:

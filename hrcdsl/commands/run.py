@@ -80,7 +80,7 @@ def _balance(text: str) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Load, run, print the summary; 0 accomplished, 1 not within the duration, 2 bad input."""
-    require_extra("run", "sim", "pybullet", "pinocchio", "example_robot_data")
+    require_extra("run", "sim", "pybullet", "pinocchio")
     if args.intention in (None, "lstm"):
         require_extra("run --intention lstm", "learn", "torch")
     from hrcdsl.errors import ProgramError

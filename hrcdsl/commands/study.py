@@ -67,9 +67,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study, print the table and tests, write the results folder."""
-    require_extra(
-        "study", "study", "scipy", "matplotlib", "pybullet", "pinocchio", "example_robot_data"
-    )
+    require_extra("study", "study", "scipy", "matplotlib", "pybullet", "pinocchio")
     if args.intention in (None, "lstm"):
         require_extra("study --intention lstm", "learn", "torch")
     from hrcdsl.errors import ProgramError
