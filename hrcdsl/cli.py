@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import keyword
 import os
 import sys
 from collections.abc import Sequence
@@ -27,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "study": "run the simulated user study (passive vs guided vs proactive)",
     "lsp": "start the language server on stdio",
     "audit": "check a run's trace against the robot's declared limits",
+    "import": "import another system's program as .hrc (seed: SEED's long-term memory)",
 }
 
 
@@ -34,9 +36,10 @@ def _available() -> dict[str, object]:
     mods: dict[str, object] = {}
     for name in COMMANDS:
         try:
-            mods[name] = importlib.import_module(f"hrcdsl.commands.{name}")
+            mod = f"hrcdsl.commands.{name}_" if keyword.iskeyword(name) else f"hrcdsl.commands.{name}"
+            mods[name] = importlib.import_module(mod)
         except ModuleNotFoundError as exc:
-            if exc.name != f"hrcdsl.commands.{name}":
+            if exc.name != mod:
                 raise
     return mods
 

@@ -1,0 +1,255 @@
+"""``hrcdsl import seed``: SEED's long-term memory (Prolog) -> .hrc (docs/seed.md)."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrcdsl.cli import main
+from hrcdsl.lang import check_source
+from hrcdsl.lang.seed import SeedImportError, import_seed, parse_behavior_map, read_clauses
+from hrcdsl.ltm import Term
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "seed" / "pick_place.pl"
+MAP = ROOT / "examples" / "seed" / "pick_place.toml"
+
+HAND = """:- op(500, xfy, .).
+:- op(600, fx, -).
+schema(alive, [[work(cup), 2, ["TRUE"]], [work(spoon), 0.5, [cup.done, -arm.busy]]]).
+schema(work(O), [[step(O), 1, [O.ready]]]).
+goal(work(O), [O.done]).
+schema(step(_), []).
+"""
+LISTING = """schema(alive, [[work(cup), 2, ["TRUE"]], [work(spoon), 0.5, [[cup|done], -([arm|busy])]]]).
+schema(work(_1), [[step(_1), 1, [[_1|ready]]]]).
+goal(work(_2), [[_2|done]]).
+schema(step(_3), []).
+"""
+
+
+def _ok(text: str):
+    res = check_source(text, "<import>")
+    assert res.ok, [d.message for d in res.errors]
+    return res.program
+
+
+def _codes(r):
+    return r.codes
+
+
+def test_both_key_forms_give_the_same_program():
+    a = import_seed(HAND, "hand.pl")
+    b = import_seed(LISTING, "listing.pl")
+    pa, pb = _ok(a.text), _ok(b.text)
+    for p in (pa, pb):
+        top = p.instantiate(Term("alive", ()))
+        assert [str(s.term) for s in top.subtasks] == ["work(1)", "work(3)"]
+        assert [s.weight for s in top.subtasks] == [2.0, 0.5]
+        assert top.subtasks[1].releaser.deps == {"wm(1,2)", "wm(4,5)"}
+        w = p.instantiate(Term("work", (3,)))
+        assert w.postcondition is not None and w.postcondition.deps == {"wm(3,2)"}
+        assert w.subtasks[0].releaser.deps == {"wm(3,6)"}
+    assert a.codes == b.codes
+    assert a.stats.read == 6 and a.stats.dropped == 0
+    assert b.stats.read == 4 and b.stats.dropped == 0
+
+
+def test_no_goal_is_never_accomplished_and_leaves_become_monitors_said_in_the_header():
+    r = import_seed(HAND, "hand.pl")
+    p = _ok(r.text)
+    top = p.instantiate(Term("alive", ()))
+    assert top.postcondition is not None and top.postcondition.text == "false"
+    assert "leaves are 'monitor' behaviors because no behavior map was given" in r.text
+    assert r.text.startswith("% Imported from the SEED long-term memory hand.pl")
+    leaf = p.instantiate(Term("step", (1,)))
+    assert leaf.behavior is not None and leaf.behavior.primitive == "monitor"
+
+
+def test_goal_specialised_by_head_is_first_match():
+    src = """schema(alive, [[g(open), 1, ["TRUE"]], [g(close), 1, ["TRUE"]], [g(other), 1, ["TRUE"]]]).
+schema(g(_), []).
+goal(g(open), [hand.free]).
+goal(g(close), [-hand.free]).
+"""
+    r = import_seed(src, "g.pl")
+    p = _ok(r.text)
+    c = r.codes
+    key = f"wm({c['hand']},{c['free']})"
+
+    def done(arg: str, free: bool) -> bool:
+        b = p.instantiate(Term("g", (c[arg],))).behavior
+        assert b is not None and b.completion is not None
+        return bool(b.completion.evaluate({key: free}))
+
+    assert done("open", True) and not done("open", False)
+    assert done("close", False) and not done("close", True)
+    assert not done("other", True) and not done("other", False)  # no goal: never
+
+
+def test_specialised_schema_clause_wins_over_the_general_one():
+    src = """schema(alive, [[give(cup, human), 1, ["TRUE"]], [give(cup, table), 1, ["TRUE"]]]).
+schema(give(Obj, human), [[hand(Obj), 1, ["TRUE"]]]).
+schema(give(_, _), []).
+schema(hand(_), []).
+"""
+    r = import_seed(src, "s.pl")
+    assert any(w.code == "S206" and w.span.line == 3 for w in r.warnings)
+    p = _ok(r.text)
+    top = p.instantiate(Term("alive", ()))
+    assert [s.term.name for s in top.subtasks] == ["give_1", "give_2"]
+
+
+def test_every_dropped_construct_is_warned_with_its_line():
+    src = """:- dynamic schema/2.
+:- ['other.prolog'].
+schema(alive, [[a, 1, ["TRUE"]], [b(X), 1, ["TRUE"]]]).
+schema(en(S), [[a, 1, ["TRUE"]]]) :- string(S).
+landmark(red, 1, 2).
+updateSchema(I) :- retract(schema(I, _)), asserta(schema(I, [])).
+schema(a, []).
+schema(b(_), []).
+goal(a, [hand.Y]).
+goal(nothing, [x.y]).
+schema(set(_, _, _), []).
+schema(c, [[a, 1, ["foo"]]]).
+"""
+    r = import_seed(src, "d.pl")
+    got = {(w.code, w.span.line) for w in r.warnings}
+    assert {("S201", 1), ("S201", 2), ("S205", 3), ("S202", 4), ("S203", 5), ("S203", 6),
+            ("S209", 9), ("S214", 10), ("S213", 11), ("S208", 12)} <= got
+    assert all(w.span.file == "d.pl" for w in r.warnings)
+    assert r.stats.read == 12 and r.stats.dropped == 6 and r.stats.mapped == 6
+    _ok(r.text)
+
+
+def test_the_reader_handles_quoted_atoms_operators_and_comments():
+    cs = read_clauses("""/* block */ :- op(700, xfx, ===>).
+'Quoted atom'(x) ===> "s". % trailing
+a :- b, (c ; d), \\+ e.
+""")
+    assert len(cs) == 3
+    assert cs[1].term.name == "===>" and cs[1].term.args[0].name == "Quoted atom"
+
+
+@pytest.mark.parametrize("text, match", [
+    ("schema(a, [[b, 1, [x]]]", "expected ')'"),
+    ("schema(a, [[b, 1, [x]).", "to close the '\\[' at 1:"),
+    ("this is not prolog at all.", "expected an operator"),
+    ("schema(" * 10_000 + "a" + ")" * 10_000 + ".", "nested deeper than 1000"),
+    ("schema(a, []).\x00\x01\x02", "binary file"),
+])
+def test_bad_input_is_a_clean_located_diagnostic(text, match):
+    with pytest.raises(SeedImportError, match=match) as err:
+        import_seed(text, "bad.pl")
+    assert err.value.diagnostic.span.line >= 1
+
+
+def test_bad_input_exits_2_on_the_command_line(tmp_path, capsys):
+    cases = {
+        "unbalanced.pl": b"schema(a, [[b, 1, [x.y]]).\n",
+        "binary.pl": bytes(range(256)),
+        "notprolog.pl": b"<html><body>hello</body></html>\n",
+        "deep.pl": b"schema(" * 10_000 + b"a" + b")" * 10_000 + b".\n",
+        "huge.pl": b"% x\n" * 5_000_001,
+        "empty.pl": b"",
+    }
+    for name, data in cases.items():
+        f = tmp_path / name
+        f.write_bytes(data)
+        assert main(["import", "seed", str(f)]) == 2, name
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and err.strip(), name
+    assert main(["import", "seed", str(tmp_path / "missing.pl")]) == 2
+    bad_map = tmp_path / "m.toml"
+    bad_map.write_text("[behaviors.x]\nprimitive = 'jump'\n")
+    assert main(["import", "seed", str(EXAMPLE), "--behaviors", str(bad_map)]) == 2
+    assert "primitive must be one of" in capsys.readouterr().err
+
+
+def test_the_example_imports_and_checks_clean(tmp_path, capsys):
+    out = tmp_path / "pp.hrc"
+    assert main(["import", "seed", str(EXAMPLE), "--behaviors", str(MAP), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "12 clauses read, 12 mapped, 0 dropped (0 warnings)" in err
+    res = check_source(out.read_text(), str(out))
+    assert res.ok and not res.diagnostics
+    prog = res.program
+    assert sorted(prog.targets) == ["basket", "object(1)", "object(3)"]
+
+
+# ------------------------------------------------------------------ round trip
+
+_ATOMS = ["p", "q", "r"]
+
+
+@st.composite
+def _ltm(draw):
+    """Random SEED clause sets: a tree of schemas over leaves, weights and releasers."""
+    n = draw(st.integers(1, 4))
+    leaves = [f"l{i}" for i in range(draw(st.integers(1, 3)))]
+    clauses, spec = [], {}
+    for i in range(n):
+        kids = [f"s{j}" for j in range(i + 1, n)] + leaves
+        entries = []
+        for _ in range(draw(st.integers(1, 3))):
+            sub = draw(st.sampled_from(kids))
+            w = draw(st.sampled_from([0, 0.5, 1, 1.5, 2]))
+            lits = []
+            for _ in range(draw(st.integers(0, 3))):
+                kind = draw(st.sampled_from(["true", "key", "neg"]))
+                a, b = draw(st.sampled_from(_ATOMS)), draw(st.sampled_from(_ATOMS))
+                form = draw(st.booleans())
+                key = f"{a}.{b}" if form else f"[{a}|{b}]"
+                lits.append(("true",) if kind == "true" else (kind, a, b))
+                text = '"TRUE"' if kind == "true" else (key if kind == "key" else
+                                                        (f"-{key}" if form else f"-({key})"))
+                lits[-1] = (*lits[-1], text)
+            entries.append((sub, w, lits))
+        name = "alive" if i == 0 else f"s{i}"
+        spec[name] = entries
+        body = ", ".join(f"[{s}, {w}, [{', '.join(t[-1] for t in lits)}]]" for s, w, lits in entries)
+        clauses.append(f"schema({name}, [{body}]).")
+    clauses += [f"schema({lf}, [])." for lf in leaves]
+    return "\n".join(clauses) + "\n", spec
+
+
+@settings(max_examples=40, deadline=None)
+@given(_ltm(), st.integers(0, 2**9 - 1))
+def test_round_trip_hierarchy_weights_and_releasers(ltm, bits):
+    text, spec = ltm
+    r = import_seed(text, "rt.pl")
+    prog = _ok(r.text)
+    c = r.codes
+    keys = [(a, b) for a, b in itertools.product(_ATOMS, _ATOMS)]
+    world_seed = {k: bool(bits >> i & 1) for i, k in enumerate(keys)}
+    world = {f"wm({c[a]},{c[b]})": v for (a, b), v in world_seed.items() if a in c and b in c}
+    for name, entries in spec.items():
+        inst = prog.instantiate(Term(name, ()))
+        assert [s.term.name for s in inst.subtasks] == [e[0] for e in entries]
+        assert [s.weight for s in inst.subtasks] == [float(e[1]) for e in entries]
+        for sub, (_, _, lits) in zip(inst.subtasks, entries, strict=True):
+            want = all(True if lit[0] == "true" else
+                       (world_seed[(lit[1], lit[2])] if lit[0] == "key"
+                        else not world_seed[(lit[1], lit[2])]) for lit in lits)
+            assert bool(sub.releaser.evaluate(world)) == want, (sub.releaser.text, lits)
+
+
+# ------------------------------------------------------------------ the example runs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["proactive", "guided", "passive"])
+def test_imported_example_is_accomplished_in_every_mode(mode, tmp_path):
+    from hrcdsl.lang import load
+    from hrcdsl.runner import RunConfig, run
+
+    bmap = parse_behavior_map(MAP.read_text(), str(MAP))
+    out = tmp_path / "pp.hrc"
+    out.write_text(import_seed(EXAMPLE.read_text(), str(EXAMPLE), bmap).text)
+    r = run(load(out), RunConfig(mode=mode, seed=0, duration=60.0))
+    assert r.accomplished, (mode, r.order, r.operator_order)
