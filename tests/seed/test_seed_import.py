@@ -45,15 +45,17 @@ def _codes(r):
 def test_both_key_forms_give_the_same_program():
     a = import_seed(HAND, "hand.pl")
     b = import_seed(LISTING, "listing.pl")
-    pa, pb = _ok(a.text), _ok(b.text)
-    for p in (pa, pb):
+    for r in (a, b):
+        p, c = _ok(r.text), r.codes
         top = p.instantiate(Term("alive", ()))
-        assert [str(s.term) for s in top.subtasks] == ["work(1)", "work(3)"]
+        assert [str(s.term) for s in top.subtasks] == [f"work({c['cup']})", f"work({c['spoon']})"]
         assert [s.weight for s in top.subtasks] == [2.0, 0.5]
-        assert top.subtasks[1].releaser.deps == {"wm(1,2)", "wm(4,5)"}
-        w = p.instantiate(Term("work", (3,)))
-        assert w.postcondition is not None and w.postcondition.deps == {"wm(3,2)"}
-        assert w.subtasks[0].releaser.deps == {"wm(3,6)"}
+        assert top.subtasks[1].releaser.deps == {f"wm({c['cup']},{c['done']})",
+                                                 f"wm({c['arm']},{c['busy']})"}
+        w = p.instantiate(Term("work", (c["spoon"],)))
+        assert w.postcondition is not None
+        assert w.postcondition.deps == {f"wm({c['spoon']},{c['done']})"}
+        assert w.subtasks[0].releaser.deps == {f"wm({c['spoon']},{c['ready']})"}
     assert a.codes == b.codes
     assert a.stats.read == 6 and a.stats.dropped == 0
     assert b.stats.read == 4 and b.stats.dropped == 0
@@ -137,7 +139,7 @@ a :- b, (c ; d), \\+ e.
 
 
 @pytest.mark.parametrize("text, match", [
-    ("schema(a, [[b, 1, [x]]]", "expected ')'"),
+    ("schema(a, [[b, 1, [x]]]", "expected '\\)' \\(to close the '\\(' at 1:7"),
     ("schema(a, [[b, 1, [x]).", "to close the '\\[' at 1:"),
     ("this is not prolog at all.", "expected an operator"),
     ("schema(" * 10_000 + "a" + ")" * 10_000 + ".", "nested deeper than 1000"),
