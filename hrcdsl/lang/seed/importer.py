@@ -60,7 +60,7 @@ _DYNAMIC_BUILTINS = {
     ("repeattask", 0): "repeats a taught task (on-line learning)",
 }
 
-_WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S206", "S207", "S214"}
+_WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S207", "S214"}
 
 _KEYWORDS = set(
     "robot balance mode param target at radius area resource var define schema behavior "
