@@ -36,7 +36,7 @@ def _available() -> dict[str, object]:
     mods: dict[str, object] = {}
     for name in COMMANDS:
         try:
-            mod = f"hrcdsl.commands.{name}_" if keyword.iskeyword(name) else f"hrcdsl.commands.{name}"
+            mod = f"hrcdsl.commands.{name}" + ("_" if keyword.iskeyword(name) else "")
             mods[name] = importlib.import_module(mod)
         except ModuleNotFoundError as exc:
             if exc.name != mod:

@@ -16,7 +16,8 @@ bug: please report it), 2 a file that cannot be read, is not Prolog, or a bad
 behavior map.
 
 Example:
-    hrcdsl import seed examples/seed/pick_place.pl --behaviors examples/seed/pick_place.toml -o pp.hrc
+    hrcdsl import seed examples/seed/pick_place.pl
+        --behaviors examples/seed/pick_place.toml -o pp.hrc
 
 The mapping, what is dropped and why: docs/seed.md.
 """
@@ -37,8 +38,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("format", choices=("seed",), help="the source system (seed: SEED's LTM)")
     parser.add_argument("file", metavar="FILE", help="the SEED long-term memory (Prolog)")
     parser.add_argument("-o", "--output", metavar="OUT.hrc", help="write here (default: stdout)")
-    parser.add_argument("--behaviors", metavar="MAP.toml",
-                        help="behavior map: SEED leaf -> primitive, target, resource, effects")
+    parser.add_argument(
+        "--behaviors",
+        metavar="MAP.toml",
+        help="behavior map: SEED leaf -> primitive, target, resource, effects",
+    )
 
 
 def _read(path: str, what: str) -> str:
@@ -81,13 +85,13 @@ def run(args: argparse.Namespace) -> int:
     for w in result.warnings:
         print(format_text(w, sources), file=sys.stderr)
     out_name = args.output or "<stdout>"
-    checked = check_source(result.text, out_name if args.output else "<import>",
-                           read=lambda p: "")
+    checked = check_source(result.text, out_name if args.output else "<import>", read=lambda p: "")
     st = result.stats
     if not checked.ok:
         print_diagnostics(list(checked.diagnostics), sys.stderr)
-        print("hrcdsl import: the imported program does not check (an importer bug)",
-              file=sys.stderr)
+        print(
+            "hrcdsl import: the imported program does not check (an importer bug)", file=sys.stderr
+        )
         return 1
     if args.output:
         try:
@@ -97,6 +101,9 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"cannot write {args.output}: {exc.strerror or exc}") from None
     else:
         sys.stdout.write(result.text)
-    print(f"{args.file}: {st.read} clauses read, {st.mapped} mapped, {st.dropped} dropped "
-          f"({len(result.warnings)} warnings) -> {out_name}", file=sys.stderr)
+    print(
+        f"{args.file}: {st.read} clauses read, {st.mapped} mapped, {st.dropped} dropped "
+        f"({len(result.warnings)} warnings) -> {out_name}",
+        file=sys.stderr,
+    )
     return 0

@@ -25,7 +25,8 @@ schema(work(O), [[step(O), 1, [O.ready]]]).
 goal(work(O), [O.done]).
 schema(step(_), []).
 """
-LISTING = """schema(alive, [[work(cup), 2, ["TRUE"]], [work(spoon), 0.5, [[cup|done], -([arm|busy])]]]).
+LISTING = """schema(alive, [[work(cup), 2, ["TRUE"]],
+    [work(spoon), 0.5, [[cup|done], -([arm|busy])]]]).
 schema(work(_1), [[step(_1), 1, [[_1|ready]]]]).
 goal(work(_2), [[_2|done]]).
 schema(step(_3), []).
@@ -50,8 +51,10 @@ def test_both_key_forms_give_the_same_program():
         top = p.instantiate(Term("alive", ()))
         assert [str(s.term) for s in top.subtasks] == [f"work({c['cup']})", f"work({c['spoon']})"]
         assert [s.weight for s in top.subtasks] == [2.0, 0.5]
-        assert top.subtasks[1].releaser.deps == {f"wm({c['cup']},{c['done']})",
-                                                 f"wm({c['arm']},{c['busy']})"}
+        assert top.subtasks[1].releaser.deps == {
+            f"wm({c['cup']},{c['done']})",
+            f"wm({c['arm']},{c['busy']})",
+        }
         w = p.instantiate(Term("work", (c["spoon"],)))
         assert w.postcondition is not None
         assert w.postcondition.deps == {f"wm({c['spoon']},{c['done']})"}
@@ -73,7 +76,8 @@ def test_no_goal_is_never_accomplished_and_leaves_become_monitors_said_in_the_he
 
 
 def test_goal_specialised_by_head_is_first_match():
-    src = """schema(alive, [[g(open), 1, ["TRUE"]], [g(close), 1, ["TRUE"]], [g(other), 1, ["TRUE"]]]).
+    src = """schema(alive, [[g(open), 1, ["TRUE"]], [g(close), 1, ["TRUE"]],
+    [g(other), 1, ["TRUE"]]]).
 schema(g(_), []).
 goal(g(open), [hand.free]).
 goal(g(close), [-hand.free]).
@@ -122,8 +126,18 @@ schema(c, [[a, 1, ["foo"]]]).
 """
     r = import_seed(src, "d.pl")
     got = {(w.code, w.span.line) for w in r.warnings}
-    assert {("S201", 1), ("S201", 2), ("S205", 3), ("S202", 4), ("S203", 5), ("S203", 6),
-            ("S209", 9), ("S214", 10), ("S213", 11), ("S208", 12)} <= got
+    assert {
+        ("S201", 1),
+        ("S201", 2),
+        ("S205", 3),
+        ("S202", 4),
+        ("S203", 5),
+        ("S203", 6),
+        ("S209", 9),
+        ("S214", 10),
+        ("S213", 11),
+        ("S208", 12),
+    } <= got
     assert all(w.span.file == "d.pl" for w in r.warnings)
     assert r.stats.read == 12 and r.stats.dropped == 6 and r.stats.mapped == 6
     _ok(r.text)
@@ -138,13 +152,16 @@ a :- b, (c ; d), \\+ e.
     assert cs[1].term.name == "===>" and cs[1].term.args[0].name == "Quoted atom"
 
 
-@pytest.mark.parametrize("text, match", [
-    ("schema(a, [[b, 1, [x]]]", "expected '\\)' \\(to close the '\\(' at 1:7"),
-    ("schema(a, [[b, 1, [x]).", "to close the '\\[' at 1:"),
-    ("this is not prolog at all.", "expected an operator"),
-    ("schema(" * 10_000 + "a" + ")" * 10_000 + ".", "nested deeper than 1000"),
-    ("schema(a, []).\x00\x01\x02", "binary file"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("schema(a, [[b, 1, [x]]]", "expected '\\)' \\(to close the '\\(' at 1:7"),
+        ("schema(a, [[b, 1, [x]).", "to close the '\\[' at 1:"),
+        ("this is not prolog at all.", "expected an operator"),
+        ("schema(" * 10_000 + "a" + ")" * 10_000 + ".", "nested deeper than 1000"),
+        ("schema(a, []).\x00\x01\x02", "binary file"),
+    ],
+)
 def test_bad_input_is_a_clean_located_diagnostic(text, match):
     with pytest.raises(SeedImportError, match=match) as err:
         import_seed(text, "bad.pl")
@@ -208,13 +225,18 @@ def _ltm(draw):
                 form = draw(st.booleans())
                 key = f"{a}.{b}" if form else f"[{a}|{b}]"
                 lits.append(("true",) if kind == "true" else (kind, a, b))
-                text = '"TRUE"' if kind == "true" else (key if kind == "key" else
-                                                        (f"-{key}" if form else f"-({key})"))
+                text = (
+                    '"TRUE"'
+                    if kind == "true"
+                    else (key if kind == "key" else (f"-{key}" if form else f"-({key})"))
+                )
                 lits[-1] = (*lits[-1], text)
             entries.append((sub, w, lits))
         name = "alive" if i == 0 else f"s{i}"
         spec[name] = entries
-        body = ", ".join(f"[{s}, {w}, [{', '.join(t[-1] for t in lits)}]]" for s, w, lits in entries)
+        body = ", ".join(
+            f"[{s}, {w}, [{', '.join(t[-1] for t in lits)}]]" for s, w, lits in entries
+        )
         clauses.append(f"schema({name}, [{body}]).")
     clauses += [f"schema({lf}, [])." for lf in leaves]
     return "\n".join(clauses) + "\n", spec
@@ -235,9 +257,16 @@ def test_round_trip_hierarchy_weights_and_releasers(ltm, bits):
         assert [s.term.name for s in inst.subtasks] == [e[0] for e in entries]
         assert [s.weight for s in inst.subtasks] == [float(e[1]) for e in entries]
         for sub, (_, _, lits) in zip(inst.subtasks, entries, strict=True):
-            want = all(True if lit[0] == "true" else
-                       (world_seed[(lit[1], lit[2])] if lit[0] == "key"
-                        else not world_seed[(lit[1], lit[2])]) for lit in lits)
+            want = all(
+                True
+                if lit[0] == "true"
+                else (
+                    world_seed[(lit[1], lit[2])]
+                    if lit[0] == "key"
+                    else not world_seed[(lit[1], lit[2])]
+                )
+                for lit in lits
+            )
             assert bool(sub.releaser.evaluate(world)) == want, (sub.releaser.text, lits)
 
 

@@ -63,9 +63,40 @@ _DYNAMIC_BUILTINS = {
 _WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S207", "S214"}
 
 _KEYWORDS = set(
-    "robot balance mode param target at radius area resource var define schema behavior "
-    "include root for in on until then reach tap hold follow monitor all any and or not "
-    "true false".split()
+    [
+        "robot",
+        "balance",
+        "mode",
+        "param",
+        "target",
+        "at",
+        "radius",
+        "area",
+        "resource",
+        "var",
+        "define",
+        "schema",
+        "behavior",
+        "include",
+        "root",
+        "for",
+        "in",
+        "on",
+        "until",
+        "then",
+        "reach",
+        "tap",
+        "hold",
+        "follow",
+        "monitor",
+        "all",
+        "any",
+        "and",
+        "or",
+        "not",
+        "true",
+        "false",
+    ]
 )
 _NAME_RE = re.compile(r"[a-z][A-Za-z0-9_]*")
 _VAR_RE = re.compile(r"[A-Z_][A-Za-z0-9_]*")
@@ -149,8 +180,11 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
     known = {"robot", "balance", "mode", "targets", "behaviors"}
     extra = sorted(set(data) - known)
     if extra:
-        raise _map_error(file, f"unknown key(s) {', '.join(extra)} in the behavior map "
-                         f"(expected {', '.join(sorted(known))})")
+        raise _map_error(
+            file,
+            f"unknown key(s) {', '.join(extra)} in the behavior map "
+            f"(expected {', '.join(sorted(known))})",
+        )
     robot = data.get("robot", "iiwa")
     if not isinstance(robot, str) or not _NAME_RE.fullmatch(robot):
         raise _map_error(file, "'robot' must be a robot name such as \"iiwa\"")
@@ -168,8 +202,11 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
         if not isinstance(t, dict):
             raise _map_error(file, f"target {term!r} must be a table with 'at' and 'radius'")
         at = t.get("at")
-        if (not isinstance(at, list) or len(at) != 3
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in at)):
+        if (
+            not isinstance(at, list)
+            or len(at) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in at)
+        ):
             raise _map_error(file, f"target {term!r}: 'at' must be [x, y, z] in metres")
         radius = t.get("radius")
         if not isinstance(radius, int | float) or radius <= 0:
@@ -177,8 +214,14 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
         area = t.get("area")
         if area is not None and (not isinstance(area, int | float) or area <= 0):
             raise _map_error(file, f"target {term!r}: 'area' must be a positive number (m)")
-        targets.append(TargetDecl(term, (float(at[0]), float(at[1]), float(at[2])),
-                                  float(radius), None if area is None else float(area)))
+        targets.append(
+            TargetDecl(
+                term,
+                (float(at[0]), float(at[1]), float(at[2])),
+                float(radius),
+                None if area is None else float(area),
+            )
+        )
     leaves: dict[str, LeafMap] = {}
     bdata = data.get("behaviors", {})
     if not isinstance(bdata, dict):
@@ -191,8 +234,9 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
             raise _map_error(file, f"behavior {name!r}: unknown key(s) {', '.join(bad)}")
         prim = b.get("primitive", "monitor")
         if prim not in _PRIMITIVES:
-            raise _map_error(file, f"behavior {name!r}: primitive must be one of "
-                             f"{', '.join(_PRIMITIVES)}")
+            raise _map_error(
+                file, f"behavior {name!r}: primitive must be one of {', '.join(_PRIMITIVES)}"
+            )
         target = b.get("target")
         if target is not None and not isinstance(target, str):
             raise _map_error(file, f"behavior {name!r}: 'target' must be a string term")
@@ -200,15 +244,19 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
             raise _map_error(file, f"behavior {name!r}: primitive {prim} needs a 'target'")
         res = b.get("resource", [])
         res = [res] if isinstance(res, str) else res
-        if not isinstance(res, list) or not all(isinstance(r, str) and _NAME_RE.fullmatch(r)
-                                                 for r in res):
-            raise _map_error(file, f"behavior {name!r}: 'resource' must be a name or a list of names")
+        if not isinstance(res, list) or not all(
+            isinstance(r, str) and _NAME_RE.fullmatch(r) for r in res
+        ):
+            raise _map_error(
+                file, f"behavior {name!r}: 'resource' must be a name or a list of names"
+            )
         eff = b.get("effects", [])
         if not isinstance(eff, list) or not all(isinstance(e, str) for e in eff):
             raise _map_error(file, f"behavior {name!r}: 'effects' must be a list of WM keys")
         leaves[name] = LeafMap(prim, target, tuple(res), tuple(eff))
-    return BehaviorMap(robot, None if balance is None else float(balance), mode,
-                       tuple(targets), leaves, file)
+    return BehaviorMap(
+        robot, None if balance is None else float(balance), mode, tuple(targets), leaves, file
+    )
 
 
 # ---------------------------------------------------------------- expressions
@@ -223,7 +271,7 @@ class _Key:
 class _E:
     """A tiny boolean expression tree, printed with minimal parentheses."""
 
-    __slots__ = ("op", "items")
+    __slots__ = ("items", "op")
 
     def __init__(self, op: str, items: tuple[Any, ...] = ()) -> None:
         self.op = op  # true false key eq and or not
@@ -376,7 +424,9 @@ class _Importer:
         if isinstance(at, Clause) and code in _WHOLE_CLAUSE:
             self.dropped.add(id(at))
         line, col = (at.line, at.column) if isinstance(at, Clause) else at
-        self.warnings.append(Diagnostic(code, Severity.WARNING, msg, Span.point(self.file, line, col)))
+        self.warnings.append(
+            Diagnostic(code, Severity.WARNING, msg, Span.point(self.file, line, col))
+        )
 
     # -- names and codes
     def name(self, raw: str, kind: str = "task") -> str:
@@ -453,37 +503,51 @@ class _Importer:
                 args.append(r)
             else:
                 return self._bad_key(t, s, where, what)
-        family = self.prefix if all(p == "x" for p in parts) else self.prefix + "_" + "_".join(parts)
+        family = (
+            self.prefix if all(p == "x" for p in parts) else self.prefix + "_" + "_".join(parts)
+        )
         dom = self.families.setdefault((family, len(args)), [set() for _ in args])
-        for i, a in enumerate(args):
+        for i, arg in enumerate(args):
             d = dom[i]
             if d is not None:
-                if a.isdigit():
-                    d.add(int(a))
+                if arg.isdigit():
+                    d.add(int(arg))
                 else:
                     dom[i] = None
         return _E("key", (_Key(family, tuple(self.render(a) for a in args)),))
 
     def _bad_key(self, key: Term, part: Term, where: Clause, what: str) -> _E:
         if isinstance(part, Var):
-            self.warn("S209", where, f"{what}: key '{show(key)}' has variable {part.name} bound "
-                      f"only at run time (not by the head); SEED never finds such a key set, "
-                      f"so it reads as false")
+            self.warn(
+                "S209",
+                where,
+                f"{what}: key '{show(key)}' has variable {part.name} bound "
+                f"only at run time (not by the head); SEED never finds such a key set, "
+                f"so it reads as false",
+            )
         else:
-            self.warn("S209", where, f"{what}: key '{show(key)}' has a part '{show(part)}' that "
-                      f"is not a constant, variable or flat compound; read as false")
+            self.warn(
+                "S209",
+                where,
+                f"{what}: key '{show(key)}' has a part '{show(part)}' that "
+                f"is not a constant, variable or flat compound; read as false",
+            )
         return FALSE
 
     def condition(self, items: Term, env: dict[str, str], where: Clause, what: str) -> _E:
         lst = list_items(items)
         if lst is None:
-            self.warn("S208", where, f"{what}: '{show(items)}' is not a list of WM keys; "
-                      f"read as false")
+            self.warn(
+                "S208", where, f"{what}: '{show(items)}' is not a list of WM keys; read as false"
+            )
             return FALSE
         return _and([self.literal(x, env, where, what) for x in lst])
 
     def literal(self, x: Term, env: dict[str, str], where: Clause, what: str) -> _E:
-        if isinstance(x, Str | Atom) and (x.value if isinstance(x, Str) else x.name) in ("TRUE", "FALSE"):
+        if isinstance(x, Str | Atom) and (x.value if isinstance(x, Str) else x.name) in (
+            "TRUE",
+            "FALSE",
+        ):
             return TRUE if (x.value if isinstance(x, Str) else x.name) == "TRUE" else FALSE
         if isinstance(x, Compound) and x.name == "-" and len(x.args) == 1:
             return _not(self.literal(x.args[0], env, where, what))
@@ -492,19 +556,29 @@ class _Importer:
         elif isinstance(x, Atom | Num | Var) or (isinstance(x, Compound) and _ok_key(x)):
             return self.key(x, env, where, what)
         if isinstance(x, Str):
-            self.warn("S208", where, f"{what}: string {show(x)} is not a WM key (only \"TRUE\" "
-                      f"and \"FALSE\" are); read as false")
+            self.warn(
+                "S208",
+                where,
+                f'{what}: string {show(x)} is not a WM key (only "TRUE" '
+                f'and "FALSE" are); read as false',
+            )
             return FALSE
         self.warn("S208", where, f"{what}: '{show(x)}' is not a WM key; read as false")
         return FALSE
+
+
+def _goal_text(gc: Clause) -> str:
+    t = gc.term
+    return show(t.args[0]) if isinstance(t, Compound) and t.args else show(t)
 
 
 def _mangle(raw: str) -> str:
     """``raw`` as a valid ``.hrc`` name: kept when it is one, else escaped (``$`` -> ``q_x24``)."""
     if _NAME_RE.fullmatch(raw) and raw not in _KEYWORDS:
         return raw
-    parts = [ch if (ch.isascii() and (ch.isalnum() or ch == "_")) else f"x{ord(ch):02x}"
-             for ch in raw]
+    parts = [
+        ch if (ch.isascii() and (ch.isalnum() or ch == "_")) else f"x{ord(ch):02x}" for ch in raw
+    ]
     base = "".join(parts) or "x"
     if not (base[0].isascii() and base[0].islower()):
         base = "q_" + base
@@ -525,8 +599,9 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
     try:
         clauses = read_clauses(text)
     except ReadError as exc:
-        raise SeedImportError(Diagnostic("S100", Severity.ERROR, exc.message,
-                                         Span.point(file, exc.line, exc.column))) from None
+        raise SeedImportError(
+            Diagnostic("S100", Severity.ERROR, exc.message, Span.point(file, exc.line, exc.column))
+        ) from None
     imp = _Importer(file, bmap)
     mapped = 0
     schemas: list[_Schema] = []
@@ -539,40 +614,67 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
                 mapped += 1
                 continue
             if isinstance(d, Compound) and d.name == "dynamic":
-                imp.warn("S201", c, f"directive ':- {show(d)}' dropped: it lets SEED assert and "
-                         f"retract clauses at run time (on-line learning, dynamic WM), which a "
-                         f".hrc program does not do")
+                imp.warn(
+                    "S201",
+                    c,
+                    f"directive ':- {show(d)}' dropped: it lets SEED assert and "
+                    f"retract clauses at run time (on-line learning, dynamic WM), which a "
+                    f".hrc program does not do",
+                )
             elif isinstance(d, Compound) and d.name == CONS:
-                imp.warn("S201", c, f"directive ':- {show(d)}' dropped: consulted Prolog files "
-                         f"are not followed (import each LTM file on its own)")
+                imp.warn(
+                    "S201",
+                    c,
+                    f"directive ':- {show(d)}' dropped: consulted Prolog files "
+                    f"are not followed (import each LTM file on its own)",
+                )
             else:
-                imp.warn("S201", c, f"directive ':- {show(d)}' dropped: directives run Prolog "
-                         f"code, which has no .hrc equivalent")
+                imp.warn(
+                    "S201",
+                    c,
+                    f"directive ':- {show(d)}' dropped: directives run Prolog "
+                    f"code, which has no .hrc equivalent",
+                )
             continue
         if isinstance(t, Compound) and t.name == ":-" and len(t.args) == 2:
             h = t.args[0]
             hp = _head_parts(h)
             if hp and hp[0] in ("schema", "goal") and len(hp[1]) == 2:
                 inst = hp[1][0]
-                imp.warn("S202", c, f"rule '{show(inst)[:60]}' ({hp[0]}/2 with a body ':- ...') "
-                         f"dropped: its instance is computed at run time by Prolog code "
-                         f"(keys known only at run time)")
+                imp.warn(
+                    "S202",
+                    c,
+                    f"rule '{show(inst)[:60]}' ({hp[0]}/2 with a body ':- ...') "
+                    f"dropped: its instance is computed at run time by Prolog code "
+                    f"(keys known only at run time)",
+                )
             else:
                 nm = f"{hp[0]}/{len(hp[1])}" if hp else show(h)[:40]
-                imp.warn("S203", c, f"rule for '{nm}' dropped: only schema/2 and goal/2 facts are "
-                         f"SEED's long-term memory")
+                imp.warn(
+                    "S203",
+                    c,
+                    f"rule for '{nm}' dropped: only schema/2 and goal/2 facts are "
+                    f"SEED's long-term memory",
+                )
             continue
         hp = _head_parts(t)
         if hp is None or hp[0] not in ("schema", "goal") or len(hp[1]) != 2:
             nm = f"{hp[0]}/{len(hp[1])}" if hp else show(t)[:40]
-            imp.warn("S203", c, f"fact '{nm}' dropped: only schema/2 and goal/2 facts are SEED's "
-                     f"long-term memory")
+            imp.warn(
+                "S203",
+                c,
+                f"fact '{nm}' dropped: only schema/2 and goal/2 facts are SEED's long-term memory",
+            )
             continue
         inst, body = hp[1]
         ip = _head_parts(inst)
         if ip is None or ip[0] in (CONS, "[]"):
-            imp.warn("S204", c, f"{hp[0]}/2 with instance '{show(inst)}' dropped: the instance "
-                     f"must be an atom or a compound term")
+            imp.warn(
+                "S204",
+                c,
+                f"{hp[0]}/2 with instance '{show(inst)}' dropped: the instance "
+                f"must be an atom or a compound term",
+            )
             continue
         if hp[0] == "goal":
             goals.setdefault((ip[0], len(ip[1])), []).append((ip[1], body, c))
@@ -580,16 +682,24 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
             continue
         items = list_items(body)
         if items is None:
-            imp.warn("S204", c, f"schema '{show(inst)}' dropped: its second argument must be a "
-                     f"list of [Subtask, Weight, Releasers] entries")
+            imp.warn(
+                "S204",
+                c,
+                f"schema '{show(inst)}' dropped: its second argument must be a "
+                f"list of [Subtask, Weight, Releasers] entries",
+            )
             continue
         entries: list[tuple[Term, Term, Term, Clause]] = []
         ok = True
         for e in items:
             el = list_items(e)
             if el is None or len(el) != 3:
-                imp.warn("S205", c, f"schema '{show(inst)}': entry '{show(e)[:60]}' dropped: an "
-                         f"entry is [Subtask, Weight, [Releasers]]")
+                imp.warn(
+                    "S205",
+                    c,
+                    f"schema '{show(inst)}': entry '{show(e)[:60]}' dropped: an "
+                    f"entry is [Subtask, Weight, [Releasers]]",
+                )
                 continue
             entries.append((el[0], el[1], el[2], c))
         if not ok:  # pragma: no cover - kept for clarity
@@ -597,24 +707,41 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
         schemas.append(_Schema(ip[0], ip[1], entries if items else None, c))
         mapped += 1
     if not schemas:
-        raise SeedImportError(Diagnostic(
-            "S102", Severity.ERROR, f"no schema/2 fact in {len(clauses)} clauses: not a SEED "
-            f"long-term memory (SEED's LTM lists schema(Instance, [[Sub, Weight, Releasers], ...]))",
-            Span.point(file, clauses[0].line if clauses else 1, 1)))
+        raise SeedImportError(
+            Diagnostic(
+                "S102",
+                Severity.ERROR,
+                f"no schema/2 fact in {len(clauses)} clauses: not a SEED "
+                f"long-term memory (SEED's LTM lists schema(Instance, "
+                f"[[Sub, Weight, Releasers], ...]))",
+                Span.point(file, clauses[0].line if clauses else 1, 1),
+            )
+        )
     text_out = _emit(imp, schemas, goals, file)
     for glist in goals.values():
         for _args, _body, gc in glist:
             if id(gc) not in imp.goal_used:
-                imp.warn("S214", gc, f"goal '{show(Compound(gc.term.args[0].name, _args)) if _args else show(gc.term.args[0])}' "  # type: ignore[union-attr]
-                         f"dropped: no schema clause of that name and arity uses it")
+                imp.warn(
+                    "S214",
+                    gc,
+                    f"goal '{_goal_text(gc)}' "
+                    f"dropped: no schema clause of that name and arity uses it",
+                )
     dropped = len(imp.dropped)
-    return ImportResult(text_out, tuple(sorted(imp.warnings, key=lambda d: (d.span.line, d.code))),
-                        Stats(len(clauses), len(clauses) - dropped, dropped), dict(imp.codes))
+    return ImportResult(
+        text_out,
+        tuple(sorted(imp.warnings, key=lambda d: (d.span.line, d.code))),
+        Stats(len(clauses), len(clauses) - dropped, dropped),
+        dict(imp.codes),
+    )
 
 
-def _emit(imp: _Importer, schemas: list[_Schema],
-          goals: dict[tuple[str, int], list[tuple[tuple[Term, ...], Term, Clause]]],
-          file: str) -> str:
+def _emit(
+    imp: _Importer,
+    schemas: list[_Schema],
+    goals: dict[tuple[str, int], list[tuple[tuple[Term, ...], Term, Clause]]],
+    file: str,
+) -> str:
     # 1. specialisation: SEED (Prolog) takes the first clause whose head matches. Clauses of
     # one name/arity that overlap are given distinct names (name_1, name_2, ...) with general
     # heads, and every call lists each clause that can match, guarded by the match (folded
@@ -626,24 +753,37 @@ def _emit(imp: _Importer, schemas: list[_Schema],
         sig = (s.name, len(s.args))
         bad_head = next((a for a in s.args if not isinstance(a, Var) and not _ground(a)), None)
         if bad_head is not None:
-            imp.warn("S207", s.clause, f"schema '{s.name}/{len(s.args)}' dropped: head argument "
-                     f"'{show(bad_head)}' is a compound with variables")
+            imp.warn(
+                "S207",
+                s.clause,
+                f"schema '{s.name}/{len(s.args)}' dropped: head argument "
+                f"'{show(bad_head)}' is a compound with variables",
+            )
             continue
         vs = [a.name for a in s.args if isinstance(a, Var) and a.name != "_"]
         if len(vs) != len(set(vs)):
-            imp.warn("S207", s.clause, f"schema '{s.name}/{len(s.args)}' dropped: a variable "
-                     f"appears twice in its head")
+            imp.warn(
+                "S207",
+                s.clause,
+                f"schema '{s.name}/{len(s.args)}' dropped: a variable appears twice in its head",
+            )
             continue
         for k in by_sig.get(sig, []):
-            if _unify(Compound("h", tuple(_rename(a, "#1") for a in s.args)),
-                      Compound("h", tuple(_rename(a, "#2") for a in k.args)), {}):
+            if _unify(
+                Compound("h", tuple(_rename(a, "#1") for a in s.args)),
+                Compound("h", tuple(_rename(a, "#2") for a in k.args)),
+                {},
+            ):
                 if sig not in split:
-                    imp.warn("S206", s.clause,
-                             f"schema '{show(Compound(s.name, s.args) if s.args else Atom(s.name))}'"
-                             f" overlaps the clause at line {k.clause.line}; SEED takes the first "
-                             f"match, so the clauses of '{s.name}/{len(s.args)}' become "
-                             f"{_mangle(s.name)}_1, {_mangle(s.name)}_2, ... and each call is "
-                             f"guarded by the match (issue 13 item 5)")
+                    imp.warn(
+                        "S206",
+                        s.clause,
+                        f"schema '{show(Compound(s.name, s.args) if s.args else Atom(s.name))}'"
+                        f" overlaps the clause at line {k.clause.line}; SEED takes the first "
+                        f"match, so the clauses of '{s.name}/{len(s.args)}' become "
+                        f"{_mangle(s.name)}_1, {_mangle(s.name)}_2, ... and each call is "
+                        f"guarded by the match (issue 13 item 5)",
+                    )
                 split.add(sig)
                 break
         kept.append(s)
@@ -660,7 +800,9 @@ def _emit(imp: _Importer, schemas: list[_Schema],
             imp.used_names.add(k.tname)
     targets = imp.bmap.targets if imp.bmap else ()
     target_names = {t.term.split("(")[0].strip() for t in targets}
-    while any(n == imp.prefix or n.startswith(imp.prefix + "_") for n in imp.used_names | target_names):
+    while any(
+        n == imp.prefix or n.startswith(imp.prefix + "_") for n in imp.used_names | target_names
+    ):
         imp.prefix += "k"
     imp.used_names.add(imp.prefix)
 
@@ -695,14 +837,17 @@ def _emit(imp: _Importer, schemas: list[_Schema],
         used: set[str] = set()
         post = _goal_of(imp, s.name, s.args, env, goals, shown)
         if (s.name, len(s.args)) in split:  # general head; the match guards the calls
-            for i, a in enumerate(head_args):
-                if a.isdigit():
+            for i, ha in enumerate(head_args):
+                if ha.isdigit():
                     imp.fresh += 1
                     head_args[i] = f"_C{imp.fresh}"
         _collect_vars(post, used)
         if s.entries is None:
-            behavior_lines.append(_behavior(imp, s, tname, head_args, env, post, used, resources,
-                                            unmapped_leaves, shown))
+            behavior_lines.append(
+                _behavior(
+                    imp, s, tname, head_args, env, post, used, resources, unmapped_leaves, shown
+                )
+            )
             continue
         rows: list[str] = []
         for sub, w, rels, c in s.entries:
@@ -718,11 +863,18 @@ def _emit(imp: _Importer, schemas: list[_Schema],
                 if r is None:
                     bad = True
                     if isinstance(a, Var):
-                        imp.warn("S205", c, f"{what} dropped: variable {a.name} is not bound by "
-                                 f"the head (bound only at run time)")
+                        imp.warn(
+                            "S205",
+                            c,
+                            f"{what} dropped: variable {a.name} is not bound by "
+                            f"the head (bound only at run time)",
+                        )
                     else:
-                        imp.warn("S205", c, f"{what} dropped: argument '{show(a)}' is a compound "
-                                 f"with variables")
+                        imp.warn(
+                            "S205",
+                            c,
+                            f"{what} dropped: argument '{show(a)}' is a compound with variables",
+                        )
                     break
                 sargs.append(r)
             if bad:
@@ -730,15 +882,31 @@ def _emit(imp: _Importer, schemas: list[_Schema],
             sig = (sp[0], len(sp[1]))
             if sig not in sigs:
                 if sig not in implicit:
-                    imp.warn("S210", c, f"{what}: no schema clause defines '{sp[0]}/{len(sp[1])}'; "
-                             f"it becomes a monitor behavior that never finishes")
+                    imp.warn(
+                        "S210",
+                        c,
+                        f"{what}: no schema clause defines '{sp[0]}/{len(sp[1])}'; "
+                        f"it becomes a monitor behavior that never finishes",
+                    )
                     implicit[sig] = c
-            elif sig not in split and all(a.isdigit() for a in sargs) and not any(
-                    _unify(Compound("h", tuple(Num(int(a)) for a in sargs)),
-                           Compound("h", tuple(_code_term(imp, x) for x in k.args)), {})
-                    for k in by_sig[sig]):
-                imp.warn("S205", c, f"{what} dropped: no clause of '{sp[0]}/{len(sp[1])}' matches "
-                         f"it (SEED would find no semantics)")
+            elif (
+                sig not in split
+                and all(a.isdigit() for a in sargs)
+                and not any(
+                    _unify(
+                        Compound("h", tuple(Num(int(a)) for a in sargs)),
+                        Compound("h", tuple(_code_term(imp, x) for x in k.args)),
+                        {},
+                    )
+                    for k in by_sig[sig]
+                )
+            ):
+                imp.warn(
+                    "S205",
+                    c,
+                    f"{what} dropped: no clause of '{sp[0]}/{len(sp[1])}' matches "
+                    f"it (SEED would find no semantics)",
+                )
                 continue
             called.add(sig)
             if isinstance(w, Num) and w.value >= 0:
@@ -773,10 +941,11 @@ def _emit(imp: _Importer, schemas: list[_Schema],
             body = (",\n" + pad + " ").join(rows)
             schema_lines.append(f"schema({head},\n{pad}[{body}],\n{pad}{_fmt(post)}).")
         schema_lines.append("")
-    for sig, c in implicit.items():
+    for sig in implicit:
         args = [f"_I{i + 1}" for i in range(sig[1])]
-        behavior_lines.append(f"behavior {imp.name(sig[0])}" + (f"({', '.join(args)})" if args else "")
-                              + " monitor")
+        behavior_lines.append(
+            f"behavior {imp.name(sig[0])}" + (f"({', '.join(args)})" if args else "") + " monitor"
+        )
     # root: SEED's WM starts from 'alive'
     root = None
     if ("alive", 0) in sigs:
@@ -785,16 +954,26 @@ def _emit(imp: _Importer, schemas: list[_Schema],
         tops = [s for s in kept if s.entries is not None and (s.name, len(s.args)) not in called]
         if len(tops) > 1 or (tops and tops[0].args):
             root = _root_term(imp, tops[0])
-            imp.warn("S211", tops[0].clause, f"no 'alive' schema (SEED's root); "
-                     f"'{root}' (the first top schema) is the root")
+            imp.warn(
+                "S211",
+                tops[0].clause,
+                f"no 'alive' schema (SEED's root); '{root}' (the first top schema) is the root",
+            )
         elif not tops and kept:
             root = _root_term(imp, kept[0])
-            imp.warn("S211", kept[0].clause, f"no 'alive' schema (SEED's root) and every schema "
-                     f"is listed by another; '{root}' is the root")
+            imp.warn(
+                "S211",
+                kept[0].clause,
+                f"no 'alive' schema (SEED's root) and every schema "
+                f"is listed by another; '{root}' is the root",
+            )
     if not any(s.entries is not None for s in kept):
-        imp.warn("S211", (1, 1), "no schema with subtasks: a root 'alive' listing every leaf is made")
-    return _assemble(imp, file, schema_lines, behavior_lines, root, resources, unmapped_leaves,
-                     uses_map, kept)
+        imp.warn(
+            "S211", (1, 1), "no schema with subtasks: a root 'alive' listing every leaf is made"
+        )
+    return _assemble(
+        imp, file, schema_lines, behavior_lines, root, resources, unmapped_leaves, uses_map, kept
+    )
 
 
 def _match(imp: _Importer, head: tuple[Term, ...], call: list[str]) -> _E:
@@ -849,9 +1028,14 @@ def _walk(t: Term, subst: dict[str, Term]) -> Term:
     return t
 
 
-def _goal_of(imp: _Importer, name: str, hargs: tuple[Term, ...], env: dict[str, str],
-             goals: dict[tuple[str, int], list[tuple[tuple[Term, ...], Term, Clause]]],
-             shown: str) -> _E:
+def _goal_of(
+    imp: _Importer,
+    name: str,
+    hargs: tuple[Term, ...],
+    env: dict[str, str],
+    goals: dict[tuple[str, int], list[tuple[tuple[Term, ...], Term, Clause]]],
+    shown: str,
+) -> _E:
     """SEED's getGoal: the first goal clause whose head matches the instance (postcondition p).
 
     The result is ``(m1 and g1) or (not m1 and m2 and g2) or ...`` where ``m_i`` says that
@@ -878,8 +1062,12 @@ def _goal_of(imp: _Importer, name: str, hargs: tuple[Term, ...], env: dict[str, 
             else:
                 ok = False
         if not ok:
-            imp.warn("S212", gc, f"goal for '{shown}': its head binds a variable to a compound "
-                     f"with variables; this goal clause is not used")
+            imp.warn(
+                "S212",
+                gc,
+                f"goal for '{shown}': its head binds a variable to a compound "
+                f"with variables; this goal clause is not used",
+            )
             continue
         body_env: dict[str, str] = {}
         for gv in {v for a in g_r for v in _vars(a, [])}:
@@ -897,16 +1085,29 @@ def _goal_of(imp: _Importer, name: str, hargs: tuple[Term, ...], env: dict[str, 
     return _or(alts)
 
 
-def _behavior(imp: _Importer, s: _Schema, tname: str, head_args: list[str], env: dict[str, str],
-              post: _E, used: set[str], resources: set[str], unmapped: list[str],
-              shown: str) -> str:
+def _behavior(
+    imp: _Importer,
+    s: _Schema,
+    tname: str,
+    head_args: list[str],
+    env: dict[str, str],
+    post: _E,
+    used: set[str],
+    resources: set[str],
+    unmapped: list[str],
+    shown: str,
+) -> str:
     spec = None
     if imp.bmap is not None:
         spec = imp.bmap.leaves.get(f"{s.name}/{len(s.args)}") or imp.bmap.leaves.get(s.name)
     dyn = _DYNAMIC_BUILTINS.get((s.name, len(s.args)))
     if dyn and spec is None:
-        imp.warn("S213", s.clause, f"leaf '{shown}' is a SEED built-in that {dyn}; it becomes a "
-                 f"monitor and that run-time effect is dropped")
+        imp.warn(
+            "S213",
+            s.clause,
+            f"leaf '{shown}' is a SEED built-in that {dyn}; it becomes a "
+            f"monitor and that run-time effect is dropped",
+        )
     parts = []
     if spec is None:
         unmapped.append(shown)
@@ -944,8 +1145,9 @@ def _behavior(imp: _Importer, s: _Schema, tname: str, head_args: list[str], env:
         if effs:
             parts.append("then " + ", ".join(effs))
         if spec.target is not None:
-            used.update(aenv[f"ARG__{i + 1}"] for i in range(len(s.args))
-                        if f"${i + 1}" in spec.target)
+            used.update(
+                aenv[f"ARG__{i + 1}"] for i in range(len(s.args)) if f"${i + 1}" in spec.target
+            )
     _collect_vars(post, used)
     for p in parts:
         used.update(re.findall(r"\b[A-Z_][A-Za-z0-9_]*\b", p))
@@ -958,32 +1160,48 @@ def _parse_map_term(imp: _Importer, text: str, what: str) -> Term:
     try:
         cs = read_clauses(src)
     except ReadError as exc:
-        raise _map_error(imp.bmap.file if imp.bmap else "<map>",
-                         f"{what}: '{text}' is not a term ({exc.message})") from None
+        raise _map_error(
+            imp.bmap.file if imp.bmap else "<map>",
+            f"{what}: '{text}' is not a term ({exc.message})",
+        ) from None
     if len(cs) != 1:
-        raise _map_error(imp.bmap.file if imp.bmap else "<map>", f"{what}: '{text}' is not one term")
+        raise _map_error(
+            imp.bmap.file if imp.bmap else "<map>", f"{what}: '{text}' is not one term"
+        )
     return cs[0].term
 
 
 def _map_target(imp: _Importer, t: Term, env: dict[str, str], shown: str) -> str:
     hp = _head_parts(t)
     if hp is None:
-        raise _map_error(imp.bmap.file if imp.bmap else "<map>",
-                         f"target '{show(t)}' of '{shown}' must be an atom or compound term")
+        raise _map_error(
+            imp.bmap.file if imp.bmap else "<map>",
+            f"target '{show(t)}' of '{shown}' must be an atom or compound term",
+        )
     args = []
     for a in hp[1]:
         r = imp.arg(a, env)
         if r is None:
-            raise _map_error(imp.bmap.file if imp.bmap else "<map>",
-                             f"target '{show(t)}' of '{shown}': argument '{show(a)}' is neither a "
-                             f"constant nor $N")
+            raise _map_error(
+                imp.bmap.file if imp.bmap else "<map>",
+                f"target '{show(t)}' of '{shown}': argument '{show(a)}' is neither a "
+                f"constant nor $N",
+            )
         args.append(r)
     return imp.name(hp[0], "target") + ("(" + ", ".join(args) + ")" if args else "")
 
 
-def _assemble(imp: _Importer, file: str, schema_lines: list[str], behavior_lines: list[str],
-              root: str | None, resources: set[str], unmapped: list[str], uses_map: bool,
-              kept: list[_Schema]) -> str:
+def _assemble(
+    imp: _Importer,
+    file: str,
+    schema_lines: list[str],
+    behavior_lines: list[str],
+    root: str | None,
+    resources: set[str],
+    unmapped: list[str],
+    uses_map: bool,
+    kept: list[_Schema],
+) -> str:
     out: list[str] = []
     out.append(f"% Imported from the SEED long-term memory {file}")
     out.append("% by 'hrcdsl import seed' (docs/seed.md); edit freely.")
@@ -1032,7 +1250,7 @@ def _assemble(imp: _Importer, file: str, schema_lines: list[str], behavior_lines
     n = max(1, len(imp.codes))
     if imp.families:
         out.append("% WM keys (SEED: true when non-zero)")
-    for (fam, ar), dom in sorted(imp.families.items()):
+    for (fam, _ar), dom in sorted(imp.families.items()):
         idx = []
         for d in dom:
             if d is None or not d:

@@ -156,7 +156,9 @@ class _Lexer:
         out: list[str] = []
         while True:
             if j >= n:
-                raise ReadError(f"unterminated quoted {'atom' if q == chr(39) else 'string'}", line, col)
+                raise ReadError(
+                    f"unterminated quoted {'atom' if q == chr(39) else 'string'}", line, col
+                )
             c = s[j]
             if c == q:
                 if j + 1 < n and s[j + 1] == q:
@@ -201,13 +203,13 @@ class _Lexer:
             return self._tok(kind, txt, txt, line, col, ws)
         if c == "'":
             v = self._quoted("'")
-            return self._tok("qatom", s[start:self.i], v, line, col, ws)
+            return self._tok("qatom", s[start : self.i], v, line, col, ws)
         if c == '"':
             v = self._quoted('"')
-            return _Tok("str", s[start:self.i], v, line, col, ws)
+            return _Tok("str", s[start : self.i], v, line, col, ws)
         if c == "`":
             v = self._quoted("`")
-            return _Tok("str", s[start:self.i], v, line, col, ws)
+            return _Tok("str", s[start : self.i], v, line, col, ws)
         if c in _PUNCT:
             self._advance_to(self.i + 1)
             return _Tok("punct", c, c, line, col, ws)
@@ -218,7 +220,7 @@ class _Lexer:
             j = self.i
             while j < n and s[j] in _SYMBOL_CHARS:
                 j += 1
-            txt = s[self.i:j]
+            txt = s[self.i : j]
             if txt == "." and (j >= n or s[j] in " \t\r\n%\f\v"):
                 self._advance_to(j)
                 return _Tok("end", ".", ".", line, col, ws)
@@ -246,16 +248,25 @@ class OpTable:
         """Standard Prolog operators plus SEED's ``op(500, xfy, .)`` and ``op(600, fx, -)``."""
         t = OpTable()
         for p, typ, names in [
-            (1200, "xfx", ":- -->"), (1100, "xfy", "; |"), (1050, "xfy", "->"),
-            (1000, "xfy", ","), (700, "xfx", "= \\= == \\== @< @> @=< @>= =.. is =:= =\\= < > =< >="),
-            (500, "yfx", "+ - /\\ \\/"), (400, "yfx", "* / // rem mod << >>"),
-            (200, "xfx", "**"), (200, "xfy", "^"), (500, "xfy", "."),
+            (1200, "xfx", ":- -->"),
+            (1100, "xfy", "; |"),
+            (1050, "xfy", "->"),
+            (1000, "xfy", ","),
+            (700, "xfx", "= \\= == \\== @< @> @=< @>= =.. is =:= =\\= < > =< >="),
+            (500, "yfx", "+ - /\\ \\/"),
+            (400, "yfx", "* / // rem mod << >>"),
+            (200, "xfx", "**"),
+            (200, "xfy", "^"),
+            (500, "xfy", "."),
         ]:
             for nm in names.split():
                 t.infix[nm] = (p, typ)
         for p, typ, names in [
-            (1200, "fx", ":- ?-"), (1150, "fx", "dynamic discontiguous"), (900, "fy", "\\+"),
-            (200, "fy", "\\ +"), (600, "fx", "-"),
+            (1200, "fx", ":- ?-"),
+            (1150, "fx", "dynamic discontiguous"),
+            (900, "fy", "\\+"),
+            (200, "fy", "\\ +"),
+            (600, "fx", "-"),
         ]:
             for nm in names.split():
                 t.prefix[nm] = (p, typ)
@@ -406,14 +417,23 @@ class _Parser:
             ra = p - 1 if typ == "fx" else p
             arg = self.parse(ra)
             return Compound(name, (arg,)), p
-        p = self.ops.prefix.get(name, self.ops.infix.get(name, (0, "")))[0] if t.kind == "atom" else 0
+        p = (
+            self.ops.prefix.get(name, self.ops.infix.get(name, (0, "")))[0]
+            if t.kind == "atom"
+            else 0
+        )
         return Atom(name), (p if p <= maxp else 0)
 
     def _infix_next_as_operand(self) -> bool:
         # "- (a, b)" style is an operand; an infix operator right after a prefix op name
         # (e.g. "- = x") means the prefix name is an atom.
         t = self.tok
-        return t.kind == "atom" and t.text in self.ops.infix and not t.funct and t.text not in self.ops.prefix
+        return (
+            t.kind == "atom"
+            and t.text in self.ops.infix
+            and not t.funct
+            and t.text not in self.ops.prefix
+        )
 
     def clause(self) -> Clause | None:
         if self.tok.kind == "eof":
@@ -433,7 +453,9 @@ def _check_text(text: str) -> None:
     k = text.find("\x00")
     if k != -1:
         line = text.count("\n", 0, k) + 1
-        raise ReadError("binary file (NUL byte): not a Prolog text", line, k - text.rfind("\n", 0, k))
+        raise ReadError(
+            "binary file (NUL byte): not a Prolog text", line, k - text.rfind("\n", 0, k)
+        )
 
 
 def read_clauses(text: str, ops: OpTable | None = None) -> list[Clause]:
@@ -456,7 +478,9 @@ def read_clauses(text: str, ops: OpTable | None = None) -> list[Clause]:
             out.append(c)
             _apply_op_directive(c.term, table)
     except RecursionError:
-        raise ReadError(f"terms nested deeper than {MAX_DEPTH} levels", p.tok.line, p.tok.col) from None
+        raise ReadError(
+            f"terms nested deeper than {MAX_DEPTH} levels", p.tok.line, p.tok.col
+        ) from None
     finally:
         sys.setrecursionlimit(old)
 
@@ -468,8 +492,12 @@ def _apply_op_directive(t: Term, table: OpTable) -> None:
     if not (isinstance(d, Compound) and d.name == "op" and len(d.args) == 3):
         return
     pr, ty, nm = d.args
-    if not (isinstance(pr, Num) and isinstance(pr.value, int) and isinstance(ty, Atom)
-            and ty.name in ("xfx", "xfy", "yfx", "fy", "fx", "xf", "yf")):
+    if not (
+        isinstance(pr, Num)
+        and isinstance(pr.value, int)
+        and isinstance(ty, Atom)
+        and ty.name in ("xfx", "xfy", "yfx", "fy", "fx", "xf", "yf")
+    ):
         return
     names = list_items(nm) if isinstance(nm, Compound) and nm.name == CONS else [nm]
     for n in names or []:
@@ -489,8 +517,11 @@ def list_items(t: Term) -> list[Term] | None:
 def show(t: Term) -> str:
     """Prolog-like text of a term (for messages and the legend)."""
     if isinstance(t, Atom):
-        return t.name if re.fullmatch(r"[a-z][A-Za-z0-9_]*|\[\]|[+\-*/\\^<>=~:.?@#&$]+", t.name) \
+        return (
+            t.name
+            if re.fullmatch(r"[a-z][A-Za-z0-9_]*|\[\]|[+\-*/\\^<>=~:.?@#&$]+", t.name)
             else "'" + t.name.replace("'", "''") + "'"
+        )
     if isinstance(t, Var):
         return t.name
     if isinstance(t, Num):
