@@ -322,7 +322,8 @@ def _fmt(e: _E, ctx: int = 0) -> str:
     elif e.op == "not":
         s = "not " + _fmt(e.items[0], 4)
     else:
-        s = f" {e.op} ".join(_fmt(x, _PREC[e.op] + (1 if e.op == "or" else 0)) for x in e.items)
+        # 'and' inside 'or' is parenthesised for the reader (not needed by the grammar)
+        s = f" {e.op} ".join(_fmt(x, _PREC[e.op] + (2 if e.op == "or" else 0)) for x in e.items)
     p = _PREC[e.op]
     return f"({s})" if p < ctx else s
 
@@ -417,6 +418,8 @@ class _Importer:
         self.goal_used: set[int] = set()
         self.pnames: dict[int, str] = {}
         self.rendered: set[int] = set()
+        self.used_params: set[str] = set()
+        self.used_targets: set[str] = set()
         self.dropped: set[int] = set()
 
     # -- diagnostics
@@ -435,12 +438,24 @@ class _Importer:
         if key in self.names:
             return self.names[key]
         base = _mangle(raw)
-        if kind == "param" and base in ("lambda", "d_max"):
-            base += "_"
+        if kind == "param":
+            # parameters live beside tasks (a task and a parameter may share a name) but
+            # apart from what an expression names: variables, targets, built-ins
+            if base in ("lambda", "d_max", "reached", "inside", "distance"):
+                base += "_"
+            if base == self.prefix or base.startswith(self.prefix + "_"):
+                base = "c_" + base
+            taken = self.used_params | self.used_targets
+        elif kind == "target":
+            taken = self.used_names | self.used_params
+        else:
+            taken = self.used_names
         out, k = base, 2
-        while out in self.used_names:
+        while out in taken:
             out, k = f"{base}_{k}", k + 1
-        self.used_names.add(out)
+        {"param": self.used_params, "target": self.used_targets}.get(kind, self.used_names).add(out)
+        if kind == "target":
+            self.used_names.add(out)
         self.names[key] = out
         return out
 
@@ -1152,7 +1167,12 @@ def _behavior(
     for p in parts:
         used.update(re.findall(r"\b[A-Z_][A-Za-z0-9_]*\b", p))
     head = tname + ("(" + ", ".join(_hide_unused(head_args, used)) + ")" if head_args else "")
-    return f"behavior {head} " + " ".join(parts) + f"    % {imp.file}:{s.clause.line}: {shown}"
+    line = f"behavior {head} " + " ".join(parts)
+    if len(line) > 100:  # one clause per line: 'until' and 'then' on their own
+        first = [p for p in parts if not p.startswith(("until ", "then "))]
+        rest = [p for p in parts if p.startswith(("until ", "then "))]
+        line = f"behavior {head} " + " ".join(first) + "".join("\n    " + p for p in rest)
+    return f"% {imp.file}:{s.clause.line}: {shown}\n{line}"
 
 
 def _parse_map_term(imp: _Importer, text: str, what: str) -> Term:
@@ -1228,13 +1248,23 @@ def _assemble(
     if imp.codes:
         out.append("% SEED constants, one integer each (task heads use the numbers: a parameter")
         out.append("% in a head is not folded yet, issue 13 item 1)")
+        heads_only: list[str] = []
         for txt, n in imp.codes.items():
             decl = f"param {imp.pnames[n]} = {n}"
             if n not in imp.rendered:  # only in heads: a comment, not an unused parameter
-                decl = f"% {n} = {txt}"
-            elif imp.pnames[n] != txt:
+                heads_only.append(f"{n} = {txt}")
+                continue
+            if imp.pnames[n] != txt:
                 decl += f"    % {txt}"
             out.append(decl)
+        if heads_only:
+            line = "% only in heads:"
+            for item in heads_only:
+                if len(line) + len(item) > 96:
+                    out.append(line.rstrip(","))
+                    line = "%  "
+                line += f" {item},"
+            out.append(line.rstrip(","))
         out.append("")
     if bm and bm.targets:
         for t in bm.targets:
