@@ -206,68 +206,96 @@ def test_the_example_imports_and_checks_clean(tmp_path, capsys):
 _ATOMS = ["p", "q", "r"]
 
 
+def _lit(draw, allow_var: bool):
+    """One releaser/goal literal: ("true",) or (neg, slot1, slot2) plus its SEED text."""
+    if draw(st.integers(0, 4)) == 0:
+        return ("true",), '"TRUE"'
+    a = "X" if allow_var and draw(st.booleans()) else draw(st.sampled_from(_ATOMS))
+    b = draw(st.sampled_from(_ATOMS))
+    neg = draw(st.booleans())
+    key = f"{a}.{b}" if draw(st.booleans()) else f"[{a}|{b}]"
+    text = (f"-{key}" if "." in key else f"-({key})") if neg else key
+    return ("neg" if neg else "key", a, b), text
+
+
 @st.composite
 def _ltm(draw):
-    """Random SEED clause sets: a tree of schemas over leaves, weights and releasers."""
+    """Random SEED clause sets: schemas over leaves, one parameterised schema par(X) whose
+    releasers and goal use X.b keys, weights, releasers in both key forms, goals."""
     n = draw(st.integers(1, 4))
     leaves = [f"l{i}" for i in range(draw(st.integers(1, 3)))]
-    clauses, spec = [], {}
-    for i in range(n):
-        kids = [f"s{j}" for j in range(i + 1, n)] + leaves
+    clauses, spec, goals = [], {}, {}
+    for i in range(n + 1):
+        param = i == n  # the last one is par(X)
+        name = "par" if param else ("alive" if i == 0 else f"s{i}")
+        kids = [f"s{j}" for j in range(i + 1, n)] + leaves + ([] if param else ["par"])
         entries = []
         for _ in range(draw(st.integers(1, 3))):
             sub = draw(st.sampled_from(kids))
+            arg = draw(st.sampled_from(_ATOMS)) if sub == "par" else None
             w = draw(st.sampled_from([0, 0.5, 1, 1.5, 2]))
-            lits = []
-            for _ in range(draw(st.integers(0, 3))):
-                kind = draw(st.sampled_from(["true", "key", "neg"]))
-                a, b = draw(st.sampled_from(_ATOMS)), draw(st.sampled_from(_ATOMS))
-                form = draw(st.booleans())
-                key = f"{a}.{b}" if form else f"[{a}|{b}]"
-                lits.append(("true",) if kind == "true" else (kind, a, b))
-                text = (
-                    '"TRUE"'
-                    if kind == "true"
-                    else (key if kind == "key" else (f"-{key}" if form else f"-({key})"))
-                )
-                lits[-1] = (*lits[-1], text)
-            entries.append((sub, w, lits))
-        name = "alive" if i == 0 else f"s{i}"
+            lits = [_lit(draw, param) for _ in range(draw(st.integers(0, 3)))]
+            entries.append((sub, arg, w, lits))
         spec[name] = entries
         body = ", ".join(
-            f"[{s}, {w}, [{', '.join(t[-1] for t in lits)}]]" for s, w, lits in entries
+            f"[{s}{'(' + a + ')' if a else ''}, {w}, [{', '.join(t for _, t in lits)}]]"
+            for s, a, w, lits in entries
         )
-        clauses.append(f"schema({name}, [{body}]).")
+        head = "par(X)" if param else name
+        clauses.append(f"schema({head}, [{body}]).")
+        if draw(st.booleans()):
+            glits = [_lit(draw, param) for _ in range(draw(st.integers(1, 2)))]
+            goals[name] = glits
+            clauses.append(f"goal({head}, [{', '.join(t for _, t in glits)}]).")
     clauses += [f"schema({lf}, [])." for lf in leaves]
-    return "\n".join(clauses) + "\n", spec
+    return "\n".join(clauses) + "\n", spec, goals
+
+
+def _truth(lits, world, x):
+    def val(lit):
+        if lit[0] == "true":
+            return True
+        a = x if lit[1] == "X" else lit[1]
+        v = world[(a, lit[2])]
+        return v if lit[0] == "key" else not v
+
+    return all(val(lit) for lit, _ in lits)
 
 
 @settings(max_examples=40, deadline=None)
 @given(_ltm(), st.integers(0, 2**9 - 1))
-def test_round_trip_hierarchy_weights_and_releasers(ltm, bits):
-    text, spec = ltm
+def test_round_trip_hierarchy_weights_releasers_and_goals(ltm, bits):
+    text, spec, goals = ltm
     r = import_seed(text, "rt.pl")
     prog = _ok(r.text)
     c = r.codes
-    keys = [(a, b) for a, b in itertools.product(_ATOMS, _ATOMS)]
-    world_seed = {k: bool(bits >> i & 1) for i, k in enumerate(keys)}
-    world = {f"wm({c[a]},{c[b]})": v for (a, b), v in world_seed.items() if a in c and b in c}
-    for name, entries in spec.items():
-        inst = prog.instantiate(Term(name, ()))
+    keys = list(itertools.product(_ATOMS, _ATOMS))
+    world = {k: bool(bits >> i & 1) for i, k in enumerate(keys)}
+    wm = {f"wm({c[a]},{c[b]})": v for (a, b), v in world.items() if a in c and b in c}
+    instances = [(name, None) for name in spec if name != "par"]
+    instances += [("par", x) for x in _ATOMS if x in c]
+    for name, x in instances:
+        inst = prog.instantiate(Term(name, (c[x],) if x else ()))
+        entries = spec[name]
         assert [s.term.name for s in inst.subtasks] == [e[0] for e in entries]
-        assert [s.weight for s in inst.subtasks] == [float(e[1]) for e in entries]
-        for sub, (_, _, lits) in zip(inst.subtasks, entries, strict=True):
-            want = all(
-                True
-                if lit[0] == "true"
-                else (
-                    world_seed[(lit[1], lit[2])]
-                    if lit[0] == "key"
-                    else not world_seed[(lit[1], lit[2])]
-                )
-                for lit in lits
-            )
-            assert bool(sub.releaser.evaluate(world)) == want, (sub.releaser.text, lits)
+        assert [s.term.args for s in inst.subtasks] == [
+            (c[e[1]],) if e[1] else () for e in entries
+        ]
+        assert [s.weight for s in inst.subtasks] == [float(e[2]) for e in entries]
+        for sub, (_, _, _, lits) in zip(inst.subtasks, entries, strict=True):
+            assert bool(sub.releaser.evaluate(wm)) == _truth(lits, world, x), sub.releaser.text
+        assert inst.postcondition is not None
+        want = _truth(goals[name], world, x) if name in goals else False  # no goal: never
+        assert bool(inst.postcondition.evaluate(wm)) == want, inst.postcondition.text
+
+
+def test_the_behavior_map_in_the_docs_parses():
+    import re
+
+    block = re.findall(r"```toml\n(.*?)```", (ROOT / "docs" / "seed.md").read_text(), re.S)[0]
+    bmap = parse_behavior_map(block, "docs/seed.md")
+    assert bmap.leaves["grasp"].primitive == "tap"
+    assert bmap.targets[0].term == "object(cup)"
 
 
 # ------------------------------------------------------------------ the example runs
