@@ -278,9 +278,7 @@ def test_round_trip_hierarchy_weights_releasers_and_goals(ltm, bits):
         inst = prog.instantiate(Term(name, (c[x],) if x else ()))
         entries = spec[name]
         assert [s.term.name for s in inst.subtasks] == [e[0] for e in entries]
-        assert [s.term.args for s in inst.subtasks] == [
-            (c[e[1]],) if e[1] else () for e in entries
-        ]
+        assert [s.term.args for s in inst.subtasks] == [(c[e[1]],) if e[1] else () for e in entries]
         assert [s.weight for s in inst.subtasks] == [float(e[2]) for e in entries]
         for sub, (_, _, _, lits) in zip(inst.subtasks, entries, strict=True):
             assert bool(sub.releaser.evaluate(wm)) == _truth(lits, world, x), sub.releaser.text
@@ -312,3 +310,9 @@ def test_imported_example_is_accomplished_in_every_mode(mode, tmp_path):
     out.write_text(import_seed(EXAMPLE.read_text(), str(EXAMPLE), bmap).text)
     r = run(load(out), RunConfig(mode=mode, seed=0, duration=60.0))
     assert r.accomplished, (mode, r.order, r.operator_order)
+
+
+def test_the_shipped_imported_example_is_up_to_date():
+    bmap = parse_behavior_map(MAP.read_text(), str(MAP))
+    fresh = import_seed(EXAMPLE.read_text(), "examples/seed/pick_place.pl", bmap).text
+    assert (ROOT / "examples" / "seed" / "pick_place.hrc").read_text() == fresh
