@@ -77,7 +77,10 @@ def run(args: argparse.Namespace) -> int:
     except SeedImportError as exc:
         from hrcdsl.commands.check import _Sources
 
-        print(format_text(exc.diagnostic, _Sources()), file=sys.stderr)
+        src = _Sources()
+        for w in exc.warnings:
+            print(format_text(w, src), file=sys.stderr)
+        print(format_text(exc.diagnostic, src), file=sys.stderr)
         return 2
     from hrcdsl.commands.check import _Sources
 

@@ -316,3 +316,73 @@ def test_the_shipped_imported_example_is_up_to_date():
     bmap = parse_behavior_map(MAP.read_text(), str(MAP))
     fresh = import_seed(EXAMPLE.read_text(), "examples/seed/pick_place.pl", bmap).text
     assert (ROOT / "examples" / "seed" / "pick_place.hrc").read_text() == fresh
+
+
+_PROLOGISH = st.text(
+    alphabet=st.sampled_from(list("schema(goal,[]|).-\"'%/*\n _XaT1.5:!;{}`\\\\é")), max_size=80
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(_PROLOGISH, st.text(max_size=60)))
+def test_any_text_imports_or_gives_one_clean_diagnostic(text):
+    try:
+        r = import_seed(text, "fuzz.pl")
+    except SeedImportError as exc:
+        d = exc.diagnostic
+        assert d.code.startswith("S1") and d.span.line >= 1 and d.span.column >= 1
+        return
+    assert check_source(r.text, "<import>").ok
+
+
+def test_non_ascii_atoms_are_escaped_into_valid_names():
+    r = import_seed(
+        'schema(alive, [[caffè(città), 1, ["TRUE"]]]).\nschema(caffè(_), []).\n', "u.pl"
+    )
+    prog = _ok(r.text)
+    assert [s.term.name for s in prog.instantiate(Term("alive", ())).subtasks] == ["caffxe8"]
+
+
+def test_a_cycle_is_broken_at_the_entry_that_closes_it():
+    src = """schema(alive, [[a, 1, ["TRUE"]]]).
+schema(a, [[b, 1, ["TRUE"]], [l, 1, ["TRUE"]]]).
+schema(b, [[a, 1, ["TRUE"]], [l, 1, ["TRUE"]]]).
+schema(l, []).
+"""
+    r = import_seed(src, "cyc.pl")
+    assert [(w.code, w.span.line) for w in r.warnings] == [("S216", 3)]
+    prog = _ok(r.text)
+    assert [s.term.name for s in prog.instantiate(Term("b", ())).subtasks] == ["l"]
+
+
+def test_a_variable_call_into_constant_only_clauses_is_guarded():
+    src = """schema(alive, [[use(tea), 1, ["TRUE"]], [use(milk), 1, ["TRUE"]]]).
+schema(use(O), [[object(O), 1, ["TRUE"]]]).
+schema(object(tea), []).
+schema(object(coffee), []).
+"""
+    r = import_seed(src, "obj.pl")
+    assert any(w.code == "S206" and w.span.line == 2 for w in r.warnings)
+    prog = _ok(r.text)
+    c = r.codes
+    subs = prog.instantiate(Term("use", (c["tea"],))).subtasks
+    assert [(s.term.name, s.releaser.evaluate({})) for s in subs] == [
+        ("object_1", True),
+        ("object_2", False),
+    ]
+    milk = prog.instantiate(Term("use", (c["milk"],))).subtasks  # no clause: never released
+    assert not any(s.releaser.evaluate({}) for s in milk)
+
+
+def test_a_clause_that_is_never_chosen_is_dropped_with_its_line():
+    src = 'schema(alive, [[l(a), 1, ["TRUE"]]]).\nschema(l(_), []).\nschema(l(a), []).\n'
+    r = import_seed(src, "dup.pl")
+    assert [(w.code, w.span.line) for w in r.warnings] == [("S215", 3)]
+    assert r.stats.dropped == 1
+    _ok(r.text)
+
+
+def test_nothing_importable_is_an_error_that_keeps_the_warnings():
+    with pytest.raises(SeedImportError, match="none of the 1 schema/2 facts") as err:
+        import_seed("schema(f(g(X)), [[a, 1, []]]).\n", "none.pl")
+    assert [w.code for w in err.value.warnings] == ["S207"]

@@ -60,7 +60,7 @@ _DYNAMIC_BUILTINS = {
     ("repeattask", 0): "repeats a taught task (on-line learning)",
 }
 
-_WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S207", "S214"}
+_WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S207", "S214", "S215"}
 
 _KEYWORDS = set(
     [
@@ -107,9 +107,11 @@ MOVING = {"reach", "tap", "hold", "follow"}
 class SeedImportError(HrcError):
     """The SEED file (or the behavior map) cannot be read; carries one diagnostic."""
 
-    def __init__(self, diagnostic: Diagnostic) -> None:
+    def __init__(self, diagnostic: Diagnostic, warnings: tuple[Diagnostic, ...] = ()) -> None:
         super().__init__(diagnostic.message)
         self.diagnostic = diagnostic
+        self.warnings = warnings
+        """The S2xx warnings found before the error (what was dropped)."""
 
 
 @dataclass(frozen=True)
@@ -376,6 +378,33 @@ def _unify(a: Term, b: Term, s: dict[str, Term]) -> bool:
             stack.extend(zip(x.args, y.args, strict=True))
             continue
         return False
+    return True
+
+
+def _subsumes(general: tuple[Term, ...], specific: tuple[Term, ...]) -> bool:
+    """True when every instance of head ``specific`` is an instance of head ``general``."""
+    s: dict[str, Term] = {}
+    stack = list(zip(general, specific, strict=True))
+    while stack:
+        g, t = stack.pop()
+        if isinstance(g, Var):
+            if g.name == "_":
+                continue
+            if g.name in s:
+                if s[g.name] != t:
+                    return False
+            else:
+                s[g.name] = t
+            continue
+        if isinstance(t, Var):
+            return False
+        if isinstance(g, Compound) and isinstance(t, Compound):
+            if g.name != t.name or len(g.args) != len(t.args):
+                return False
+            stack.extend(zip(g.args, t.args, strict=True))
+            continue
+        if g != t:
+            return False
     return True
 
 
@@ -692,7 +721,17 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
             )
             continue
         if hp[0] == "goal":
-            goals.setdefault((ip[0], len(ip[1])), []).append((ip[1], body, c))
+            glist = goals.setdefault((ip[0], len(ip[1])), [])
+            shadow = next((g for g in glist if _subsumes(g[0], ip[1])), None)
+            if shadow is not None:
+                imp.warn(
+                    "S215",
+                    c,
+                    f"goal '{show(inst)}' dropped: it is never chosen, the goal at line "
+                    f"{shadow[2].line} matches every instance it does and SEED takes the first",
+                )
+                continue
+            glist.append((ip[1], body, c))
             mapped += 1
             continue
         items = list_items(body)
@@ -730,7 +769,8 @@ def import_seed(text: str, file: str = "<seed>", bmap: BehaviorMap | None = None
                 f"long-term memory (SEED's LTM lists schema(Instance, "
                 f"[[Sub, Weight, Releasers], ...]))",
                 Span.point(file, clauses[0].line if clauses else 1, 1),
-            )
+            ),
+            tuple(imp.warnings),
         )
     text_out = _emit(imp, schemas, goals, file)
     for glist in goals.values():
@@ -783,6 +823,16 @@ def _emit(
                 f"schema '{s.name}/{len(s.args)}' dropped: a variable appears twice in its head",
             )
             continue
+        shadow = next((k for k in by_sig.get(sig, []) if _subsumes(k.args, s.args)), None)
+        if shadow is not None:
+            imp.warn(
+                "S215",
+                s.clause,
+                f"schema '{show(Compound(s.name, s.args) if s.args else Atom(s.name))}' dropped: "
+                f"it is never chosen, the clause at line {shadow.clause.line} matches every "
+                f"instance it does and SEED takes the first match",
+            )
+            continue
         for k in by_sig.get(sig, []):
             if _unify(
                 Compound("h", tuple(_rename(a, "#1") for a in s.args)),
@@ -803,7 +853,42 @@ def _emit(
                 break
         kept.append(s)
         by_sig.setdefault(sig, []).append(s)
+    if not kept:
+        raise SeedImportError(
+            Diagnostic(
+                "S103",
+                Severity.ERROR,
+                f"none of the {len(schemas)} schema/2 facts can be imported (see the warnings)",
+                Span.point(file, schemas[0].clause.line, schemas[0].clause.column),
+            ),
+            tuple(imp.warnings),
+        )
     sigs = set(by_sig)
+    # a call with a variable where no clause has one (object(X) with only object(tea), ...)
+    # could reach an instance no clause matches: such a name/arity is split too, so that every
+    # instance exists and only the matching clause is released
+    for s in kept:
+        for sub, _w, _r, _c in s.entries or []:
+            sp = _head_parts(sub)
+            if sp is None or (sp[0], len(sp[1])) not in by_sig or not _vars(sub, []):
+                continue
+            sig = (sp[0], len(sp[1]))
+            if sig not in split and not any(
+                all(
+                    isinstance(h, Var) or (not isinstance(a, Var) and _unify(h, a, {}))
+                    for h, a in zip(k.args, sp[1], strict=True)
+                )
+                for k in by_sig[sig]
+            ):
+                split.add(sig)
+                imp.warn(
+                    "S206",
+                    s.clause,
+                    f"subtask '{show(sub)}' may name an instance no clause of "
+                    f"'{sp[0]}/{len(sp[1])}' matches; its clauses become {_mangle(sp[0])}_1, "
+                    f"{_mangle(sp[0])}_2, ... and each call is guarded by the match",
+                )
+    back = _back_edges(kept, by_sig)
     # names of tasks first (so WM families avoid them)
     for s in kept:
         s.tname = imp.name(s.name)
@@ -895,6 +980,15 @@ def _emit(
             if bad:
                 continue
             sig = (sp[0], len(sp[1]))
+            if ((s.name, len(s.args)), sig) in back:
+                imp.warn(
+                    "S216",
+                    c,
+                    f"{what} dropped: it closes a cycle of schemas ({sp[0]}/{len(sp[1])} lists "
+                    f"{s.name}/{len(s.args)} again); hrcdsl's working memory allocates every "
+                    f"subtask down to behaviors, so a task may not list itself (E306)",
+                )
+                continue
             if sig not in sigs:
                 if sig not in implicit:
                     imp.warn(
@@ -964,31 +1058,64 @@ def _emit(
     # root: SEED's WM starts from 'alive'
     root = None
     if ("alive", 0) in sigs:
-        root = imp.name("alive")
+        root = by_sig[("alive", 0)][0].tname
     else:
-        tops = [s for s in kept if s.entries is not None and (s.name, len(s.args)) not in called]
-        if len(tops) > 1 or (tops and tops[0].args):
+        abstract = [s for s in kept if s.entries is not None]
+        tops = [s for s in abstract if (s.name, len(s.args)) not in called] or abstract
+        if tops:
             root = _root_term(imp, tops[0])
             imp.warn(
                 "S211",
                 tops[0].clause,
-                f"no 'alive' schema (SEED's root); '{root}' (the first top schema) is the root",
+                f"no 'alive' schema (SEED's root); '{root}' (the first schema no other "
+                f"lists) is the root",
             )
-        elif not tops and kept:
-            root = _root_term(imp, kept[0])
+        else:
+            root = imp.name("seed_alive")
             imp.warn(
                 "S211",
-                kept[0].clause,
-                f"no 'alive' schema (SEED's root) and every schema "
-                f"is listed by another; '{root}' is the root",
+                (1, 1),
+                f"no schema with subtasks: a root '{root}' listing every leaf is made",
             )
-    if not any(s.entries is not None for s in kept):
-        imp.warn(
-            "S211", (1, 1), "no schema with subtasks: a root 'alive' listing every leaf is made"
-        )
     return _assemble(
         imp, file, schema_lines, behavior_lines, root, resources, unmapped_leaves, uses_map, kept
     )
+
+
+def _back_edges(
+    kept: list[_Schema], by_sig: dict[tuple[str, int], list[_Schema]]
+) -> set[tuple[tuple[str, int], tuple[str, int]]]:
+    """Edges ``schema -> subtask`` (by name/arity) that close a cycle, found depth first from
+    ``alive`` and then in file order; dropping them makes the schema graph acyclic (E306).
+    """
+    graph: dict[tuple[str, int], list[tuple[str, int]]] = {}
+    for s in kept:
+        out = graph.setdefault((s.name, len(s.args)), [])
+        for sub, _w, _r, _c in s.entries or []:
+            sp = _head_parts(sub)
+            if sp is not None and (sp[0], len(sp[1])) in by_sig:
+                out.append((sp[0], len(sp[1])))
+    order = [("alive", 0)] if ("alive", 0) in graph else []
+    order += [g for g in graph if g not in order]
+    state: dict[tuple[str, int], int] = {}  # 1 on the stack, 2 done
+    back: set[tuple[tuple[str, int], tuple[str, int]]] = set()
+    for start in order:
+        if start in state:
+            continue
+        state[start] = 1
+        stack = [(start, iter(graph.get(start, [])))]
+        while stack:
+            u, it = stack[-1]
+            v = next(it, None)
+            if v is None:
+                state[u] = 2
+                stack.pop()
+            elif state.get(v) == 1:
+                back.add((u, v))
+            elif v not in state:
+                state[v] = 1
+                stack.append((v, iter(graph.get(v, []))))
+    return back
 
 
 def _match(imp: _Importer, head: tuple[Term, ...], call: list[str]) -> _E:
@@ -1299,5 +1426,5 @@ def _assemble(
             args = ", ".join(str(imp.code(a)) if _ground(a) else "1" for a in s.args)
             calls.append(f"({s.tname}{'(' + args + ')' if s.args else ''}, true)")
         out.append("")
-        out.append("schema(" + imp.name("alive") + ", [" + ", ".join(calls) + "], false).")
+        out.append("schema(" + imp.name("seed_alive") + ", [" + ", ".join(calls) + "], false).")
     return "\n".join(out).rstrip() + "\n"

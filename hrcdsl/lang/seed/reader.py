@@ -95,19 +95,33 @@ _SOLO = set("!;")
 _PUNCT = set("()[]{},|")
 
 
-@dataclass(frozen=True)
 class _Tok:
-    kind: str  # atom, qatom, var, num, str, punct, end, eof
-    text: str
-    value: object
-    line: int
-    col: int
-    pre_ws: bool  # layout before the token
-    funct: bool = False  # an atom immediately followed by '('
+    """One token (a plain slotted class: the lexer makes millions on a large file)."""
+
+    __slots__ = ("col", "funct", "kind", "line", "pre_ws", "text", "value")
+
+    def __init__(
+        self,
+        kind: str,  # atom, qatom, var, num, str, punct, end, eof
+        text: str,
+        value: object,
+        line: int,
+        col: int,
+        pre_ws: bool,  # layout before the token
+        funct: bool = False,  # an atom immediately followed by '('
+    ) -> None:
+        self.kind = kind
+        self.text = text
+        self.value = value
+        self.line = line
+        self.col = col
+        self.pre_ws = pre_ws
+        self.funct = funct
 
 
 _NUM_RE = re.compile(r"\d+(?:\.\d+)?(?:[eE][+-]?\d+)?")
-_NAME_RE = re.compile(r"[A-Za-z0-9_]*")
+_NAME_RE = re.compile(r"\w*")
+_LAYOUT_RE = re.compile(r"(?:[ \t\r\n\f\v]+|%[^\n]*)+")
 
 
 class _Lexer:
@@ -133,13 +147,10 @@ class _Lexer:
         s, n = self.s, len(self.s)
         start = self.i
         while self.i < n:
-            c = s[self.i]
-            if c in " \t\r\n\f\v":
-                self._advance_to(self.i + 1)
-            elif c == "%":
-                j = s.find("\n", self.i)
-                self._advance_to(n if j == -1 else j)
-            elif c == "/" and s.startswith("/*", self.i):
+            m = _LAYOUT_RE.match(s, self.i)
+            if m is not None:
+                self._advance_to(m.end())
+            elif s.startswith("/*", self.i):
                 line, col = self._pos(self.i)
                 j = s.find("*/", self.i + 2)
                 if j == -1:
@@ -185,16 +196,17 @@ class _Lexer:
         line, col = self._pos(self.i)
         c = s[self.i]
         start = self.i
-        if c.isdigit():
+        if "0" <= c <= "9":
             m = _NUM_RE.match(s, self.i)
-            assert m is not None
+            assert m is not None  # an ASCII digit always starts a number
             txt = m.group(0)
             self._advance_to(m.end())
             val: int | float = float(txt) if any(ch in txt for ch in ".eE") else int(txt)
             return _Tok("num", txt, val, line, col, ws)
         if c.isalpha() or c == "_":
             m = _NAME_RE.match(s, self.i)
-            assert m is not None
+            if m is None or not m.group(0):
+                raise ReadError(f"unexpected character {c!r}", line, col)
             self._advance_to(m.end())
             txt = m.group(0)
             kind = "var" if (txt[0].isupper() or txt[0] == "_") else "atom"
