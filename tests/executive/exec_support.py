@@ -36,6 +36,11 @@ class RefNode:
     order: int
 
 
+def params_of(program: Program) -> dict[str, float]:
+    """The program's own Eq. 4/5 parameters as keyword arguments of :func:`reference`."""
+    return {"d_max": float(program.params["d_max"]), "lam": float(program.params["lambda"])}
+
+
 def reference(
     program: Program,
     world: dict,
@@ -43,12 +48,16 @@ def reference(
     sh: dict[str, float],
     m_h: float,
     path_lengths: dict[str, float] | None = None,
-    d_max: float = 1.0,
+    *,
+    d_max: float,
+    lam: float,
 ) -> tuple[dict[str, RefNode], dict[str, float], dict[str, str | None]]:
     """Eqs. 1-5 and Eq. 2 recomputed from scratch, straight from the paper's definitions.
 
     ``world`` holds the declared variables; robot facts and derived predicates are
-    computed here. Behaviors without a completion condition are not accomplished.
+    computed here. ``d_max`` (d_MAX of Eq. 4, m) and ``lam`` (λ of Eq. 5) are
+    required: pass the program's own values (:func:`params_of`), never a default.
+    Behaviors without a completion condition are not accomplished.
     Returns (nodes by id, μ by behavior id, winner by resource).
     """
     w = dict(world)
@@ -61,7 +70,6 @@ def reference(
     for _ in range(10):
         for key in list(getattr(program.library, "derived_conditions", {})):
             w[key] = program.derived(key).evaluate(w)
-    lam = program.lam
     nodes: dict[str, RefNode] = {}
     order = [0]
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from exec_support import obs, reference
+from exec_support import obs, params_of, reference
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -76,8 +76,10 @@ def programs(draw) -> tuple[Program, list[list[int]]]:
         subs = []
         for _ in range(k):
             child = task(depth + 1)
-            rel = cond(draw(exprs()))
-            wgt = draw(st.sampled_from([1.0, 1.0, 0.5, 2.0]))
+            # a third of the releasers are `true`: enough behaviors compete with targets
+            rel = draw(st.one_of(st.just(cond(True)), exprs().map(cond), exprs().map(cond)))
+            # a few exact values keep ties between equal-weight siblings frequent
+            wgt = draw(st.one_of(st.sampled_from([1.0, 0.5, 2.0]), st.floats(0.0, 2.5)))
             subs.append((child, rel, wgt))
         post = draw(st.one_of(st.none(), exprs(depth=1).map(cond)))
         b.schema(term, subs, post)
@@ -85,8 +87,12 @@ def programs(draw) -> tuple[Program, list[list[int]]]:
 
     root_sub = task(0)
     b.schema(T("root"), [(root_sub, cond(True))], None)
-    m_h = draw(st.sampled_from([0.0, 0.15, 0.4, 0.75, 1.0]))
-    return b.build(balance=m_h, params={"lambda": 0.5, "d_max": 1.0}), orders
+    # every parameter of Eqs. 1-5 varies: m_h, λ, d_MAX (and the weights above)
+    # (hypothesis draws the interval ends 0 and 1 often by itself)
+    m_h = draw(st.floats(0.0, 1.0))
+    lam = draw(st.floats(0.0, 0.9, exclude_max=True))
+    d_max = draw(st.floats(0.3, 2.0))
+    return b.build(balance=m_h, params={"lambda": lam, "d_max": d_max}), orders
 
 
 @st.composite
@@ -118,7 +124,9 @@ def test_contention_invariants(data):
     ex, d = _run(program, vals, ee, sh)
     views = {v.id: v for v in ex.views()}
     # every node's μ, flags and every winner equal the independent recomputation
-    ref_nodes, ref_mu, ref_win = reference(program, vals, ee, sh, program.balance)
+    ref_nodes, ref_mu, ref_win = reference(
+        program, vals, ee, sh, program.balance, **params_of(program)
+    )
     assert set(ref_nodes) == set(views)
     for nid, rn in ref_nodes.items():
         v = views[nid]
@@ -251,7 +259,9 @@ def test_incremental_equals_from_scratch_and_traces_repeat(data):
     _, recs2 = run_sequence()
     assert recs == recs2  # same inputs, same trace
     vals, ee, _ = steps[-1]
-    ref_nodes, _, ref_win = reference(program, vals, ee, {}, program.balance)
+    ref_nodes, _, ref_win = reference(
+        program, vals, ee, {}, program.balance, **params_of(program)
+    )
     # behaviors without completion latch only on primitive_done, which never comes here,
     # so the incremental state must equal the from-scratch one
     for nid, rn in ref_nodes.items():
