@@ -77,23 +77,7 @@ def test_dot_from_trace_record():
     assert "#d7191c" in edge
 
 
-needs_lang = pytest.mark.skipif(not TAPPING.exists(), reason="examples/tapping.hrc missing")
-
-
-def _lang_ok() -> bool:
-    try:
-        from hrcdsl.lang import load
-
-        load(TAPPING)
-        return True
-    except Exception:
-        return False
-
-
-@needs_lang
 def test_graph_command_dot_and_at(tmp_path, capsys):
-    if not _lang_ok():
-        pytest.skip("the language front end cannot load examples/tapping.hrc yet")
     from hrcdsl.lang import load
 
     assert main(["graph", str(TAPPING)]) == 0
@@ -112,10 +96,7 @@ def test_graph_command_dot_and_at(tmp_path, capsys):
     assert main(["graph", str(TAPPING), "--at", "nofile.jsonl:x"]) == 2
 
 
-@needs_lang
 def test_graph_svg_without_dot_says_how_to_install(tmp_path):
-    if not _lang_ok():
-        pytest.skip("the language front end cannot load examples/tapping.hrc yet")
     env = dict(os.environ, PATH=str(tmp_path))  # a PATH without Graphviz
     res = subprocess.run(
         [sys.executable, "-m", "hrcdsl.cli", "graph", str(TAPPING), "--format", "svg"],
@@ -126,21 +107,15 @@ def test_graph_svg_without_dot_says_how_to_install(tmp_path):
     assert "Traceback" not in res.stderr
 
 
-@needs_lang
 @pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz not installed")
 def test_graph_svg_with_dot(tmp_path):
-    if not _lang_ok():
-        pytest.skip("the language front end cannot load examples/tapping.hrc yet")
     out = tmp_path / "g.svg"
     assert main(["graph", str(TAPPING), "--format", "svg", "-o", str(out)]) == 0
     svg = out.read_text()
     assert "<svg" in svg and "approach(1)" in svg
 
 
-@needs_lang
 def test_shipped_tapping_example_behaves_like_the_python_build():
-    if not _lang_ok():
-        pytest.skip("the language front end cannot load examples/tapping.hrc yet")
     from hrcdsl.lang import load
 
     a, b = Executive(load(TAPPING)), Executive(tapping_program())
@@ -159,8 +134,6 @@ EXAMPLES = sorted((ROOT / "examples").glob("*.hrc"))
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
 def test_every_shipped_example_runs_through_the_executive(path):
-    if not _lang_ok():
-        pytest.skip("the language front end cannot load the examples yet")
     from hrcdsl.lang import load
 
     ex = Executive(load(path))

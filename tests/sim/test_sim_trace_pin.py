@@ -6,7 +6,7 @@ once, on purpose, when the simulated operator's hand plan started to begin
 at the end effector's velocity instead of at rest (issue 6). The tolerances
 only absorb floating-point noise between BLAS builds/CPUs (a fused
 multiply-add in a 3-element dot product changes the last bit): 1e-9
-relative on the effort and on Eq. 4's d(i), and the trace's own rounding
+relative on the effort, on Eq. 4's d(i) and on the activations μ, and the trace's own rounding
 (1e-6 m) on positions. Any behavioural change (a different winner, tick,
 force law or limit) moves these by far more.
 """
@@ -47,6 +47,39 @@ GOLDEN_D_LAST = {  # Eq. 4's remaining path length d(i) at the last tick (m)
     "hole(5)": 0.25800142825448047,
 }
 
+# μ of Eqs. 1, 3-5 of approach(1..5) at sampled ticks (added in issue 20: the pin
+# covered winners, effort, positions and d(i) but not the activation scale)
+GOLDEN_MU = {
+    49: (
+        1.373568367579289,
+        1.4159717655098232,
+        1.4446452478979797,
+        1.415971589190848,
+        1.3735681473453831,
+    ),
+    149: (
+        1.3590540820935288,
+        1.4096837213728979,
+        1.4911997051634782,
+        1.4096835863665544,
+        1.359053913461378,
+    ),
+    249: (
+        1.3546825322166554,
+        1.4092879710447415,
+        1.4945767052915233,
+        1.4092878445153318,
+        1.354682376365408,
+    ),
+    299: (
+        1.3961915633008022,
+        1.4375998878911531,
+        1.495574630639845,
+        1.4315737531008113,
+        1.3924994048939665,
+    ),
+}
+
 
 @pytest.fixture(scope="module")
 def pinned(tmp_path_factory):
@@ -82,3 +115,11 @@ def test_short_seeded_run_matches_the_recorded_trace(pinned) -> None:
     assert recs[-1]["human_force"] == pytest.approx(GOLDEN_FORCE_LAST, abs=1.01e-4)
     d = {k: v["d"] for k, v in recs[-1]["robot"].items()}
     assert d == pytest.approx(GOLDEN_D_LAST, rel=1e-9)
+
+
+def test_short_seeded_run_matches_the_recorded_activations(pinned) -> None:
+    _, recs = pinned
+    for i, mus in GOLDEN_MU.items():
+        nodes = recs[i]["nodes"]
+        got = tuple(nodes[f"tapping/tappingTask({j})/approach({j})"]["mu"] for j in range(1, 6))
+        assert got == pytest.approx(mus, rel=1e-9), i
