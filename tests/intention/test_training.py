@@ -46,9 +46,14 @@ def test_training_on_a_tiny_generated_set_beats_chance(tiny):
     cfg = TrainConfig(hidden=8, train_steps=10, epochs=12, batch_size=8, lr=0.02, seed=0)
     res = train(cfg, tr, te)
     assert res.best_epoch >= 1
-    ev = evaluate(res.model, w)
-    assert ev.step_accuracy > 0.4 and ev.accuracy > 0.4  # chance is 0.25
-    assert ev.confusion.sum() == len(w)
+    # "beats chance" on data the model never saw: neither trained on nor used to pick
+    # the best epoch (te is the early-stopping split): fresh sequences by other people
+    held = slice_windows(generate(8, seed=1005, backend="kinematic", physics_hz=500.0).sequences)
+    assert len(held) > 0 and not any(np.array_equal(a, b) for a in held.x[:4] for b in w.x)
+    ev = evaluate(res.model, held)
+    # chance is 0.25; measured (seeded): 0.56 per step, 0.6 per window (10 windows)
+    assert ev.step_accuracy > 0.4 and ev.accuracy > 0.4
+    assert ev.confusion.sum() == len(held)
     again = train(TrainConfig(hidden=8, train_steps=10, epochs=2, batch_size=8, seed=0), tr, te)
     again2 = train(TrainConfig(hidden=8, train_steps=10, epochs=2, batch_size=8, seed=0), tr, te)
     assert again.history == again2.history  # deterministic per seed

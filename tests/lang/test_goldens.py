@@ -2,7 +2,8 @@
 
 Regenerate after an intended message change with
     HRCDSL_UPDATE_GOLDENS=1 .venv/bin/python -m pytest tests/lang/test_goldens.py
-and review the diff.
+and review the diff. Update mode only writes: every golden test it touches then
+fails with "golden written", so a run with the variable set can never pass.
 """
 
 import json
@@ -28,6 +29,29 @@ NO_GOLDEN = {
 }
 
 
+def _golden(expected_file: Path, out: str) -> str:
+    """The expected text; in update mode write ``out`` there and fail (never pass)."""
+    if UPDATE:
+        expected_file.write_text(out, encoding="utf-8")
+        pytest.fail(
+            f"golden written: {expected_file.name} (HRCDSL_UPDATE_GOLDENS=1 only writes); "
+            "review the diff and rerun without it",
+            pytrace=False,
+        )
+    return expected_file.read_text(encoding="utf-8")
+
+
+def test_update_mode_writes_and_never_passes(tmp_path, monkeypatch):
+    f = tmp_path / "X.expected"
+    f.write_text("old\n", encoding="utf-8")
+    monkeypatch.setattr(sys.modules[__name__], "UPDATE", False)
+    assert _golden(f, "new\n") == "old\n"  # normal mode reads, writes nothing
+    monkeypatch.setattr(sys.modules[__name__], "UPDATE", True)
+    with pytest.raises(pytest.fail.Exception, match="golden written"):
+        _golden(f, "new\n")
+    assert f.read_text(encoding="utf-8") == "new\n"
+
+
 @pytest.fixture(autouse=True)
 def _in_repo_root(monkeypatch):
     monkeypatch.chdir(ROOT)
@@ -39,9 +63,7 @@ def test_error_example_matches_golden(path, capsys):
     rc = main(["check", rel])
     out = capsys.readouterr().out
     expected_file = path.with_suffix(".expected")
-    if UPDATE:
-        expected_file.write_text(out, encoding="utf-8")
-    expected = expected_file.read_text(encoding="utf-8")
+    expected = _golden(expected_file, out)
     assert out == expected
     assert rc == (1 if re.search(r": error\[", expected) else 0)
     # the file demonstrates the code it is named after (NAME or NAME-variant)
