@@ -63,18 +63,44 @@ def test_an_order_the_robot_never_proposes_is_still_followed(program):
     assert r.wrong_approaches >= 4
 
 
-@pytest.mark.slow
-def test_assistance_lowers_the_operators_effort(program, results):
-    """Assistance lowers effort: guided and proactive < passive with the default
-    LSTM, and the full ordering proactive < guided < passive with the geometric
-    source, for this one operator (seed 0).
+@pytest.fixture(scope="module")
+def lstm_seeds(program, results):
+    """Efforts (N·s) of the three modes with the default LSTM for operators of seeds 0-2."""
+    out = {0: {m: r.effort for m, r in results.items()}}
+    for seed in (1, 2):
+        runs = {
+            mode: run(program, RunConfig(mode=mode, seed=seed, duration=120.0))
+            for mode in ("passive", "guided", "proactive")
+        }
+        assert all(r.accomplished and r.order == r.operator_order for r in runs.values())
+        out[seed] = {m: r.effort for m, r in runs.items()}
+    return out
 
-    With the LSTM seed 0's two assisted modes are close (proactive 26.7,
-    guided 25.6, passive 40.9 N·s); the ordering over a population is the
-    study's (tests/study/test_study_reproduction.py, docs/study.md).
+
+@pytest.mark.slow
+def test_assistance_lowers_the_operators_effort_with_the_lstm(lstm_seeds):
+    """The default LSTM, operators of seeds 0, 1, 2 (each its own order).
+
+    Measured (N·s, passive / guided / proactive): seed 0 40.9 / 25.6 / 26.7,
+    seed 1 48.6 / 30.0 / 25.2, seed 2 41.6 / 33.4 / 20.9; mean 43.7 / 29.7 /
+    24.3. Per operator both assisted modes cost at most 0.80x passive (asserted
+    with a margin: 0.85x); guided vs proactive is NOT ordered per operator:
+    seed 0 has proactive above guided (26.7 > 25.6), and so has seed 3 (25.7 >
+    20.5) of seeds 3-4 measured beside them; the full order proactive < guided <
+    passive holds for the mean over the three operators (by 5.4 N·s) and in the
+    6-person studies (tests/study/test_study_reproduction.py, docs/study.md).
     """
-    lstm = {m: r.effort for m, r in results.items()}
-    assert lstm["guided"] < lstm["passive"] and lstm["proactive"] < lstm["passive"], lstm
+    for seed, e in lstm_seeds.items():
+        assert e["guided"] <= 0.85 * e["passive"], (seed, e)
+        assert e["proactive"] <= 0.85 * e["passive"], (seed, e)
+    mean = {m: sum(e[m] for e in lstm_seeds.values()) / len(lstm_seeds) for m in lstm_seeds[0]}
+    assert mean["proactive"] < mean["guided"] < mean["passive"], mean
+    assert mean["guided"] - mean["proactive"] >= 2.5, mean  # measured 5.4
+
+
+@pytest.mark.slow
+def test_assistance_lowers_the_operators_effort_geometric(program):
+    """The full order proactive < guided < passive with the geometric source (seed 0)."""
     geo = {
         mode: run(program, RunConfig(mode=mode, seed=0, duration=120.0, intention="geometric"))
         for mode in ("passive", "guided", "proactive")
