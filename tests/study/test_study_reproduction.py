@@ -8,6 +8,13 @@ asks for Proactive < Guided < Passive, Guided <= 0.7 x Passive, Proactive <=
 Two protocols are run: the paper's (everyone taps the holes in their numbered
 order 1..5) and the study's default (each person draws their own order, which
 the robot's accessibility-first proposals match far less often).
+
+Only study seed 0 runs here (18 closed-loop runs per protocol). Measured
+beside it with the default LSTM (issue 20), mean effort passive / guided /
+proactive in N·s: paper protocol seed 1 38.2 / 15.7 / 6.4 (full order for
+6 of 6 people); own orders seed 1 50.0 / 28.1 / 22.5 (full order for 5 of 6
+people: per person, proactive < guided does not always hold). The orderings
+asserted below held for both seeds; seed 2 was not measured (time).
 """
 
 from pathlib import Path
