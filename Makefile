@@ -6,7 +6,12 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.hrcdsl-installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean mutation
+
+# mutation testing (docs/testing.md): a seeded sample of each module's mutants in
+# `make test`, every mutant in `make mutation`
+MUTATION_SAMPLE ?= 4
+MUTATION_SEED   ?= 20
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -22,6 +27,10 @@ test: $(STAMP)
 	$(PY) -m ruff check hrcdsl tests bench
 	$(PY) -m mypy
 	$(PY) -m pytest
+	$(PY) tests/mutation/mutate.py --sample $(MUTATION_SAMPLE) --seed $(MUTATION_SEED) --check
+
+mutation: $(STAMP)
+	$(PY) tests/mutation/mutate.py --check --json mutation-report.json
 
 lint: $(STAMP)
 	$(PY) -m ruff check hrcdsl tests bench
