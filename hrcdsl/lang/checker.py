@@ -27,17 +27,28 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
-from collections.abc import Callable, Hashable, Iterable, Sequence
-from dataclasses import dataclass, field
-from typing import TypeVar
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import ast
+from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.printer import print_expr
+from hrcdsl.lang.report import Reporter
+from hrcdsl.lang.tables import (
+    BUILTINS,
+    GVal,
+    Key,
+    Resolution,
+    Tables,
+    Type,
+    resolve,
+    show_key,
+)
+from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
-    DEFAULT_BALANCE,
     DEFAULT_LAMBDA,
     MODES,
     Mode,
@@ -49,30 +60,12 @@ from hrcdsl.ltm import (
     VariableDef,
     VarType,
 )
-from hrcdsl.robotmodel import Workspace, known_robots, robot_info
+from hrcdsl.robotmodel import known_robots, robot_info
 
-BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance": "number"}
-"""Robot facts over a target: ``reached(T)`` within its radius, ``inside(T)`` within its
-area, ``distance(T)`` straight-line end-effector distance (m)."""
-KNOWN_PARAMS = frozenset({"lambda", "d_max"})
-"""Parameters the executive reads (others are user constants for expressions)."""
 MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
 MAX_KEYS = 1_000_000
 """Most world-variable keys one ``var`` declaration may create."""
-
-Key = tuple[str, int]
-"""A name and an arity, e.g. ``("tappingTask", 1)``."""
-TaskDecl = ast.SchemaDecl | ast.BehaviorDecl
-GVal = int | str | Term
-"""A ground argument: integer, atom or target term."""
-Type = str
-"""``bool``, ``number``, ``atom``, ``any`` (an upper-case variable) or ``term``."""
-
-
-def show_key(k: Key) -> str:
-    """``tappingTask/1``."""
-    return f"{k[0]}/{k[1]}"
 
 
 @dataclass(frozen=True)
@@ -87,95 +80,17 @@ class RefRecord:
     """The ground key when the use has constant arguments (``hole(1)``)."""
 
 
-@dataclass
-class Tables:
-    """The declarations of one program, collected from all its files."""
+class Checker(NodeVisitor):
+    """Runs the static checks over a program's modules; see the module docstring.
 
-    params: dict[str, float] = field(default_factory=dict)
-    param_decls: dict[str, ast.ParamDecl] = field(default_factory=dict)
-    targets: dict[str, TargetDef] = field(default_factory=dict)
-    target_decls: dict[str, ast.TargetDecl] = field(default_factory=dict)
-    target_families: dict[Key, list[ast.TargetDecl]] = field(default_factory=dict)
-    var_decls: dict[Key, ast.VarDecl] = field(default_factory=dict)
-    var_types: dict[Key, VarType] = field(default_factory=dict)
-    variables: dict[str, VariableDef] = field(default_factory=dict)
-    var_keys: dict[Key, list[str]] = field(default_factory=dict)
-    resources: dict[str, ResourceDef] = field(default_factory=dict)
-    resource_idents: dict[str, ast.Ident] = field(default_factory=dict)
-    defines: dict[Key, ast.DefineDecl] = field(default_factory=dict)
-    define_types: dict[Key, Type] = field(default_factory=dict)
-    tasks: dict[Key, list[TaskDecl]] = field(default_factory=dict)
-    robot: ast.RobotDecl | None = None
-    balance: ast.BalanceDecl | None = None
-    mode: ast.ModeDecl | None = None
-    root: ast.RootDecl | None = None
-    balance_value: float = DEFAULT_BALANCE
-    mode_value: Mode = Mode.PROACTIVE
-    workspace: Workspace | None = None
-
-
-_T = TypeVar("_T", bound=Hashable)
-
-
-def cyclic_components(nodes: Iterable[_T], edges: Callable[[_T], Iterable[_T]]) -> list[list[_T]]:
-    """Strongly connected components that contain a cycle (Tarjan, iterative).
-
-    A component is cyclic when it has more than one node or a self-loop.
-    Components come in a deterministic order (first node in ``nodes`` order).
+    The passes dispatch over the AST node classes (:class:`~hrcdsl.lang.visitor.NodeVisitor`):
+    ``collect_<Decl>`` (1), ``check_<Decl>`` (2), and ``visit_<Expr>`` (the type of an
+    expression, reporting what is wrong with it).
     """
-    index: dict[_T, int] = {}
-    low: dict[_T, int] = {}
-    on_stack: set[_T] = set()
-    stack: list[_T] = []
-    out: list[list[_T]] = []
-    counter = 0
-    for start in nodes:
-        if start in index:
-            continue
-        work: list[tuple[_T, Iterable[_T]]] = [(start, iter(list(edges(start))))]
-        index[start] = low[start] = counter
-        counter += 1
-        stack.append(start)
-        on_stack.add(start)
-        while work:
-            v, it = work[-1]
-            advanced = False
-            for w in it:
-                if w not in index:
-                    index[w] = low[w] = counter
-                    counter += 1
-                    stack.append(w)
-                    on_stack.add(w)
-                    work.append((w, iter(list(edges(w)))))
-                    advanced = True
-                    break
-                if w in on_stack:
-                    low[v] = min(low[v], index[w])
-            if advanced:
-                continue
-            work.pop()
-            if work:
-                u = work[-1][0]
-                low[u] = min(low[u], low[v])
-            if low[v] == index[v]:
-                comp: list[_T] = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    comp.append(w)
-                    if w == v:
-                        break
-                if len(comp) > 1 or v in set(edges(v)):
-                    out.append(list(reversed(comp)))
-    return out
-
-
-class Checker:
-    """Runs the static checks over a program's modules; see the module docstring."""
 
     def __init__(self, modules: Sequence[ast.Module]) -> None:
         self.modules = modules
-        self.diags: list[Diagnostic] = []
+        self.rep = Reporter()
         self.t = Tables()
         self.refs: list[RefRecord] = []
         self.used_params: set[str] = set()
@@ -184,25 +99,36 @@ class Checker:
         self._task_edges: dict[Key, list[tuple[Key, Span]]] = {}
         self._first_decl: dict[tuple[str, str], Span] = {}
         self._listed_names: set[str] = set()
+        self._no_refs = 0
 
     # --- reporting -----------------------------------------------------------------
+
+    @property
+    def diags(self) -> list[Diagnostic]:
+        """The findings so far, in the order found."""
+        return self.rep.diags
 
     def error(
         self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
     ) -> None:
-        """Record an error."""
-        self.diags.append(Diagnostic(code, Severity.ERROR, msg, span, tuple(notes)))
+        """Record an error (unless the reporter is quiet)."""
+        self.rep.error(code, msg, span, notes)
 
     def warn(
         self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
     ) -> None:
-        """Record a warning."""
-        self.diags.append(Diagnostic(code, Severity.WARNING, msg, span, tuple(notes)))
+        """Record a warning (unless the reporter is quiet)."""
+        self.rep.warn(code, msg, span, notes)
 
     @property
     def has_errors(self) -> bool:
         """True when an error was recorded."""
-        return any(d.is_error for d in self.diags)
+        return self.rep.has_errors
+
+    def _ref(self, r: RefRecord) -> None:
+        """Record a resolved use for the symbol index (not while only inferring a type)."""
+        if not self._no_refs:
+            self.refs.append(r)
 
     def _dup(self, kind: str, name: str, span: Span) -> bool:
         first = self._first_decl.get((kind, name))
@@ -271,7 +197,7 @@ class Checker:
         if isinstance(e, ast.Call) and not e.args:
             if e.name in self.t.params:
                 self.used_params.add(e.name)
-                self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+                self._ref(RefRecord("param", e.name, 0, e.name_span))
                 return self.t.params[e.name]
             self.error(
                 "E203",
@@ -335,72 +261,95 @@ class Checker:
     # --- 1. collection -------------------------------------------------------------
 
     def _collect(self, d: ast.Decl) -> None:
-        t = self.t
-        if isinstance(d, ast.RobotDecl):
-            if not self._dup("robot declaration", "robot", d.span):
-                t.robot = d
-        elif isinstance(d, ast.BalanceDecl):
-            if not self._dup("balance declaration", "balance", d.span):
-                t.balance = d
-                v = self.fold_number(d.value, "balance")
-                if v is not None:
-                    t.balance_value = v
-        elif isinstance(d, ast.ModeDecl):
-            if not self._dup("mode declaration", "mode", d.span):
-                t.mode = d
-                if d.mode.name in MODES:
-                    t.mode_value = Mode(d.mode.name)
-                else:
-                    self.error(
-                        "E506",
-                        f"unknown mode '{d.mode.name}'; use passive, guided or proactive",
-                        d.mode.span,
-                    )
-        elif isinstance(d, ast.RootDecl):
-            if not self._dup("root declaration", "root", d.span):
-                t.root = d
-        elif isinstance(d, ast.ParamDecl):
-            name = d.name.name
-            if not self._dup("parameter", name, d.name.span):
-                v = self.fold_number(d.value, f"parameter '{name}'")
-                if v is not None:
-                    if not math.isfinite(v):
-                        self.error("E501", f"parameter '{name}' must be finite", d.value.span)
-                    t.params[name] = v
-                    t.param_decls[name] = d
-        elif isinstance(d, ast.TargetDecl):
-            self._collect_target(d)
-        elif isinstance(d, ast.ResourceDecl):
-            for n in d.names:
-                if not self._dup("resource", n.name, n.span):
-                    t.resources[n.name] = ResourceDef(n.name, n.span)
-                    t.resource_idents[n.name] = n
-        elif isinstance(d, ast.VarDecl):
-            self._collect_var(d)
-        elif isinstance(d, ast.DefineDecl):
-            key = (d.name.name, len(d.params))
-            if key in t.var_decls:
-                self._dup("predicate", show_key(key), d.name.span)
-            elif not self._dup("predicate", show_key(key), d.name.span):
-                t.defines[key] = d
-        elif isinstance(d, ast.SchemaDecl | ast.BehaviorDecl):
-            key = (d.head.name, d.head.arity)
-            clauses = t.tasks.setdefault(key, [])
-            for other in clauses:
-                if _heads_overlap(other.head, d.head):
-                    first = other.head.span
-                    what = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
-                    self.error(
-                        "E206",
-                        f"duplicate task '{print_expr(d.head)}': {what} '{print_expr(other.head)}' "
-                        f"(at {first.file}:{first.line}:{first.column}) already defines it; "
-                        "rename or remove one",
-                        d.head.name_span,
-                        [("first defined here", first)],
-                    )
-                    break
+        self.dispatch("collect_", d)
+
+    def collect_RobotDecl(self, d: ast.RobotDecl) -> None:
+        """Pass 1: collect a ``RobotDecl`` into the tables."""
+        if not self._dup("robot declaration", "robot", d.span):
+            self.t.robot = d
+
+    def collect_BalanceDecl(self, d: ast.BalanceDecl) -> None:
+        """Pass 1: collect a ``BalanceDecl`` into the tables."""
+        if not self._dup("balance declaration", "balance", d.span):
+            self.t.balance = d
+            v = self.fold_number(d.value, "balance")
+            if v is not None:
+                self.t.balance_value = v
+
+    def collect_ModeDecl(self, d: ast.ModeDecl) -> None:
+        """Pass 1: collect a ``ModeDecl`` into the tables."""
+        if not self._dup("mode declaration", "mode", d.span):
+            self.t.mode = d
+            if d.mode.name in MODES:
+                self.t.mode_value = Mode(d.mode.name)
             else:
-                clauses.append(d)
+                self.error(
+                    "E506",
+                    f"unknown mode '{d.mode.name}'; use passive, guided or proactive",
+                    d.mode.span,
+                )
+
+    def collect_RootDecl(self, d: ast.RootDecl) -> None:
+        """Pass 1: collect a ``RootDecl`` into the tables."""
+        if not self._dup("root declaration", "root", d.span):
+            self.t.root = d
+
+    def collect_ParamDecl(self, d: ast.ParamDecl) -> None:
+        """Pass 1: collect a ``ParamDecl`` into the tables."""
+        name = d.name.name
+        if not self._dup("parameter", name, d.name.span):
+            v = self.fold_number(d.value, f"parameter '{name}'")
+            if v is not None:
+                if not math.isfinite(v):
+                    self.error("E501", f"parameter '{name}' must be finite", d.value.span)
+                self.t.params[name] = v
+                self.t.param_decls[name] = d
+
+    def collect_TargetDecl(self, d: ast.TargetDecl) -> None:
+        """Pass 1: collect a ``TargetDecl`` into the tables."""
+        self._collect_target(d)
+
+    def collect_ResourceDecl(self, d: ast.ResourceDecl) -> None:
+        """Pass 1: collect a ``ResourceDecl`` into the tables."""
+        for n in d.names:
+            if not self._dup("resource", n.name, n.span):
+                self.t.resources[n.name] = ResourceDef(n.name, n.span)
+                self.t.resource_idents[n.name] = n
+
+    def collect_VarDecl(self, d: ast.VarDecl) -> None:
+        """Pass 1: collect a ``VarDecl`` into the tables."""
+        self._collect_var(d)
+
+    def collect_DefineDecl(self, d: ast.DefineDecl) -> None:
+        """Pass 1: collect a ``DefineDecl`` into the tables."""
+        t = self.t
+        key = (d.name.name, len(d.params))
+        if key in t.var_decls:
+            self._dup("predicate", show_key(key), d.name.span)
+        elif not self._dup("predicate", show_key(key), d.name.span):
+            t.defines[key] = d
+
+    def collect_SchemaDecl(self, d: ast.SchemaDecl | ast.BehaviorDecl) -> None:
+        """Pass 1: collect a ``SchemaDecl`` into the tables."""
+        key = (d.head.name, d.head.arity)
+        clauses = self.t.tasks.setdefault(key, [])
+        for other in clauses:
+            if _heads_overlap(other.head, d.head):
+                first = other.head.span
+                what = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
+                self.error(
+                    "E206",
+                    f"duplicate task '{print_expr(d.head)}': {what} '{print_expr(other.head)}' "
+                    f"(at {first.file}:{first.line}:{first.column}) already defines it; "
+                    "rename or remove one",
+                    d.head.name_span,
+                    [("first defined here", first)],
+                )
+                break
+        else:
+            clauses.append(d)
+
+    collect_BehaviorDecl = collect_SchemaDecl
 
     def _collect_target(self, d: ast.TargetDecl) -> None:
         t = self.t
@@ -516,27 +465,24 @@ class Checker:
             for k in comp:
                 t.define_types[k] = "any"
         # types in dependency order (definitions may come in any order)
-        for k in _topo(list(t.defines), lambda k: deps.get(k, [])):
+        for k in topological_order(list(t.defines), lambda k: deps.get(k, [])):
             if k in t.define_types:
                 continue
             d = t.defines[k]
             scope = frozenset(p.name for p in d.params)
-            ty = self._infer(d.body, scope, record=False, quiet=True)
+            ty = self._infer(d.body, scope)
             t.define_types[k] = ty if ty is not None else "any"
 
     # --- 3. expressions ------------------------------------------------------------
 
-    def _infer(
-        self, e: ast.Expr, scope: frozenset[str], *, record: bool = True, quiet: bool = False
-    ) -> Type | None:
-        """The static type of ``e`` (``None`` after an error). ``quiet``: report nothing."""
-        saved = len(self.diags), len(self.refs)
-        ty = self._type(e, scope)
-        if quiet:
-            del self.diags[saved[0] :]
-        if quiet or not record:
-            del self.refs[saved[1] :]
-        return ty
+    def _infer(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
+        """The static type of ``e`` (``None`` when it has none), reporting and recording nothing."""
+        self._no_refs += 1
+        try:
+            with self.rep.quiet():
+                return self._type(e, scope)
+        finally:
+            self._no_refs -= 1
 
     def expect(self, e: ast.Expr, scope: frozenset[str], want: Type, what: str) -> None:
         """Check that ``e`` has type ``want``."""
@@ -549,68 +495,94 @@ class Checker:
             )
 
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
-        if isinstance(e, ast.Num):
-            return "number"
-        if isinstance(e, ast.Bool):
-            return "bool"
-        if isinstance(e, ast.Var):
-            if e.name not in scope:
-                self._unbound(e)
-                return None
-            self._used_vars.add(e.name)
-            return "any"
-        if isinstance(e, ast.Call):
-            return self._call_type(e, scope)
-        if isinstance(e, ast.Not):
-            self.expect(e.operand, scope, "bool", "the operand of 'not'")
-            return "bool"
-        if isinstance(e, ast.BoolOp):
-            for o in e.operands:
-                self.expect(o, scope, "bool", f"an operand of '{e.op}'")
-            return "bool"
-        if isinstance(e, ast.Compare):
-            lt = self._type(e.left, scope)
-            rt = self._type(e.right, scope)
-            if e.op in ("==", "!="):
-                if lt and rt and "any" not in (lt, rt) and lt != rt:
-                    self.error(
-                        "E302",
-                        f"cannot compare {_article(lt)} with {_article(rt)} "
-                        f"('{print_expr(e.left)}' {e.op} '{print_expr(e.right)}')",
-                        e.span,
-                    )
-            else:
-                for side, ty in ((e.left, lt), (e.right, rt)):
-                    if ty and ty not in ("number", "any"):
-                        self.error(
-                            "E302",
-                            f"'{e.op}' compares numbers, but {_describe(side)} is {_article(ty)}",
-                            side.span,
-                        )
-            return "bool"
-        if isinstance(e, ast.Arith | ast.Neg):
-            operands = (e.left, e.right) if isinstance(e, ast.Arith) else (e.operand,)
-            for o in operands:
-                ty = self._type(o, scope)
-                if ty and ty not in ("number", "any"):
-                    op = e.op if isinstance(e, ast.Arith) else "-"
-                    self.error(
-                        "E302",
-                        f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
-                        o.span,
-                    )
-            return "number"
-        if isinstance(e, ast.Quant):
-            self._range(e.range, scope, "quantifier")
-            if e.var in scope:
+        """The static type of ``e`` in ``scope``, reporting what is wrong (``None``: error)."""
+        return self.visit(e, scope)
+
+    def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Num``."""
+        return "number"
+
+    def visit_Bool(self, e: ast.Bool, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Bool``."""
+        return "bool"
+
+    def visit_Var(self, e: ast.Var, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Var``."""
+        if e.name not in scope:
+            self._unbound(e)
+            return None
+        self._used_vars.add(e.name)
+        return "any"
+
+    def visit_Call(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Call``."""
+        return self._call_type(e, scope)
+
+    def visit_Not(self, e: ast.Not, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Not``."""
+        self.expect(e.operand, scope, "bool", "the operand of 'not'")
+        return "bool"
+
+    def visit_BoolOp(self, e: ast.BoolOp, scope: frozenset[str]) -> Type | None:
+        """The type of a ``BoolOp``."""
+        for o in e.operands:
+            self.expect(o, scope, "bool", f"an operand of '{e.op}'")
+        return "bool"
+
+    def visit_Compare(self, e: ast.Compare, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Compare``."""
+        lt = self._type(e.left, scope)
+        rt = self._type(e.right, scope)
+        if e.op in ("==", "!="):
+            if lt and rt and "any" not in (lt, rt) and lt != rt:
                 self.error(
-                    "E206",
-                    f"variable '{e.var}' is already bound here; use another name",
-                    e.var_span,
+                    "E302",
+                    f"cannot compare {_article(lt)} with {_article(rt)} "
+                    f"('{print_expr(e.left)}' {e.op} '{print_expr(e.right)}')",
+                    e.span,
                 )
-            self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
-            return "bool"
-        return None  # pragma: no cover
+        else:
+            for side, ty in ((e.left, lt), (e.right, rt)):
+                if ty and ty not in ("number", "any"):
+                    self.error(
+                        "E302",
+                        f"'{e.op}' compares numbers, but {_describe(side)} is {_article(ty)}",
+                        side.span,
+                    )
+        return "bool"
+
+    def _numeric_operands(
+        self, op: str, operands: Sequence[ast.Expr], scope: frozenset[str]
+    ) -> Type:
+        for o in operands:
+            ty = self._type(o, scope)
+            if ty and ty not in ("number", "any"):
+                self.error(
+                    "E302",
+                    f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
+                    o.span,
+                )
+        return "number"
+
+    def visit_Arith(self, e: ast.Arith, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Arith``."""
+        return self._numeric_operands(e.op, (e.left, e.right), scope)
+
+    def visit_Neg(self, e: ast.Neg, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Neg``."""
+        return self._numeric_operands("-", (e.operand,), scope)
+
+    def visit_Quant(self, e: ast.Quant, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Quant``."""
+        self._range(e.range, scope, "quantifier")
+        if e.var in scope:
+            self.error(
+                "E206",
+                f"variable '{e.var}' is already bound here; use another name",
+                e.var_span,
+            )
+        self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
+        return "bool"
 
     def _range(self, r: ast.Range, scope: frozenset[str], what: str) -> None:
         for b in (r.lo, r.hi):
@@ -633,31 +605,30 @@ class Checker:
                 )
 
     def _unbound(self, e: ast.Var) -> None:
-        bound = "; ".join([])
         self.error(
             "E205",
             f"unbound variable '{e.name}': upper-case names are variables and must appear in the "
-            "head (schema(name(X), ...)), a 'define' parameter list or a quantifier"
-            + (f" ({bound})" if bound else ""),
+            "head (schema(name(X), ...)), a 'define' parameter list or a quantifier",
             e.span,
         )
 
     def _call_type(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
         t = self.t
         key = (e.name, e.arity)
-        if not e.args and e.name in t.params:
+        what = resolve(t, e.name, e.arity)
+        if what is Resolution.PARAM:
             self.used_params.add(e.name)
-            self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+            self._ref(RefRecord("param", e.name, 0, e.name_span))
             return "number"
-        if key in t.var_types:
+        if what is Resolution.VARIABLE:
             g = self._args(e, scope)
-            self.refs.append(RefRecord("variable", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("variable", e.name, e.arity, e.name_span, g))
             return t.var_types[key]
-        if key in t.defines:
+        if what is Resolution.DERIVED:
             g = self._args(e, scope)
-            self.refs.append(RefRecord("derived", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("derived", e.name, e.arity, e.name_span, g))
             return t.define_types.get(key, "any")
-        if e.name in BUILTINS:
+        if what is Resolution.BUILTIN:
             if e.arity != 1:
                 self.error(
                     "E301",
@@ -669,7 +640,7 @@ class Checker:
                 return BUILTINS[e.name]
             self._target_arg(e.args[0], scope, e.name)
             return BUILTINS[e.name]
-        if not e.args:
+        if what is Resolution.ATOM:
             if (e.name, 0) in t.target_families:
                 self.error(
                     "E302",
@@ -727,9 +698,8 @@ class Checker:
         return None
 
     def _quiet_ground(self, e: ast.Call) -> str | None:
-        n = len(self.diags)
-        args = self.ground_args(e.args, "x")
-        del self.diags[n:]
+        with self.rep.quiet():  # what is wrong with the arguments was reported by _arg()
+            args = self.ground_args(e.args, "x")
         return None if args is None else str(Term(e.name, args))
 
     def _arg(self, a: ast.Expr, scope: frozenset[str]) -> bool:
@@ -751,7 +721,7 @@ class Checker:
         if isinstance(a, ast.Call) and not a.args:
             if a.name in t.params:
                 self.used_params.add(a.name)
-                self.refs.append(RefRecord("param", a.name, 0, a.name_span))
+                self._ref(RefRecord("param", a.name, 0, a.name_span))
                 return True
             if (a.name, 0) in t.var_types:
                 self.error(
@@ -762,7 +732,7 @@ class Checker:
                 )
                 return False
             if (a.name, 0) in t.target_families:
-                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
             return True
         if isinstance(a, ast.Call):
             return self._target_term(a, scope)
@@ -796,7 +766,7 @@ class Checker:
                 if ok and not any(_mentions_var(x, None) for x in a.args)
                 else None
             )
-            self.refs.append(RefRecord("target", a.name, a.arity, a.name_span, g))
+            self._ref(RefRecord("target", a.name, a.arity, a.name_span, g))
             return ok
         others = sorted(ar for (n, ar) in t.target_families if n == a.name)
         if others:
@@ -831,7 +801,7 @@ class Checker:
                 )
                 return
             if not a.args:
-                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
                 return
             self._target_term(a, scope)
             return
@@ -885,7 +855,7 @@ class Checker:
             self._arg(a, scope)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
-            self.refs.append(RefRecord(kind, call.name, call.arity, call.name_span))
+            self._ref(RefRecord(kind, call.name, call.arity, call.name_span))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
@@ -904,97 +874,98 @@ class Checker:
         )
 
     def _check_decl(self, d: ast.Decl) -> None:
-        t = self.t
-        if isinstance(d, ast.DefineDecl):
-            scope = frozenset(p.name for p in d.params)
-            self._used_vars = set()
-            self._type(d.body, scope)
-            for p in d.params:
-                if p.name not in self._used_vars and not p.name.startswith("_"):
-                    self.warn(
-                        "W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span
-                    )
-        elif isinstance(d, ast.SchemaDecl):
-            key = (d.head.name, d.head.arity)
-            if d not in t.tasks.get(key, []):
-                return
-            scope = self._head(d.head, f"schema '{d.head.name}'")
-            self._used_vars = set()
-            self._task_edges.setdefault(key, [])
-            for en in d.entries:
-                sub_scope = scope
-                sub = en
-                if isinstance(en, ast.ForEach):
-                    self._range(en.range, scope, "'for'")
-                    if en.var.name in scope:
-                        self.error(
-                            "E206", f"variable '{en.var.name}' is already bound here", en.var.span
-                        )
-                    sub_scope = scope | {en.var.name}
-                    sub = en.subtask
-                assert isinstance(sub, ast.Subtask)
-                self._task_ref(sub.task, sub_scope, key)
-                self.expect(sub.releaser, sub_scope, "bool", "a releaser")
-                if sub.weight is not None:
-                    self.expect(sub.weight, sub_scope, "number", "an edge weight")
-                    if not _mentions_var(sub.weight, None):
-                        n = len(self.diags)
-                        w = self.fold_number(sub.weight, "an edge weight")
-                        del self.diags[n:]  # type errors were reported by expect()
-                        if w is not None and not (math.isfinite(w) and w >= 0):
-                            self.error(
-                                "E505",
-                                f"edge weight {w:g} must be a finite number >= 0 (default 1)",
-                                sub.weight.span,
-                            )
-            self.expect(d.postcondition, scope, "bool", "a postcondition")
-            self._unused_head_vars(d.head, scope)
-        elif isinstance(d, ast.BehaviorDecl):
-            key = (d.head.name, d.head.arity)
-            if d not in t.tasks.get(key, []):
-                return
-            scope = self._head(d.head, f"behavior '{d.head.name}'")
-            self._used_vars = set()
-            if d.target is not None:
-                self._target_arg(d.target, scope, d.primitive)
-            elif Primitive(d.primitive).needs_target:
-                self.error(
-                    "E303",
-                    f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
-                    f"{d.primitive} TARGET on RESOURCE'",
-                    d.primitive_span,
-                )
-            for r in d.resources:
-                if r.name in t.resources:
-                    self.refs.append(RefRecord("resource", r.name, 0, r.span))
-                else:
+        self.dispatch("check_", d)
+
+    def check_DefineDecl(self, d: ast.DefineDecl) -> None:
+        """Pass 2: check a ``DefineDecl``."""
+        scope = frozenset(p.name for p in d.params)
+        self._used_vars = set()
+        self._type(d.body, scope)
+        for p in d.params:
+            if p.name not in self._used_vars and not p.name.startswith("_"):
+                self.warn("W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span)
+
+    def check_SchemaDecl(self, d: ast.SchemaDecl) -> None:
+        """Pass 2: check a ``SchemaDecl``."""
+        key = (d.head.name, d.head.arity)
+        if d not in self.t.tasks.get(key, []):
+            return
+        scope = self._head(d.head, f"schema '{d.head.name}'")
+        self._used_vars = set()
+        self._task_edges.setdefault(key, [])
+        for en in d.entries:
+            sub_scope = scope
+            sub = en
+            if isinstance(en, ast.ForEach):
+                self._range(en.range, scope, "'for'")
+                if en.var.name in scope:
                     self.error(
-                        "E204",
-                        f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
-                        + _suggest(r.name, t.resources),
-                        r.span,
+                        "E206", f"variable '{en.var.name}' is already bound here", en.var.span
                     )
-            if Primitive(d.primitive).moves and not d.resources:
+                sub_scope = scope | {en.var.name}
+                sub = en.subtask
+            assert isinstance(sub, ast.Subtask)
+            self._task_ref(sub.task, sub_scope, key)
+            self.expect(sub.releaser, sub_scope, "bool", "a releaser")
+            if sub.weight is not None:
+                self.expect(sub.weight, sub_scope, "number", "an edge weight")
+                if not _mentions_var(sub.weight, None):
+                    with self.rep.quiet():  # type errors were reported by expect()
+                        w = self.fold_number(sub.weight, "an edge weight")
+                    if w is not None and not (math.isfinite(w) and w >= 0):
+                        self.error(
+                            "E505",
+                            f"edge weight {w:g} must be a finite number >= 0 (default 1)",
+                            sub.weight.span,
+                        )
+        self.expect(d.postcondition, scope, "bool", "a postcondition")
+        self._unused_head_vars(d.head, scope)
+
+    def check_BehaviorDecl(self, d: ast.BehaviorDecl) -> None:
+        """Pass 2: check a ``BehaviorDecl``."""
+        t = self.t
+        key = (d.head.name, d.head.arity)
+        if d not in t.tasks.get(key, []):
+            return
+        scope = self._head(d.head, f"behavior '{d.head.name}'")
+        self._used_vars = set()
+        if d.target is not None:
+            self._target_arg(d.target, scope, d.primitive)
+        elif Primitive(d.primitive).needs_target:
+            self.error(
+                "E303",
+                f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
+                f"{d.primitive} TARGET on RESOURCE'",
+                d.primitive_span,
+            )
+        for r in d.resources:
+            if r.name in t.resources:
+                self._ref(RefRecord("resource", r.name, 0, r.span))
+            else:
                 self.error(
-                    "E304",
-                    f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "
-                    "resource, so nothing arbitrates it (Eq. 2); add 'on arm' (and 'resource arm')",
-                    d.head.span,
+                    "E204",
+                    f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
+                    + _suggest(r.name, t.resources),
+                    r.span,
                 )
-            if d.until is not None:
-                self.expect(d.until, scope, "bool", "a completion condition ('until')")
-            for ef in d.effects:
-                self._effect(ef, scope)
-            # a behavior's arguments name its instances (monitorTapping(3)), so an
-            # argument it does not use is fine: no W604 here
-        elif isinstance(d, ast.RootDecl):
-            self._task_ref(d.term, frozenset(), None)
-            for a in d.term.args:
-                if _mentions_var(a, None):
-                    pass  # reported as unbound by _task_ref
-        elif isinstance(d, ast.TargetDecl | ast.VarDecl):
-            # constant arguments were checked while collecting; record target symbols' args
-            pass
+        if Primitive(d.primitive).moves and not d.resources:
+            self.error(
+                "E304",
+                f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "
+                "resource, so nothing arbitrates it (Eq. 2); add 'on arm' (and 'resource arm')",
+                d.head.span,
+            )
+        if d.until is not None:
+            self.expect(d.until, scope, "bool", "a completion condition ('until')")
+        for ef in d.effects:
+            self._effect(ef, scope)
+        # a behavior's arguments name its instances (monitorTapping(3)), so an
+        # argument it does not use is fine: no W604 here
+
+    def check_RootDecl(self, d: ast.RootDecl) -> None:
+        """Pass 2: check a ``RootDecl``."""
+        # a variable among the arguments is reported as unbound by _task_ref
+        self._task_ref(d.term, frozenset(), None)
 
     def _effect(self, ef: ast.Effect, scope: frozenset[str]) -> None:
         t = self.t
@@ -1017,9 +988,7 @@ class Checker:
                 )
             return
         g = self._args(ef.target, scope)
-        self.refs.append(
-            RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g)
-        )
+        self._ref(RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g))
         want = t.var_types[key]
         if not _is_constant(ef.value):
             self.error(
@@ -1242,29 +1211,6 @@ def _is_constant(e: ast.Expr) -> bool:
     if isinstance(e, ast.Arith):
         return _is_constant(e.left) and _is_constant(e.right)
     return False
-
-
-def _topo(nodes: list[Key], deps: Callable[[Key], list[Key]]) -> list[Key]:
-    seen: set[Key] = set()
-    order: list[Key] = []
-    for n in nodes:
-        if n in seen:
-            continue
-        stack: list[tuple[Key, int]] = [(n, 0)]
-        seen.add(n)
-        while stack:
-            v, i = stack[-1]
-            ds = deps(v)
-            if i < len(ds):
-                stack[-1] = (v, i + 1)
-                w = ds[i]
-                if w not in seen:
-                    seen.add(w)
-                    stack.append((w, 0))
-            else:
-                stack.pop()
-                order.append(v)
-    return order
 
 
 def _suggest(name: str, candidates: Iterable[str]) -> str:

@@ -34,8 +34,19 @@ from dataclasses import dataclass, field
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
-from hrcdsl.lang.checker import BUILTINS, KNOWN_PARAMS, GVal, Key, Tables, TaskDecl, show_key
 from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.lang.tables import (
+    BUILTINS,
+    KNOWN_PARAMS,
+    GVal,
+    Key,
+    Resolution,
+    Tables,
+    TaskDecl,
+    resolve,
+    show_key,
+)
+from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
     And,
     Arith,
@@ -175,6 +186,10 @@ class CompiledLibrary:
         default_factory=dict, repr=False
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
+    _grounder: _Grounder = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._grounder = _Grounder(self)
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -401,46 +416,7 @@ class CompiledLibrary:
 
     def ground(self, e: ast.Expr, env: Mapping[str, GVal]) -> Expr:
         """The ground :mod:`hrcdsl.ltm` expression of ``e`` under ``env``."""
-        if isinstance(e, ast.Num | ast.Bool):
-            return Const(e.value)
-        if isinstance(e, ast.Var):
-            v = env.get(e.name)
-            if v is None:
-                raise _fail("E205", f"unbound variable '{e.name}'", e.span)
-            if isinstance(v, Term):
-                raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
-            return Const(v)
-        if isinstance(e, ast.Call):
-            return self._call(e, env)
-        if isinstance(e, ast.Not):
-            x = self.ground(e.operand, env)
-            if isinstance(x, Const) and isinstance(x.value, bool):
-                return Const(not x.value)
-            return Not(x)
-        if isinstance(e, ast.BoolOp):
-            ops = tuple(self.ground(o, env) for o in e.operands)
-            return And(ops) if e.op == "and" else Or(ops)
-        if isinstance(e, ast.Compare):
-            return Compare(
-                e.op, self._checked(e.left, env, e.op), self._checked(e.right, env, e.op)
-            )
-        if isinstance(e, ast.Arith):
-            a = self._numeric(e.left, env, e.op)
-            b = self._numeric(e.right, env, e.op)
-            if isinstance(a, Const) and isinstance(b, Const):
-                return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
-            return Arith(e.op, a, b)
-        if isinstance(e, ast.Neg):
-            x = self._numeric(e.operand, env, "-")
-            if isinstance(x, Const):
-                return Const(-x.value)  # type: ignore[operator]
-            return Arith("-", Const(0), x)
-        if isinstance(e, ast.Quant):
-            lo, hi = self._range(e.range, env)
-            self._spend(max(0, hi - lo + 1), e.span)
-            body = tuple(self.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
-            return And(body) if e.kind == "all" else Or(body)
-        raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+        return self._grounder.visit(e, env)
 
     def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
@@ -462,12 +438,13 @@ class CompiledLibrary:
 
     def _call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
         t = self.tables
-        if not e.args and e.name in t.params:
-            return Const(t.params[e.name])
         key: Key = (e.name, e.arity)
-        if key in t.var_types:
+        what = resolve(t, e.name, e.arity)
+        if what is Resolution.PARAM:
+            return Const(t.params[e.name])
+        if what is Resolution.VARIABLE:
             return Ref(self._var_key(e, env), t.var_types[key])
-        if key in t.defines:
+        if what is Resolution.DERIVED:
             k = str(self.term(e, env))
             ty = t.define_types.get(key, "any")
             g = self.derived_ground(k)
@@ -476,10 +453,10 @@ class CompiledLibrary:
             dty = _expr_type(g.expr)
             vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
             return Ref(k, vt)
-        if e.name in BUILTINS and e.arity == 1:
+        if what is Resolution.BUILTIN and e.arity == 1:
             target = self._target(e.args[0], env)
             return Ref(f"{e.name}({target})", BUILTINS[e.name])
-        if not e.args:
+        if what is Resolution.ATOM:
             return Const(e.name)
         raise _fail("E203", f"undefined predicate or variable '{show_key(key)}'", e.name_span)
 
@@ -543,6 +520,77 @@ class CompiledLibrary:
                 e.span,
             )
         return key
+
+
+class _Grounder(NodeVisitor):
+    """``visit_<Expr>``: the ground :mod:`hrcdsl.ltm` expression of an AST expression."""
+
+    def __init__(self, lib: CompiledLibrary) -> None:
+        self.lib = lib
+
+    def visit_Num(self, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
+        """A number is itself."""
+        return Const(e.value)
+
+    def visit_Bool(self, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
+        """``true``/``false`` are themselves."""
+        return Const(e.value)
+
+    def visit_Var(self, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
+        """A bound variable's value (a target is not a value)."""
+        v = env.get(e.name)
+        if v is None:
+            raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+        if isinstance(v, Term):
+            raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
+        return Const(v)
+
+    def visit_Call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
+        """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
+        return self.lib._call(e, env)
+
+    def visit_Not(self, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
+        """``not``, folded on a constant."""
+        x = self.visit(e.operand, env)
+        if isinstance(x, Const) and isinstance(x.value, bool):
+            return Const(not x.value)
+        return Not(x)
+
+    def visit_BoolOp(self, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
+        """``and``/``or``."""
+        ops = tuple(self.visit(o, env) for o in e.operands)
+        return And(ops) if e.op == "and" else Or(ops)
+
+    def visit_Compare(self, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
+        """A comparison (ordering only between numbers)."""
+        lib = self.lib
+        return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
+
+    def visit_Arith(self, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
+        """``+ - * /``, folded on constants."""
+        a = self.lib._numeric(e.left, env, e.op)
+        b = self.lib._numeric(e.right, env, e.op)
+        if isinstance(a, Const) and isinstance(b, Const):
+            return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+        return Arith(e.op, a, b)
+
+    def visit_Neg(self, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
+        """Unary minus, folded on a constant."""
+        x = self.lib._numeric(e.operand, env, "-")
+        if isinstance(x, Const):
+            return Const(-x.value)  # type: ignore[operator]
+        return Arith("-", Const(0), x)
+
+    def visit_Quant(self, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
+        """``all``/``any`` expanded into ``And``/``Or`` over the range."""
+        lo, hi = self.lib._range(e.range, env)
+        self.lib._spend(max(0, hi - lo + 1), e.span)
+        body = tuple(self.visit(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
+        return And(body) if e.kind == "all" else Or(body)
+
+    def generic_visit(self, node: object, *args: object) -> Expr:
+        """Not an expression."""
+        raise TypeError(f"not an expression: {node!r}")  # pragma: no cover
 
 
 # --- check-time expansion ---------------------------------------------------------------

@@ -3,7 +3,7 @@ import pytest
 from hrcdsl.diagnostics import Severity
 from hrcdsl.errors import UsageError
 from hrcdsl.lang import check_file, check_source
-from hrcdsl.lang.checker import cyclic_components
+from hrcdsl.lang.graphs import cyclic_components
 
 OK_TAIL = "var done = false\nbehavior b monitor until done\n"
 

@@ -198,7 +198,7 @@ def test_runtime_depth_cap():
     lines.append(f"schema(s{n}, [(leaf, true)], done).")
     r = check_source("\n".join(lines), "deep.hrc")
     assert [d.code for d in r.diagnostics if d.is_error] == ["E308"]
-    lib = CompiledLibrary(__import__("hrcdsl.lang.checker", fromlist=["Tables"]).Tables())
+    lib = CompiledLibrary(__import__("hrcdsl.lang.tables", fromlist=["Tables"]).Tables())
     assert lib.derived("x") is None
 
 

@@ -1,0 +1,55 @@
+"""Collecting diagnostics, with a switch to stay quiet.
+
+The checker sometimes evaluates something only for its value (the type of a
+derived predicate before its uses are checked, the constant value of an edge
+weight whose type errors :meth:`Reporter.error` has already reported, the
+ground key of a term for the symbol index). Inside ``with reporter.quiet():``
+such findings are dropped instead of recorded, so nothing is reported twice
+and nothing recorded has to be taken back.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator, Sequence
+
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
+
+
+class Reporter:
+    """The diagnostics of one pass, in the order they were found."""
+
+    def __init__(self) -> None:
+        self.diags: list[Diagnostic] = []
+        self._quiet = 0
+
+    @contextlib.contextmanager
+    def quiet(self) -> Iterator[None]:
+        """Drop every finding reported inside the block (nests)."""
+        self._quiet += 1
+        try:
+            yield
+        finally:
+            self._quiet -= 1
+
+    def report(self, diag: Diagnostic) -> None:
+        """Record ``diag`` unless quiet."""
+        if not self._quiet:
+            self.diags.append(diag)
+
+    def error(
+        self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
+    ) -> None:
+        """Record an error (unless quiet)."""
+        self.report(Diagnostic(code, Severity.ERROR, msg, span, tuple(notes)))
+
+    def warn(
+        self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
+    ) -> None:
+        """Record a warning (unless quiet)."""
+        self.report(Diagnostic(code, Severity.WARNING, msg, span, tuple(notes)))
+
+    @property
+    def has_errors(self) -> bool:
+        """True when an error was recorded."""
+        return any(d.is_error for d in self.diags)

@@ -1,0 +1,113 @@
+"""The symbol tables of a program and the one name-resolution rule.
+
+:class:`Tables` holds the declarations the checker collected (parameters and
+target geometry already folded to numbers, ``var`` families expanded into
+keys). The checker fills it; the compiler, the usage warnings and the
+language server read it. :func:`resolve` is the single place that decides
+what a lower-case name in an expression denotes, in the order
+
+    parameter -> variable -> derived predicate -> built-in -> atom
+
+so the checker's types and the compiler's ground expressions can never
+disagree on it.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from hrcdsl.lang import ast
+from hrcdsl.ltm import (
+    DEFAULT_BALANCE,
+    Mode,
+    ResourceDef,
+    TargetDef,
+    Term,
+    VariableDef,
+    VarType,
+)
+from hrcdsl.robotmodel import Workspace
+
+BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance": "number"}
+"""Robot facts over a target: ``reached(T)`` within its radius, ``inside(T)`` within its
+area, ``distance(T)`` straight-line end-effector distance (m)."""
+KNOWN_PARAMS = frozenset({"lambda", "d_max"})
+"""Parameters the executive reads (others are user constants for expressions)."""
+
+Key = tuple[str, int]
+"""A name and an arity, e.g. ``("tappingTask", 1)``."""
+TaskDecl = ast.SchemaDecl | ast.BehaviorDecl
+GVal = int | str | Term
+"""A ground argument: integer, atom or target term."""
+Type = str
+"""``bool``, ``number``, ``atom``, ``any`` (an upper-case variable) or ``term``."""
+
+
+def show_key(k: Key) -> str:
+    """``tappingTask/1``."""
+    return f"{k[0]}/{k[1]}"
+
+
+@dataclass
+class Tables:
+    """The declarations of one program, collected from all its files."""
+
+    params: dict[str, float] = field(default_factory=dict)
+    param_decls: dict[str, ast.ParamDecl] = field(default_factory=dict)
+    targets: dict[str, TargetDef] = field(default_factory=dict)
+    target_decls: dict[str, ast.TargetDecl] = field(default_factory=dict)
+    target_families: dict[Key, list[ast.TargetDecl]] = field(default_factory=dict)
+    var_decls: dict[Key, ast.VarDecl] = field(default_factory=dict)
+    var_types: dict[Key, VarType] = field(default_factory=dict)
+    variables: dict[str, VariableDef] = field(default_factory=dict)
+    var_keys: dict[Key, list[str]] = field(default_factory=dict)
+    resources: dict[str, ResourceDef] = field(default_factory=dict)
+    resource_idents: dict[str, ast.Ident] = field(default_factory=dict)
+    defines: dict[Key, ast.DefineDecl] = field(default_factory=dict)
+    define_types: dict[Key, Type] = field(default_factory=dict)
+    tasks: dict[Key, list[TaskDecl]] = field(default_factory=dict)
+    robot: ast.RobotDecl | None = None
+    balance: ast.BalanceDecl | None = None
+    mode: ast.ModeDecl | None = None
+    root: ast.RootDecl | None = None
+    balance_value: float = DEFAULT_BALANCE
+    mode_value: Mode = Mode.PROACTIVE
+    workspace: Workspace | None = None
+
+
+class Resolution(enum.Enum):
+    """What a name used in an expression denotes (see :func:`resolve`)."""
+
+    PARAM = "param"
+    """A ``param`` (only without arguments): folded to its number."""
+    VARIABLE = "variable"
+    """A declared world variable of this arity."""
+    DERIVED = "derived"
+    """A ``define`` of this arity."""
+    BUILTIN = "builtin"
+    """``reached``, ``inside`` or ``distance`` (any arity: the caller checks it is 1)."""
+    ATOM = "atom"
+    """Any other name without arguments."""
+    UNKNOWN = "unknown"
+    """A name with arguments that is none of the above."""
+
+
+def resolve(t: Tables, name: str, arity: int) -> Resolution:
+    """What ``name`` with ``arity`` arguments denotes in an expression.
+
+    The order is parameter -> variable -> derived predicate -> built-in -> atom;
+    the first that matches wins.
+    """
+    if arity == 0 and name in t.params:
+        return Resolution.PARAM
+    key = (name, arity)
+    if key in t.var_types:
+        return Resolution.VARIABLE
+    if key in t.defines:
+        return Resolution.DERIVED
+    if name in BUILTINS:
+        return Resolution.BUILTIN
+    if arity == 0:
+        return Resolution.ATOM
+    return Resolution.UNKNOWN
