@@ -208,7 +208,7 @@ def test_our_lexer_accepts_exactly_what_larks_contextual_lexer_does(text):
 
 
 def test_lexer_patterns_match_the_grammar():
-    # hrcdsl.lang.parser._ContextualLexer hard-codes these regular-expression terminals
+    # hrcdsl.lang.lalr.ContextualLexer hard-codes these regular-expression terminals
     pats = {t.name: t.pattern.value for t in REFERENCE.terminals if t.pattern.type == "re"}
     assert set(pats) == {"WS", "NAME", "VAR", "NUMBER", "STRING", "COMMENT"}
     assert pats["NAME"] == "[a-z][A-Za-z0-9_]*"
