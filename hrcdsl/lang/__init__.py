@@ -24,7 +24,7 @@ from hrcdsl.diagnostics import Diagnostic, Severity
 from hrcdsl.errors import ProgramError, UsageError
 from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
-from hrcdsl.lang.compiler import CompiledLibrary, expand, usage_warnings
+from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, usage_warnings
 from hrcdsl.lang.loader import decode, load_program
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
@@ -125,7 +125,12 @@ def _check(
         usage, ground = expand(lib, checker.root_term)
         diags.extend(ground)
         if not any(d.is_error for d in diags):
-            diags.extend(usage_warnings(t, usage, checker.used_params))
+            static = StaticUses(
+                frozenset(checker.used_params),
+                checker.decl_params,
+                frozenset((r.kind, r.name, r.arity) for r in checker.refs),
+            )
+            diags.extend(usage_warnings(t, usage, static, lib))
             program = Program(
                 root=checker.root_term,
                 library=lib,

@@ -38,14 +38,19 @@ from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.printer import print_expr
 from hrcdsl.lang.report import Reporter
 from hrcdsl.lang.tables import (
+    ANON,
     BUILTINS,
     GVal,
+    Hole,
     Key,
+    Pattern,
+    PTerm,
     Resolution,
     Tables,
     Type,
     resolve,
     show_key,
+    subsumes,
 )
 from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
@@ -100,6 +105,9 @@ class Checker(NodeVisitor):
         self._first_decl: dict[tuple[str, str], Span] = {}
         self._listed_names: set[str] = set()
         self._no_refs = 0
+        self._target_names: set[str] = set()
+        self.decl_params: frozenset[str] = frozenset()
+        """Parameters used by declarations (pass 1), as opposed to schemas and behaviors."""
 
     # --- reporting -----------------------------------------------------------------
 
@@ -152,6 +160,9 @@ class Checker(NodeVisitor):
         decls = [d for m in self.modules for d in m.items]
         for d in decls:
             self._collect(d)
+        self._target_names = {n for (n, _a) in self.t.target_families}
+        self._clauses()
+        self.decl_params = frozenset(self.used_params)
         self._define_cycles_and_types()
         for d in decls:
             self._check_decl(d)
@@ -330,24 +341,8 @@ class Checker(NodeVisitor):
             t.defines[key] = d
 
     def collect_SchemaDecl(self, d: ast.SchemaDecl | ast.BehaviorDecl) -> None:
-        """Pass 1: collect a ``SchemaDecl`` into the tables."""
-        key = (d.head.name, d.head.arity)
-        clauses = self.t.tasks.setdefault(key, [])
-        for other in clauses:
-            if _heads_overlap(other.head, d.head):
-                first = other.head.span
-                what = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
-                self.error(
-                    "E206",
-                    f"duplicate task '{print_expr(d.head)}': {what} '{print_expr(other.head)}' "
-                    f"(at {first.file}:{first.line}:{first.column}) already defines it; "
-                    "rename or remove one",
-                    d.head.name_span,
-                    [("first defined here", first)],
-                )
-                break
-        else:
-            clauses.append(d)
+        """Pass 1: collect a ``SchemaDecl`` (or ``BehaviorDecl``) clause into the tables."""
+        self.t.tasks.setdefault((d.head.name, d.head.arity), []).append(d)
 
     collect_BehaviorDecl = collect_SchemaDecl
 
@@ -397,7 +392,10 @@ class Checker(NodeVisitor):
     def _collect_var(self, d: ast.VarDecl) -> None:
         t = self.t
         key = (d.name.name, len(d.indices))
-        if self._dup("variable", show_key(key) if d.indices else d.name.name, d.name.span):
+        family = bool(d.indices) and key in t.var_decls
+        if not family and self._dup(
+            "variable", show_key(key) if d.indices else d.name.name, d.name.span
+        ):
             return
         init = self.fold_value(d.initial, f"the initial value of '{d.name.name}'")
         if init is None:
@@ -405,6 +403,18 @@ class Checker(NodeVisitor):
         vtype: VarType = (
             "bool" if isinstance(init, bool) else "atom" if isinstance(init, str) else "number"
         )
+        if family and t.var_types[key] != vtype:
+            first = t.var_decls[key].name.span
+            self.error(
+                "E302",
+                f"'{print_expr(ast.Call(d.name.name, tuple(_index_expr(i) for i in d.indices)))}'"
+                f" would be {_article(vtype)} variable, but the family '{show_key(key)}' (first "
+                f"declared at {first.file}:{first.line}:{first.column}) holds "
+                f"{_article(t.var_types[key])}s; one family has one type",
+                d.initial.span,
+                [("first declared here", first)],
+            )
+            return
         axes: list[list[GVal]] = []
         for idx in d.indices:
             if isinstance(idx, ast.Range):
@@ -437,13 +447,31 @@ class Checker(NodeVisitor):
                 "E503", f"'{d.name.name}' would declare {total} keys (at most {MAX_KEYS})", d.span
             )
             return
-        t.var_decls[key] = d
-        t.var_types[key] = vtype
         keys: list[str] = []
         for combo in itertools.product(*axes):
             k = str(Term(d.name.name, tuple(combo)))
+            if family and k in t.variables:
+                first = t.variables[k].span or d.name.span
+                self.error(
+                    "E206",
+                    f"duplicate variable '{k}' (first declared at {first.file}:{first.line}:"
+                    f"{first.column}); rename or remove one",
+                    d.name.span,
+                    [("first declared here", first)],
+                )
+                return
             keys.append(k)
+        if family and len(t.var_keys[key]) + len(keys) > MAX_KEYS:
+            self.error("E503", f"'{d.name.name}' would declare over {MAX_KEYS} keys in all", d.span)
+            return
+        for k in keys:
             t.variables[k] = VariableDef(k, vtype, init, d.name.span)
+        t.var_families.setdefault(key, []).append(d)
+        if family:
+            t.var_keys[key].extend(keys)
+            return
+        t.var_decls[key] = d
+        t.var_types[key] = vtype
         t.var_keys[key] = keys
 
     # --- 2. derived predicates -----------------------------------------------------
@@ -605,6 +633,14 @@ class Checker(NodeVisitor):
                 )
 
     def _unbound(self, e: ast.Var) -> None:
+        if e.name == ANON:
+            self.error(
+                "E205",
+                "'_' is the anonymous variable: in a head it matches any argument and binds "
+                "nothing, so it has no value here; name it (X) to use the argument",
+                e.span,
+            )
+            return
         self.error(
             "E205",
             f"unbound variable '{e.name}': upper-case names are variables and must appear in the "
@@ -702,8 +738,12 @@ class Checker(NodeVisitor):
             args = self.ground_args(e.args, "x")
         return None if args is None else str(Term(e.name, args))
 
-    def _arg(self, a: ast.Expr, scope: frozenset[str]) -> bool:
-        """Check one argument of a variable, predicate, task or target term."""
+    def _arg(self, a: ast.Expr, scope: frozenset[str], *, terms: bool = False) -> bool:
+        """Check one argument of a variable, predicate, task or target term.
+
+        ``terms``: an argument of a task, where a compound argument that is not a
+        target is a plain term (``kuka(gripper(open))``) matched against the heads.
+        """
         t = self.t
         if isinstance(a, ast.Var):
             if a.name not in scope:
@@ -735,6 +775,8 @@ class Checker(NodeVisitor):
                 self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
             return True
         if isinstance(a, ast.Call):
+            if terms and a.name not in self._target_names:
+                return all([self._arg(x, scope, terms=True) for x in a.args])
             return self._target_term(a, scope)
         if isinstance(a, ast.Arith | ast.Neg):
             ok = True
@@ -810,26 +852,124 @@ class Checker(NodeVisitor):
     # --- declarations --------------------------------------------------------------
 
     def _head(self, head: ast.Call, what: str) -> frozenset[str]:
+        """The variables a clause's head binds (its pattern was checked by :meth:`_clauses`)."""
         names: list[str] = []
-        for a in head.args:
-            if isinstance(a, ast.Var):
-                if a.name in names:
-                    self.error(
-                        "E206", f"variable '{a.name}' appears twice in the head of {what}", a.span
-                    )
+        stack: list[ast.Expr] = list(head.args)
+        while stack:
+            a = stack.pop()
+            if isinstance(a, ast.Var) and a.name != ANON:
                 names.append(a.name)
-            elif (isinstance(a, ast.Num) and isinstance(a.value, int)) or (
-                isinstance(a, ast.Call) and not a.args
-            ):
-                continue
-            else:
+            elif isinstance(a, ast.Call):
+                stack.extend(a.args)
+        return frozenset(names)
+
+    # --- 1b. clauses: head patterns and the first-match rule ----------------------
+
+    def _clauses(self) -> None:
+        """Head patterns of every clause; ``E206`` for a repeated head, ``W606`` for a shadowed one.
+
+        Clauses of one task are tried in source order and the first whose head
+        matches wins (Prolog's rule), so a specific clause must come before a
+        general one. A clause whose head an earlier clause's head subsumes can
+        never be chosen: ``W606``; a clause with the same head as an earlier one
+        (up to renaming variables) is a duplicate: ``E206``.
+        """
+        t = self.t
+        for key, clauses in t.tasks.items():
+            kept: list[ast.SchemaDecl | ast.BehaviorDecl] = []
+            for d in clauses:
+                what = f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{key[0]}'"
+                pats = self._head_pattern(d.head, what)
+                if pats is None:
+                    kept.append(d)
+                    continue
+                dup = False
+                for other in kept:
+                    op = t.patterns.get(id(other))
+                    if op is None or not subsumes(op, pats):
+                        continue
+                    first = other.head.span
+                    kind = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
+                    if subsumes(pats, op):
+                        self.error(
+                            "E206",
+                            f"duplicate task '{print_expr(d.head)}': {kind} "
+                            f"'{print_expr(other.head)}' (at {first.file}:{first.line}:"
+                            f"{first.column}) already defines it; rename or remove one",
+                            d.head.name_span,
+                            [("first defined here", first)],
+                        )
+                        dup = True
+                    elif id(d) not in t.shadowed:
+                        t.shadowed.add(id(d))
+                        self.warn(
+                            "W606",
+                            f"clause '{print_expr(d.head)}' can never be chosen: the earlier "
+                            f"{kind} '{print_expr(other.head)}' (at {first.file}:{first.line}:"
+                            f"{first.column}) matches every term it matches, and the first "
+                            "matching clause wins; put the specific clause first",
+                            d.head.name_span,
+                            [("chosen instead", first)],
+                        )
+                    break
+                if not dup:
+                    t.patterns[id(d)] = pats
+                    kept.append(d)
+            clauses[:] = kept
+
+    def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
+        """The argument patterns of a head (``None`` after reporting a bad argument)."""
+        seen: set[str] = set()
+        ok = True
+
+        def pat(a: ast.Expr) -> Pattern | None:
+            nonlocal ok
+            if isinstance(a, ast.Var):
+                if a.name != ANON:
+                    if a.name in seen:
+                        self.error(
+                            "E206",
+                            f"variable '{a.name}' appears twice in the head of {what}; "
+                            "use '_' for an argument you do not need",
+                            a.span,
+                        )
+                        ok = False
+                    seen.add(a.name)
+                return Hole(a.name)
+            if isinstance(a, ast.Num) and isinstance(a.value, int):
+                return a.value
+            if isinstance(a, ast.Call) and not a.args:
+                if a.name not in self.t.params:
+                    return a.name
+                self.used_params.add(a.name)
+                self._ref(RefRecord("param", a.name, 0, a.name_span))
+                v = self.t.params[a.name]
+                if math.isfinite(v) and v == int(v):
+                    return int(v)
                 self.error(
                     "E302",
-                    "a head argument must be an upper-case variable, an integer or an atom, "
-                    f"not {_describe(a)}",
+                    f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
+                    "argument",
                     a.span,
                 )
-        return frozenset(names)
+                return None
+            if isinstance(a, ast.Call):
+                parts = [pat(x) for x in a.args]
+                if any(p is None for p in parts):
+                    return None
+                return PTerm(a.name, tuple(p for p in parts if p is not None))
+            self.error(
+                "E302",
+                "a head argument must be an upper-case variable, an integer, an atom or a "
+                f"compound term of these, not {_describe(a)}",
+                a.span,
+            )
+            return None
+
+        out = [pat(a) for a in head.args]
+        if not ok or any(p is None for p in out):
+            return None
+        return tuple(p for p in out if p is not None)
 
     def _unused_head_vars(self, head: ast.Call, scope: frozenset[str]) -> None:
         for a in head.args:
@@ -852,7 +992,7 @@ class Checker(NodeVisitor):
         if src is not None:
             self._listed_names.add(call.name)
         for a in call.args:
-            self._arg(a, scope)
+            self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
             self._ref(RefRecord(kind, call.name, call.arity, call.name_span))
@@ -888,7 +1028,7 @@ class Checker(NodeVisitor):
     def check_SchemaDecl(self, d: ast.SchemaDecl) -> None:
         """Pass 2: check a ``SchemaDecl``."""
         key = (d.head.name, d.head.arity)
-        if d not in self.t.tasks.get(key, []):
+        if not any(c is d for c in self.t.tasks.get(key, [])):
             return
         scope = self._head(d.head, f"schema '{d.head.name}'")
         self._used_vars = set()
@@ -925,7 +1065,7 @@ class Checker(NodeVisitor):
         """Pass 2: check a ``BehaviorDecl``."""
         t = self.t
         key = (d.head.name, d.head.arity)
-        if d not in t.tasks.get(key, []):
+        if not any(c is d for c in t.tasks.get(key, [])):
             return
         scope = self._head(d.head, f"behavior '{d.head.name}'")
         self._used_vars = set()
@@ -1038,6 +1178,8 @@ class Checker(NodeVisitor):
             args = self.ground_args(call.args, f"root '{call.name}'")
             if args is not None:
                 self.root_term = Term(call.name, args)
+            # the root is always reached: its parameters are used
+            self.decl_params |= {n for n, _a in _calls(call) if n in t.params}
             return
         listed = {k for edges in self._task_edges.values() for k, _ in edges}
         listed_names = {k[0] for k in listed} | self._listed_names
@@ -1161,23 +1303,6 @@ class Checker(NodeVisitor):
 # --- helpers --------------------------------------------------------------------------
 
 
-def _heads_overlap(a: ast.Call, b: ast.Call) -> bool:
-    for x, y in zip(a.args, b.args, strict=True):
-        if isinstance(x, ast.Var) or isinstance(y, ast.Var):
-            continue
-        if _const_key(x) != _const_key(y):
-            return False
-    return True
-
-
-def _const_key(e: ast.Expr) -> object:
-    if isinstance(e, ast.Num):
-        return ("n", e.value)
-    if isinstance(e, ast.Call) and not e.args:
-        return ("a", e.name)
-    return ("?", id(e))
-
-
 def _calls(e: ast.Expr) -> list[Key]:
     out: list[Key] = []
     stack: list[object] = [e]
@@ -1216,6 +1341,19 @@ def _is_constant(e: ast.Expr) -> bool:
 def _suggest(name: str, candidates: Iterable[str]) -> str:
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.75)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _index_expr(i: ast.Expr | ast.Range) -> ast.Expr:
+    """An index as an expression for printing (a range ``a..b`` shown by its bounds' call)."""
+    if isinstance(i, ast.Range):
+        return ast.Call(f"{print_expr(i.lo)}..{print_expr(i.hi)}")
+    return i
+
+
+def _num(v: float) -> str:
+    """A number for a message: ``2.5``, ``1e+308``; abbreviated when very long."""
+    text = f"{v:g}"
+    return text if len(text) <= 24 else text[:21] + "..."
 
 
 def _article(ty: str) -> str:

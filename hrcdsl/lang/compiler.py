@@ -43,6 +43,7 @@ from hrcdsl.lang.tables import (
     Resolution,
     Tables,
     TaskDecl,
+    match,
     resolve,
     show_key,
 )
@@ -163,6 +164,8 @@ class _GInst:
     behavior: (
         tuple[Primitive, Term | None, tuple[str, ...], _GCond | None, tuple[Effect, ...]] | None
     )
+    clause: int = 0
+    """``id()`` of the clause chosen (for the per-clause W602)."""
 
 
 @dataclass
@@ -187,6 +190,8 @@ class CompiledLibrary:
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
     _grounder: _Grounder = field(init=False, repr=False)
+    used_params: set[str] = field(default_factory=set, repr=False)
+    """Parameters the grounded conditions and arguments read (for W601)."""
 
     def __post_init__(self) -> None:
         self._grounder = _Grounder(self)
@@ -290,23 +295,14 @@ class CompiledLibrary:
     # --- matching -------------------------------------------------------------------
 
     def _match(self, term: Term) -> tuple[TaskDecl, dict[str, GVal]]:
+        """The first clause (in source order) whose head matches ``term``, and its bindings."""
         clauses = self.tables.tasks.get((term.name, len(term.args)))
         if not clauses:
             raise KeyError(str(term))
+        patterns = self.tables.patterns
         for c in clauses:
             env: dict[str, GVal] = {}
-            for pat, val in zip(c.head.args, term.args, strict=True):
-                if isinstance(pat, ast.Var):
-                    env[pat.name] = val
-                elif isinstance(pat, ast.Num):
-                    if not (isinstance(val, int) and val == pat.value):
-                        break
-                elif isinstance(pat, ast.Call):
-                    if val != pat.name:
-                        break
-                else:  # pragma: no cover - rejected by the checker
-                    break
-            else:
+            if match(patterns[id(c)], term.args, env):
                 return c, env
         raise KeyError(str(term))
 
@@ -323,8 +319,8 @@ class CompiledLibrary:
                 else:
                     subtasks.append(self._subtask(en, env))
             post = self._cond(clause.postcondition, env)
-            return _GInst(term, clause.head.span, tuple(subtasks), post, None)
-        return _GInst(term, clause.head.span, (), None, self._behavior(clause, env))
+            return _GInst(term, clause.head.span, tuple(subtasks), post, None, id(clause))
+        return _GInst(term, clause.head.span, (), None, self._behavior(clause, env), id(clause))
 
     def _subtask(self, st: ast.Subtask, env: dict[str, GVal]) -> tuple[Term, _GCond, float, Span]:
         t = self.term(st.task, env)
@@ -441,6 +437,7 @@ class CompiledLibrary:
         key: Key = (e.name, e.arity)
         what = resolve(t, e.name, e.arity)
         if what is Resolution.PARAM:
+            self.used_params.add(e.name)
             return Const(t.params[e.name])
         if what is Resolution.VARIABLE:
             return Ref(self._var_key(e, env), t.var_types[key])
@@ -476,6 +473,7 @@ class CompiledLibrary:
         if isinstance(e, ast.Call):
             if not e.args:
                 if e.name in self.tables.params:
+                    self.used_params.add(e.name)
                     pv = self.tables.params[e.name]
                     if math.isfinite(pv) and pv == int(pv):
                         return int(pv)
@@ -507,19 +505,25 @@ class CompiledLibrary:
     def _var_key(self, e: ast.Call, env: Mapping[str, GVal]) -> str:
         key = str(self.term(e, env))
         if key not in self.tables.variables:
-            decl = self.tables.var_decls[(e.name, e.arity)]
-            idx = ", ".join(
-                print_expr(i)
-                if not isinstance(i, ast.Range)
-                else f"{print_expr(i.lo)}..{print_expr(i.hi)}"
-                for i in decl.indices
-            )
+            fam = (e.name, e.arity)
+            decls = self.tables.var_families.get(fam) or [self.tables.var_decls[fam]]
+            shown = ", ".join(f"'{_declared(d)}'" for d in decls[:8])
+            more = f" and {len(decls) - 8} more" if len(decls) > 8 else ""
             raise _fail(
                 "E503",
-                f"'{key}' is outside the declared range of '{e.name}({idx})'",
+                f"'{key}' is outside the declared range of {shown}{more}",
                 e.span,
             )
         return key
+
+
+def _declared(d: ast.VarDecl) -> str:
+    """``tapped(1..5)``: a variable declaration's head as written."""
+    idx = ", ".join(
+        print_expr(i) if not isinstance(i, ast.Range) else f"{print_expr(i.lo)}..{print_expr(i.hi)}"
+        for i in d.indices
+    )
+    return f"{d.name.name}({idx})"
 
 
 class _Grounder(NodeVisitor):
@@ -606,6 +610,8 @@ class Expansion:
     targets: set[str] = field(default_factory=set)
     resources: set[str] = field(default_factory=set)
     tasks: set[Key] = field(default_factory=set)
+    clauses: set[int] = field(default_factory=set)
+    """``id()`` of every clause chosen for some instance."""
 
 
 def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic]]:
@@ -684,6 +690,7 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             note(d)
             continue
         usage.tasks.add((term.name, len(term.args)))
+        usage.clauses.add(inst.clause)
         deps(inst.post)
         if inst.behavior is not None:
             _prim, target, resources, completion, effects = inst.behavior
@@ -700,9 +707,27 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
     return usage, diags
 
 
-def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> list[Diagnostic]:
-    """W601 (unused declarations) and W602 (tasks unreachable from the root)."""
+@dataclass(frozen=True)
+class StaticUses:
+    """What the checker saw used anywhere in the program text (reachable or not)."""
+
+    params: frozenset[str] = frozenset()
+    """Parameters used anywhere."""
+    decl_params: frozenset[str] = frozenset()
+    """Parameters used by declarations (targets, variables, heads, other parameters)."""
+    names: frozenset[tuple[str, str, int]] = frozenset()
+    """``(kind, name, arity)`` of every resolved use (``variable``, ``derived``)."""
+
+
+def usage_warnings(
+    tables: Tables, usage: Expansion, static: StaticUses, lib: CompiledLibrary | None = None
+) -> list[Diagnostic]:
+    """W601 (unused declarations) and W602 (clauses unreachable from the root).
+
+    A declaration used only by code the root never reaches gets a W601 that says so.
+    """
     out: list[Diagnostic] = []
+    only = "is used only by tasks unreachable from the root"
 
     def w(code: str, msg: str, span: Span) -> None:
         out.append(Diagnostic(code, Severity.WARNING, msg, span))
@@ -717,7 +742,10 @@ def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> l
     for fam, vd in tables.var_decls.items():
         keys = tables.var_keys.get(fam, [])
         if keys and not any(k in usage.reads or k in usage.writes for k in keys):
-            w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
+            if ("variable", fam[0], fam[1]) in static.names:
+                w("W601", f"variable '{vd.name.name}' {only}", vd.name.span)
+            else:
+                w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
     for name, ident in tables.resource_idents.items():
         if name not in usage.resources:
             w(
@@ -728,27 +756,34 @@ def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> l
     for fam, dd in tables.defines.items():
         used = any(k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads)
         if not used:
-            w(
-                "W601",
-                f"derived predicate '{show_key(fam) if fam[1] else fam[0]}' is never used",
-                dd.name.span,
-            )
+            shown = show_key(fam) if fam[1] else fam[0]
+            if ("derived", fam[0], fam[1]) in static.names:
+                w("W601", f"derived predicate '{shown}' {only}", dd.name.span)
+            else:
+                w("W601", f"derived predicate '{shown}' is never used", dd.name.span)
+    reached_params = static.decl_params | (lib.used_params if lib is not None else static.params)
     for name, pd in tables.param_decls.items():
-        if name not in KNOWN_PARAMS and name not in used_params:
+        if name in KNOWN_PARAMS or name in reached_params:
+            continue
+        if name in static.params:
+            w("W601", f"parameter '{name}' {only}", pd.name.span)
+        else:
             w(
                 "W601",
                 f"parameter '{name}' is never used (the executive reads only lambda and d_max)",
                 pd.name.span,
             )
     for tkey, clauses in tables.tasks.items():
-        if tkey not in usage.tasks:
-            for c in clauses:
-                kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
-                w(
-                    "W602",
-                    f"{kind} '{print_expr(c.head)}' is unreachable from the root",
-                    c.head.span,
-                )
+        for c in clauses:
+            if id(c) in usage.clauses or id(c) in tables.shadowed:
+                continue
+            kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
+            why = ": no task the root expands chooses this clause" if tkey in usage.tasks else ""
+            w(
+                "W602",
+                f"{kind} '{print_expr(c.head)}' is unreachable from the root{why}",
+                c.head.span,
+            )
     return out
 
 

@@ -67,6 +67,13 @@ class Tables:
     defines: dict[Key, ast.DefineDecl] = field(default_factory=dict)
     define_types: dict[Key, Type] = field(default_factory=dict)
     tasks: dict[Key, list[TaskDecl]] = field(default_factory=dict)
+    """The clauses of each task, in source (include) order: the first that matches wins."""
+    patterns: dict[int, tuple[Pattern, ...]] = field(default_factory=dict)
+    """``id(clause)`` -> its head's argument patterns (parameters folded)."""
+    shadowed: set[int] = field(default_factory=set)
+    """``id(clause)`` of the clauses an earlier clause always wins over (``W606``)."""
+    var_families: dict[Key, list[ast.VarDecl]] = field(default_factory=dict)
+    """Every declaration of a variable family (``var used(water)``, ``var used(coffee)``)."""
     robot: ast.RobotDecl | None = None
     balance: ast.BalanceDecl | None = None
     mode: ast.ModeDecl | None = None
@@ -111,3 +118,93 @@ def resolve(t: Tables, name: str, arity: int) -> Resolution:
     if arity == 0:
         return Resolution.ATOM
     return Resolution.UNKNOWN
+
+
+# --- head patterns ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Hole:
+    """A variable in a head pattern; ``_`` is anonymous (matches anything, binds nothing)."""
+
+    name: str
+
+    @property
+    def anonymous(self) -> bool:
+        """True for ``_``."""
+        return self.name == ANON
+
+
+@dataclass(frozen=True, slots=True)
+class PTerm:
+    """A compound head argument: ``gripper(open)``, ``gripper(X)``."""
+
+    name: str
+    args: tuple[Pattern, ...]
+
+
+Pattern = int | str | Hole | PTerm
+"""One head argument as the compiler matches it: an integer (a literal or an integer
+``param``, folded), an atom, a variable, or a compound term of patterns."""
+ANON = "_"
+"""The anonymous variable."""
+
+
+def match(pats: tuple[Pattern, ...], vals: tuple[GVal, ...], env: dict[str, GVal]) -> bool:
+    """Match ground arguments against head patterns, binding variables into ``env``.
+
+    Heads are linear (a named variable appears once), so no consistency check is
+    needed. On ``False`` ``env`` may hold partial bindings.
+    """
+    stack: list[tuple[Pattern, GVal]] = list(zip(pats, vals, strict=True))
+    while stack:
+        p, v = stack.pop()
+        if isinstance(p, Hole):
+            if p.name != ANON:
+                env[p.name] = v
+        elif isinstance(p, PTerm):
+            if not (isinstance(v, Term) and v.name == p.name and len(v.args) == len(p.args)):
+                return False
+            stack.extend(zip(p.args, v.args, strict=True))
+        elif isinstance(p, int):
+            if not (isinstance(v, int) and v == p):
+                return False
+        elif p != v:  # an atom
+            return False
+    return True
+
+
+def subsumes(a: tuple[Pattern, ...], b: tuple[Pattern, ...]) -> bool:
+    """True when every ground term that matches ``b`` also matches ``a`` (``a`` is as general).
+
+    One-way matching of ``a`` onto ``b`` with ``b``'s variables taken as constants;
+    exact because heads are linear.
+    """
+    stack: list[tuple[Pattern, Pattern]] = list(zip(a, b, strict=True))
+    while stack:
+        x, y = stack.pop()
+        if isinstance(x, Hole):
+            continue
+        if isinstance(y, Hole):
+            return False
+        if isinstance(x, PTerm):
+            if not (isinstance(y, PTerm) and y.name == x.name and len(y.args) == len(x.args)):
+                return False
+            stack.extend(zip(x.args, y.args, strict=True))
+        elif type(x) is not type(y) or x != y:
+            return False
+    return True
+
+
+def pattern_vars(pats: tuple[Pattern, ...]) -> list[str]:
+    """The named variables of a head, in order (``_`` excluded)."""
+    out: list[str] = []
+    stack: list[Pattern] = list(reversed(pats))
+    while stack:
+        p = stack.pop()
+        if isinstance(p, Hole):
+            if not p.anonymous:
+                out.append(p.name)
+        elif isinstance(p, PTerm):
+            stack.extend(reversed(p.args))
+    return out

@@ -147,19 +147,25 @@ def test_constant_heads_select_the_clause():
 var done = false
 schema(main, [(job(1), true), (job(2), true)], done).
 schema(job(1), [(a, true)], done).
-schema(job(N), [(b, true)], done).
+schema(job(_), [(b, true)], done).
 behavior a monitor
 behavior b monitor
 """
+    # the first clause whose head matches wins: job(1) -> a, every other job(_) -> b
     r = check_source(src, "h.hrc")
-    # job(1) and job(N) overlap: a duplicate
-    assert any(d.code == "E206" for d in r.diagnostics)
-    src2 = src.replace("schema(job(N)", "schema(job(2)")
-    r = check_source(src2, "h.hrc")
-    assert r.ok, r.diagnostics
-    assert str(r.program.instantiate(Term("job", (2,))).subtasks[0].term) == "b"
-    with pytest.raises(KeyError):
-        r.program.instantiate(Term("job", (3,)))
+    assert r.ok and not r.diagnostics, r.diagnostics
+    lib = r.program.library
+    assert str(lib.instantiate(Term("job", (1,))).subtasks[0].term) == "a"
+    assert str(lib.instantiate(Term("job", (2,))).subtasks[0].term) == "b"
+    # the general clause first: the specific one can never be chosen (W606)
+    swapped = src.replace("schema(job(1), [(a, true)], done).\n", "") + (
+        "schema(job(1), [(a, true)], done).\n"
+    )
+    r = check_source(swapped, "h.hrc")
+    assert [d.code for d in r.diagnostics] == ["W602", "W606"] or [
+        d.code for d in r.diagnostics
+    ] == ["W606", "W602"]
+    assert str(r.program.library.instantiate(Term("job", (1,))).subtasks[0].term) == "b"
 
 
 def test_quantifier_edge_cases():
