@@ -410,7 +410,7 @@ class Checker(NodeVisitor):
                 f"'{print_expr(ast.Call(d.name.name, tuple(_index_expr(i) for i in d.indices)))}'"
                 f" would be {_article(vtype)} variable, but the family '{show_key(key)}' (first "
                 f"declared at {first.file}:{first.line}:{first.column}) holds "
-                f"{_article(t.var_types[key])}s; one family has one type",
+                f"{t.var_types[key]} values; one family has one type",
                 d.initial.span,
                 [("first declared here", first)],
             )

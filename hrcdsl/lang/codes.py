@@ -44,5 +44,6 @@ CODES: dict[str, str] = {
     "W603": "empty range",
     "W604": "unused variable in a head",
     "W605": "robot has no workspace description",
+    "W606": "clause can never be chosen (an earlier clause matches first)",
 }
 """Every code and its one-line title."""

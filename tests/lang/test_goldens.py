@@ -119,7 +119,7 @@ def test_missing_file_is_usage_error_exit_2(capsys):
 
 def test_warnings_only_exit_0(capsys):
     assert main(["check", "examples/errors/W601.hrc"]) == 0
-    assert capsys.readouterr().out.endswith("0 errors, 5 warnings\n")
+    assert capsys.readouterr().out.endswith("0 errors, 8 warnings\n")
 
 
 def test_non_ascii_source_on_an_ascii_terminal(tmp_path):
