@@ -20,15 +20,16 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from hrcdsl.diagnostics import Diagnostic, Severity
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError, UsageError
 from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
-from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, usage_warnings
+from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, parse_key, usage_warnings
 from hrcdsl.lang.loader import decode, load_program
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
-from hrcdsl.ltm import Program
+from hrcdsl.lang.tables import match
+from hrcdsl.ltm import Program, Term
 
 __all__ = [
     "CheckResult",
@@ -147,8 +148,21 @@ def _check(
     refs = [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs]
     var_types = dict(t.var_types)
 
+    def site(kind: str, name: str, arity: int, ground: str) -> Span | None:
+        if kind == "variable":
+            v = t.variables.get(ground)
+            return v.span if v is not None else None
+        term = parse_key(ground)
+        if not isinstance(term, Term):
+            return None
+        for c in t.tasks.get((name, arity), []):
+            pats = t.patterns.get(id(c))
+            if pats is not None and match(pats, term.args, {}):
+                return c.head.name_span
+        return None
+
     def symbols() -> SymbolIndex:
-        return build_index(modules.values(), refs, var_types)
+        return build_index(modules.values(), refs, var_types, site)
 
     return CheckResult(_sorted(diags), program, modules, symbols)
 

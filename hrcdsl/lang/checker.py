@@ -995,7 +995,12 @@ class Checker(NodeVisitor):
             self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
-            self._ref(RefRecord(kind, call.name, call.arity, call.name_span))
+            g = (
+                self._quiet_ground(call)
+                if len(t.tasks[key]) > 1 and not any(_mentions_var(a, None) for a in call.args)
+                else None
+            )
+            self._ref(RefRecord(kind, call.name, call.arity, call.name_span, g))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return

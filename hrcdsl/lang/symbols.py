@@ -8,7 +8,7 @@ references, so it exists (partially) even when a file has errors.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -186,10 +186,15 @@ def build_index(
     modules: Iterable[ast.Module],
     refs: Iterable[tuple[str, str, int, Span, str | None]],
     var_types: Mapping[tuple[str, int], str],
+    site: Callable[[str, str, int, str], Span | None] | None = None,
 ) -> SymbolIndex:
     """Index the definitions of ``modules`` and resolve ``refs``.
 
-    Each ref is ``(kind, name, arity, span, ground key or None)``.
+    Each ref is ``(kind, name, arity, span, ground key or None)``. ``site(kind,
+    name, arity, ground)`` gives the name span of the declaration a ground use
+    resolves to, when several declare the name: the variable declaration that
+    made key ``used(coffee)``, the clause the first-match rule chooses for
+    ``giveTo(cup, human)``.
     """
     defs = definitions_of(modules, var_types)
     by_key: dict[tuple[str, str, int], list[Symbol]] = {}
@@ -214,6 +219,16 @@ def build_index(
         definition: Symbol | None = cands[0] if cands else None
         if kind == "target" and ground is not None and ground in targets_by_text:
             definition = targets_by_text[ground]
+        elif ground is not None and site is not None:
+            pool = cands or []
+            if kind in ("schema", "behavior"):
+                pool = [
+                    *by_key.get(("schema", name, arity), []),
+                    *by_key.get(("behavior", name, arity), []),
+                ]
+            if len(pool) > 1:
+                at = site(kind, name, arity, ground)
+                definition = next((c for c in pool if c.span == at), definition)
         out.append(Reference(kind, name, arity, span, definition))  # type: ignore[arg-type]
     out.sort(key=lambda r: (r.span.file, r.span.line, r.span.column))
     return SymbolIndex(tuple(defs), tuple(out))

@@ -144,3 +144,35 @@ def test_program_wide_diagnostic_is_this_documents():
     assert [d.code for d in diags] == ["E104"]
     assert not diags[0].message.startswith("in included file")
     assert diags[0].range.start == lsp.Position(0, 0)
+
+
+FAMILIES = """\
+var used(water) = false
+var used(coffee) = false
+var done = false
+schema(main, [(giveTo(cup, human), not used(coffee)), (giveTo(cup, robot), true)], done).
+schema(giveTo(Obj, human), [(hand(Obj), true)], done).
+behavior giveTo(_, _) monitor until used(water)
+behavior hand(O) monitor
+"""
+
+
+def _definition_line(an, text, needle, nth=0):
+    start = -1
+    for _ in range(nth + 1):
+        start = text.index(needle, start + 1)
+    line = text.count("\n", 0, start)
+    col = start - (text.rfind("\n", 0, start) + 1) + 1
+    (loc,) = analysis.definition(an, lsp.Position(line, col))
+    return loc.range.start.line
+
+
+def test_definition_follows_variable_families_and_the_first_match_rule():
+    an = _an(FAMILIES)
+    assert analysis.diagnostics(an) == []
+    # used(coffee) was declared on line 2, used(water) on line 1
+    assert _definition_line(an, FAMILIES, "used(coffee)", 1) == 1
+    assert _definition_line(an, FAMILIES, "used(water)", 1) == 0
+    # giveTo(cup, human) is the schema (line 5), giveTo(cup, robot) the behavior (line 6)
+    assert _definition_line(an, FAMILIES, "giveTo(cup, human)") == 4
+    assert _definition_line(an, FAMILIES, "giveTo(cup, robot)") == 5
