@@ -11,7 +11,7 @@ and nothing recorded has to be taken back.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 
@@ -22,15 +22,11 @@ class Reporter:
     def __init__(self) -> None:
         self.diags: list[Diagnostic] = []
         self._quiet = 0
+        self._block = _Quiet(self)
 
-    @contextlib.contextmanager
-    def quiet(self) -> Iterator[None]:
-        """Drop every finding reported inside the block (nests)."""
-        self._quiet += 1
-        try:
-            yield
-        finally:
-            self._quiet -= 1
+    def quiet(self) -> contextlib.AbstractContextManager[None]:
+        """``with reporter.quiet():`` drops every finding reported inside the block (nests)."""
+        return self._block
 
     def report(self, diag: Diagnostic) -> None:
         """Record ``diag`` unless quiet."""
@@ -53,3 +49,16 @@ class Reporter:
     def has_errors(self) -> bool:
         """True when an error was recorded."""
         return any(d.is_error for d in self.diags)
+
+
+class _Quiet(contextlib.AbstractContextManager[None]):
+    """The reusable block of :meth:`Reporter.quiet` (a class: it runs per checked term)."""
+
+    def __init__(self, rep: Reporter) -> None:
+        self._rep = rep
+
+    def __enter__(self) -> None:
+        self._rep._quiet += 1
+
+    def __exit__(self, *exc: object) -> None:
+        self._rep._quiet -= 1

@@ -19,10 +19,12 @@ class NodeVisitor:
     """Base class of the checker's and compiler's passes over the AST."""
 
     _methods: ClassVar[dict[tuple[str, type], Callable[..., Any]]] = {}
+    _visits: ClassVar[dict[type, Callable[..., Any]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls._methods = {}
+        cls._visits = {}
 
     def dispatch(self, prefix: str, node: object, *args: Any) -> Any:
         """Call ``self.<prefix><NodeClass>(node, *args)`` (or :meth:`generic_visit`)."""
@@ -36,8 +38,13 @@ class NodeVisitor:
         return fn(self, node, *args)
 
     def visit(self, node: object, *args: Any) -> Any:
-        """``dispatch("visit_", node, *args)``."""
-        return self.dispatch("visit_", node, *args)
+        """``dispatch("visit_", node, *args)`` (with a faster lookup: it runs per node)."""
+        fn = self._visits.get(type(node))
+        if fn is None:
+            fn = self._visits[type(node)] = getattr(
+                type(self), "visit_" + type(node).__name__, type(self).generic_visit
+            )
+        return fn(self, node, *args)
 
     def generic_visit(self, node: object, *args: Any) -> Any:
         """Called for a node class without a method: does nothing (returns ``None``)."""
