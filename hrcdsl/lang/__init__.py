@@ -25,7 +25,14 @@ from hrcdsl.errors import ProgramError, UsageError
 from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
 from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, parse_key, usage_warnings
-from hrcdsl.lang.loader import decode, load_program
+from hrcdsl.lang.loader import (
+    FileTooLarge,
+    NotRegularFile,
+    decode,
+    load_program,
+    read_bounded,
+    too_large,
+)
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
 from hrcdsl.lang.tables import match
@@ -171,10 +178,13 @@ def check_file(path: str | os.PathLike[str]) -> CheckResult:
     """:func:`check_source` on a file; a missing or unreadable root file raises ``UsageError``."""
     name = os.fspath(path)
     try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except IsADirectoryError:
-        raise UsageError(f"{name} is a directory, not a task file") from None
+        data = read_bounded(name)
+    except (IsADirectoryError, NotRegularFile) as exc:
+        if isinstance(exc, IsADirectoryError) or "directory" in str(exc.strerror):
+            raise UsageError(f"{name} is a directory, not a task file") from None
+        raise UsageError(f"cannot read {name}: {exc.strerror}") from None
+    except FileTooLarge:
+        return CheckResult((too_large(name),), None, {}, SymbolIndex())
     except OSError as exc:
         raise UsageError(f"cannot read {name}: {exc.strerror or exc}") from None
     text, diag = decode(data, name)

@@ -186,7 +186,7 @@ class Checker(NodeVisitor):
     def fold_number(self, e: ast.Expr, what: str) -> float | None:
         """Evaluate a constant numeric expression (numbers, parameters, + - * /)."""
         if isinstance(e, ast.Num):
-            return float(e.value)
+            return _float(e.value)
         if isinstance(e, ast.Neg):
             v = self.fold_number(e.operand, what)
             return None if v is None else -v
@@ -377,6 +377,14 @@ class Checker(NodeVisitor):
             return
         if area is None:
             area = 2.0 * radius
+            if not math.isfinite(area):
+                self.error(
+                    "E502",
+                    f"target {key} has radius {_num(radius)} m, so its default area (2 x radius) "
+                    "is infinite; give the radius in metres (or an 'area')",
+                    d.radius.span,
+                )
+                return
         elif not (math.isfinite(area) and area > 0):
             self.error(
                 "E502",
@@ -1353,6 +1361,14 @@ def _index_expr(i: ast.Expr | ast.Range) -> ast.Expr:
     if isinstance(i, ast.Range):
         return ast.Call(f"{print_expr(i.lo)}..{print_expr(i.hi)}")
     return i
+
+
+def _float(v: int | float) -> float:
+    """``float(v)``; an integer too large for a float is infinite (reported as non-finite)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
 
 
 def _num(v: float) -> str:

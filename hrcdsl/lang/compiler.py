@@ -35,6 +35,7 @@ from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
 from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.lang.report import abbreviate_numbers
 from hrcdsl.lang.tables import (
     BUILTINS,
     KNOWN_PARAMS,
@@ -88,7 +89,7 @@ class GroundError(ProgramError):
 
 
 def _fail(code: str, msg: str, span: Span) -> GroundError:
-    return GroundError(Diagnostic(code, Severity.ERROR, msg, span))
+    return GroundError(Diagnostic(code, Severity.ERROR, abbreviate_numbers(msg), span))
 
 
 _KEY_TOKEN = re.compile(r"\s*(?:(-?\d+)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
@@ -672,7 +673,9 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
                 Diagnostic(
                     "E201",
                     Severity.ERROR,
-                    f"no schema or behavior matches '{term}' (defined: {heads})",
+                    abbreviate_numbers(
+                        f"no schema or behavior matches '{term}' (defined: {heads})"
+                    ),
                     span or Span("<input>", 1, 1, 1, 2),
                 )
             )

@@ -4,22 +4,97 @@
 file. A file included twice (a diamond) is loaded once; an include that
 leads back to a file being loaded is a cycle (``E402``); a missing or
 unreadable file is ``E401``; bytes that are not UTF-8 are ``E101``.
+
+Files are read bounded (:func:`read_bounded`): only regular files are opened
+(a FIFO, ``/dev/zero`` or a directory is refused before a byte is read, so
+nothing hangs or fills memory), and at most :data:`MAX_FILE_BYTES` + 1 bytes
+are read, so the ``E103`` size limit is checked while reading.
 """
 
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
-from hrcdsl.lang.parser import ParseCache, parse
+from hrcdsl.lang.parser import MAX_FILE_CHARS, ParseCache, parse
 
 MAX_INCLUDE_DEPTH = 32
 """Longest chain of nested includes."""
 
+MAX_FILE_BYTES = 4 * MAX_FILE_CHARS
+"""Most bytes read of one task file: a UTF-8 character has at most 4 bytes, so a file
+over this has more than :data:`~hrcdsl.lang.parser.MAX_FILE_CHARS` characters (E103)."""
+
 Reader = Callable[[str], str]
+
+
+class NotRegularFile(OSError):
+    """A path that is no regular file (a FIFO, a device, a directory, a socket)."""
+
+
+class FileTooLarge(Exception):
+    """A file with more than :data:`MAX_FILE_BYTES` bytes (read no further)."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(f"{path} is larger than {MAX_FILE_BYTES} bytes")
+        self.path = path
+
+
+def _kind(mode: int) -> str:
+    for test, name in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_bounded(path: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of regular file ``path``; at most ``limit`` + 1 bytes are ever read.
+
+    Raises :class:`NotRegularFile` (before reading) for anything but a regular
+    file -- it is opened non-blocking, so a FIFO cannot hang the open --,
+    :class:`FileTooLarge` past ``limit`` bytes, ``OSError`` otherwise.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = _kind(mode)
+            raise NotRegularFile(0, f"it is {kind}, not a regular file")
+        os.set_blocking(fd, True)
+        chunks: list[bytes] = []
+        left = limit + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+    finally:
+        os.close(fd)
+    if left <= 0:
+        raise FileTooLarge(path)
+    return b"".join(chunks)
+
+
+def too_large(file: str, span: Span | None = None) -> Diagnostic:
+    """The ``E103`` of a file refused while reading it."""
+    return Diagnostic(
+        "E103",
+        Severity.ERROR,
+        f"file too large ({file} has more than {MAX_FILE_BYTES} bytes; the limit is "
+        f"{MAX_FILE_CHARS} characters)",
+        span or Span(file, 1, 1, 1, 2),
+    )
 
 
 def decode(data: bytes, file: str) -> tuple[str | None, Diagnostic | None]:
@@ -42,9 +117,12 @@ def decode(data: bytes, file: str) -> tuple[str | None, Diagnostic | None]:
 
 
 def read_disk(path: str) -> str:
-    """Default reader: the UTF-8 text of ``path`` (raises ``OSError``/``UnicodeDecodeError``)."""
-    with open(path, "rb") as fh:
-        data = fh.read()
+    """Default reader: the UTF-8 text of ``path``, read bounded (:func:`read_bounded`).
+
+    Raises ``OSError`` (:class:`NotRegularFile` too), :class:`FileTooLarge`, or an
+    undecodable-text error carrying its ``E101``.
+    """
+    data = read_bounded(path)
     text, diag = decode(data, path)
     if text is None:
         raise _Undecodable(diag)  # type: ignore[arg-type]
@@ -136,6 +214,19 @@ def _load(
             inc_text = reader(path)
         except _Undecodable as exc:
             out.diags.append(exc.diag)
+            continue
+        except FileTooLarge:
+            out.diags.append(too_large(path, item.span))
+            continue
+        except NotRegularFile as exc:
+            out.diags.append(
+                Diagnostic(
+                    "E401",
+                    Severity.ERROR,
+                    f"cannot include '{item.path}': {path} is no task file ({exc.strerror})",
+                    item.span,
+                )
+            )
             continue
         except UnicodeDecodeError as exc:
             out.diags.append(

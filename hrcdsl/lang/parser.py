@@ -119,6 +119,9 @@ class _TooDeep(Exception):
         self.span = span
 
 
+_MAX_INT_DIGITS = 4000
+"""Longest integer literal kept exact (Python refuses to convert over 4300 digits)."""
+
 _PUNCT = frozenset({"LPAR", "RPAR", "COMMA", "DOT", "LSQB", "RSQB", "EQUAL", "COLON"})
 
 
@@ -194,7 +197,8 @@ class _Builder(Transformer[Token, Any]):
     def number(self, c: list[Any]) -> ast.Num:
         t = c[0]  # a Token (Any: its position fields are always set here)
         s: str = t.value
-        value: int | float = int(s) if s.isdigit() else float(s)
+        # an integer literal longer than Python converts exactly is a float (inf)
+        value: int | float = int(s) if s.isdigit() and len(s) <= _MAX_INT_DIGITS else float(s)
         return ast.Num(value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
 
     def true(self, c: list[Any]) -> ast.Bool:

@@ -8,6 +8,7 @@ variables, which is how a ground :class:`~hrcdsl.ltm.Condition` gets its
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from hrcdsl.lang import ast
@@ -41,9 +42,11 @@ def _prec(e: ast.Expr) -> int:
 
 
 def format_number(v: int | float) -> str:
-    """A number as it is written back (``repr`` round-trips floats)."""
+    """A number as it is written back (``repr`` round-trips floats; infinity is ``1e999``)."""
     if isinstance(v, bool):  # pragma: no cover - bools are ast.Bool
         return "true" if v else "false"
+    if isinstance(v, float) and math.isinf(v):
+        return "1e999" if v > 0 else "-1e999"
     return repr(v)
 
 

@@ -11,9 +11,23 @@ and nothing recorded has to be taken back.
 from __future__ import annotations
 
 import contextlib
+import re
 from collections.abc import Sequence
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
+
+_LONG_NUMBER = re.compile(r"\d{25,}")
+MAX_DIGITS_SHOWN = 12
+"""Digits of a long number a message shows (``123456789012...(300 digits)``)."""
+
+
+def abbreviate_numbers(msg: str) -> str:
+    """``msg`` with every run of 25 or more digits shortened (a 300-digit literal is readable)."""
+    if len(msg) < 25:
+        return msg
+    return _LONG_NUMBER.sub(
+        lambda m: f"{m.group()[:MAX_DIGITS_SHOWN]}...({len(m.group())} digits)", msg
+    )
 
 
 class Reporter:
@@ -29,8 +43,11 @@ class Reporter:
         return self._block
 
     def report(self, diag: Diagnostic) -> None:
-        """Record ``diag`` unless quiet."""
+        """Record ``diag`` unless quiet (long numbers in its message abbreviated)."""
         if not self._quiet:
+            msg = abbreviate_numbers(diag.message)
+            if msg != diag.message:
+                diag = Diagnostic(diag.code, diag.severity, msg, diag.span, diag.notes)
             self.diags.append(diag)
 
     def error(
