@@ -130,7 +130,8 @@ def _check(
     t = checker.t
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
         lib = CompiledLibrary(t)
-        usage, ground = expand(lib, checker.root_term)
+        root_span = t.root.term.span if t.root is not None else None
+        usage, ground = expand(lib, checker.root_term, root_span)
         diags.extend(ground)
         if not any(d.is_error for d in diags):
             static = StaticUses(

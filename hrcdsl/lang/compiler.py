@@ -615,12 +615,17 @@ class Expansion:
     """``id()`` of every clause chosen for some instance."""
 
 
-def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic]]:
-    """Instantiate every task reachable from ``root`` (breadth first) and its derived predicates."""
+def expand(
+    lib: CompiledLibrary, root: Term, root_span: Span | None = None
+) -> tuple[Expansion, list[Diagnostic]]:
+    """Instantiate every task reachable from ``root`` (breadth first) and its derived predicates.
+
+    ``root_span``: where the root is named (the ``root`` declaration), for its diagnostics.
+    """
     diags: list[Diagnostic] = []
     seen_diag: set[tuple[str, Span, str]] = set()
     usage = Expansion()
-    queue: deque[tuple[Term, Span | None]] = deque([(root, None)])
+    queue: deque[tuple[Term, Span | None]] = deque([(root, root_span)])
     queued: set[Term] = {root}
     derived_done: set[str] = set()
 
@@ -669,16 +674,20 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
         except KeyError:
             clauses = lib.tables.tasks.get((term.name, len(term.args)), [])
             heads = ", ".join(print_expr(c.head) for c in clauses)
-            note(
-                Diagnostic(
-                    "E201",
-                    Severity.ERROR,
-                    abbreviate_numbers(
-                        f"no schema or behavior matches '{term}' (defined: {heads})"
-                    ),
-                    span or Span("<input>", 1, 1, 1, 2),
+            where = span or Span("<input>", 1, 1, 1, 2)
+            msg = f"no schema or behavior matches '{term}' (defined: {heads})"
+            notes: tuple[tuple[str, Span | None], ...] = ()
+            atom = _lowercase_parameter(clauses, term)
+            if atom is not None:
+                # the likely mistake is at the head: report it there
+                msg += (
+                    f"; '{atom.name}' in the head is an atom (lower case), which matches only "
+                    f"'{atom.name}': write '{atom.name[:1].upper() + atom.name[1:]}' for a "
+                    "parameter"
                 )
-            )
+                notes = ((f"'{term}' is listed here", where),)
+                where = atom.span
+            note(Diagnostic("E201", Severity.ERROR, abbreviate_numbers(msg), where, notes))
             continue
         except GroundError as exc:
             d = exc.diag
@@ -791,6 +800,16 @@ def usage_warnings(
 
 
 # --- small helpers ----------------------------------------------------------------------
+
+
+def _lowercase_parameter(clauses: list[TaskDecl], term: Term) -> ast.Call | None:
+    """A lower-case atom of a one-clause head where ``term`` has another value (``id``)."""
+    if len(clauses) != 1:
+        return None
+    for pat, val in zip(clauses[0].head.args, term.args, strict=True):
+        if isinstance(pat, ast.Call) and not pat.args and val != pat.name:
+            return pat
+    return None
 
 
 def _is_num(v: object) -> bool:

@@ -429,7 +429,52 @@ def describe_expected(expected: set[str] | frozenset[str], names: dict[str, str]
     return ", ".join(words[:-1]) + " or " + words[-1]
 
 
-def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple[Diagnostic, int]:
+_QUANT_BEFORE = re.compile(r"\b(all|any)\s*$")
+_COMMENT = re.compile(r"%[^\n]*")
+
+
+def _end_of_previous_token(text: str, pos: int) -> tuple[int, int, str] | None:
+    """``(line, column after it, its last character)`` of the last token before ``pos``.
+
+    Comments and blanks are skipped; ``None`` when there is none.
+    """
+    start = max(0, pos - 4096)  # bounded work per diagnostic
+    before = text[start:pos]
+    lines = before.split("\n")
+    for back, raw in enumerate(reversed(lines)):
+        code = _COMMENT.sub("", raw).rstrip()
+        if code:
+            line = text.count("\n", 0, pos) + 1 - back
+            col = (
+                len(code)
+                + 1
+                + (
+                    len(text[:start]) - (text.rfind("\n", 0, start) + 1)
+                    if back == len(lines) - 1
+                    else 0
+                )
+            )
+            return line, col, code[-1]
+    return None
+
+
+def _hint(tok: Token, exp_set: set[str], text: str) -> str:
+    """A suggestion for a common slip: ``=`` for ``==``, a quantifier inside ``and``."""
+    if tok.type == "EQUAL" and "EQ" in exp_set:
+        return " (did you mean '=='? '=' only gives a 'param', 'var' or 'define' its value)"
+    if tok.type == "VAR" and tok.start_pos is not None:
+        m = _QUANT_BEFORE.search(text, max(0, tok.start_pos - 64), tok.start_pos)
+        if m is not None:
+            return (
+                f" (a quantifier inside 'and', 'or', 'not' or a comparison needs parentheses: "
+                f"'... and ({m.group(1)} {tok} in a..b: ...)')"
+            )
+    return ""
+
+
+def _error_diag(
+    file: str, err: UnexpectedInput, names: dict[str, str], text: str = ""
+) -> tuple[Diagnostic, int]:
     line = err.line if isinstance(err.line, int) and err.line > 0 else 1
     col = err.column if isinstance(err.column, int) and err.column > 0 else 1
     pos = err.pos_in_stream if isinstance(err.pos_in_stream, int) else 0
@@ -451,6 +496,17 @@ def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple
             msg = f"unexpected {_found(tok, names)}; expected {expected}"
             span = _tok_span(file, tok)
             pos = tok.start_pos if tok.start_pos is not None else pos
+            msg += _hint(tok, exp_set, text)
+            closing = exp_set & {"RPAR", "RSQB", "DOT"}
+            prev = _end_of_previous_token(text, pos) if closing and text else None
+            if prev is not None and prev[0] < span.line:
+                # what is missing is missing at the end of the previous line, not here
+                pl, pc, _last = prev
+                msg = (
+                    f"expected {expected} at the end of line {pl}; found "
+                    f"{_found(tok, names)} on line {span.line}"
+                )
+                span = Span(file, pl, pc, pl, pc + 1)
         if tok.type == "NAME" and exp_set >= _DECL_TOKENS:
             close = difflib.get_close_matches(str(tok), DECL_KEYWORDS, n=1, cutoff=0.6)
             if close:
@@ -461,6 +517,9 @@ def _error_diag(file: str, err: UnexpectedInput, names: dict[str, str]) -> tuple
         ch = err.char if isinstance(err.char, str) else "?"
         expected = describe_expected(set(err.allowed or ()), names)
         msg = f"unexpected character '{_printable(ch)}'; expected {expected}"
+        two = text[pos : pos + 2] if text else ""
+        if two in ("&&", "||"):
+            msg += f" (did you mean '{'and' if two == '&&' else 'or'}'?)"
         span = Span(file, line, col, line, col + 1)
     elif isinstance(err, UnexpectedEOF):
         msg = f"unexpected end of file; expected {describe_expected(set(err.expected), names)}"
@@ -665,7 +724,7 @@ def _parse(text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
                 diags.append(d)
                 break
             else:
-                d, epos = _error_diag(file, err, names)
+                d, epos = _error_diag(file, err, names, text)
             diags.append(d)
             if len(diags) >= MAX_SYNTAX_ERRORS:
                 break

@@ -82,3 +82,43 @@ def test_huge_numbers_are_abbreviated_in_messages():
     )
     (d,) = r.diagnostics
     assert d.code == "E201" and "(300 digits)" in d.message and len(d.message) < 120
+
+
+# --- diagnostics that say more (issue 12) ---------------------------------------------
+
+HEAD = "var done = false\nvar a = false\nvar b = false\nvar t(1..3) = false\n"
+
+
+def _first(body: str) -> object:
+    src = HEAD + f"schema(s, [{body}], done).\nbehavior x monitor\n"
+    return check_source(src, "p.hrc").diagnostics[0]
+
+
+def test_syntax_slips_get_a_suggestion():
+    assert "did you mean '=='?" in _first("(x, a = b)").message
+    assert "did you mean 'and'?" in _first("(x, a && b)").message
+    assert "did you mean 'or'?" in _first("(x, a || b)").message
+    d = _first("(x, a and all I in 1..3: t(I))")
+    assert "needs parentheses" in d.message and "(all I in a..b" in d.message
+
+
+def test_a_missing_closer_is_reported_where_it_is_missing():
+    src = HEAD + "schema(s, [(x, a)], done  % a comment\n\n  behavior x monitor\n"
+    (d,) = check_source(src, "p.hrc").diagnostics
+    assert (d.code, d.span.line, d.span.column) == ("E100", 5, 25)
+    assert d.message.startswith("expected ')' at the end of line 5; found keyword 'behavior'")
+
+
+def test_a_lowercase_parameter_in_a_head_is_reported_at_the_head():
+    src = HEAD + (
+        "schema(m, [(screwTask(2), true)], done).\n"
+        "schema(screwTask(id), [(x(id), t(id))], t(id)).\nbehavior x(I) monitor\n"
+    )
+    (d,) = check_source(src, "p.hrc").diagnostics
+    assert (d.code, d.span.line, d.span.column) == ("E201", 6, 18)
+    assert "write 'Id' for a parameter" in d.message
+    assert d.notes[0][1].line == 5
+    # with a 'root' declaration the use is the root's, not '<input>'
+    rooted = src.replace("schema(m, [(screwTask(2), true)], done).\n", "root screwTask(2)\n")
+    (d,) = check_source(rooted, "p.hrc").diagnostics
+    assert d.notes[0][1].file == "p.hrc" and d.notes[0][1].line == 5
