@@ -119,9 +119,12 @@ def _check(
 ) -> CheckResult:
     loaded = load_program(text, file, read, cache=cache)
     diags = list(loaded.diags)
-    checker = Checker(loaded.order if loaded.order else [ast.Module(file, ())])
-    checker.run()
     syntax_broken = any(d.code in _INPUT_CODES for d in diags)
+    # after a syntax error only the syntax errors are shown: no suggestions to compute
+    checker = Checker(
+        loaded.order if loaded.order else [ast.Module(file, ())], suggest=not syntax_broken
+    )
+    checker.run()
     if not syntax_broken:
         # after a syntax error the declarations are incomplete, so the semantic
         # findings would be mostly noise: report only what the parser found

@@ -37,6 +37,7 @@ from hrcdsl.lang import ast
 from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.printer import print_expr
 from hrcdsl.lang.report import Reporter
+from hrcdsl.lang.suggest import NameIndex, did_you_mean
 from hrcdsl.lang.tables import (
     ANON,
     BUILTINS,
@@ -93,8 +94,12 @@ class Checker(NodeVisitor):
     expression, reporting what is wrong with it).
     """
 
-    def __init__(self, modules: Sequence[ast.Module]) -> None:
+    def __init__(self, modules: Sequence[ast.Module], *, suggest: bool = True) -> None:
         self.modules = modules
+        self.suggest = suggest
+        """Whether messages suggest a close name (off when only syntax errors are shown)."""
+        self._indexes: dict[str, NameIndex] = {}
+        self._arity_index: dict[str, dict[str, set[int]]] = {}
         self.rep = Reporter()
         self.t = Tables()
         self.refs: list[RefRecord] = []
@@ -132,6 +137,49 @@ class Checker(NodeVisitor):
     def has_errors(self) -> bool:
         """True when an error was recorded."""
         return self.rep.has_errors
+
+    def _arities(self, kind: str, name: str) -> set[int]:
+        """The declared arities of ``name`` as a ``task``, ``target``, ``variable`` or
+        ``derived`` predicate (indexed once per check, after collection: no scan per use).
+        """
+        by_name = self._arity_index.get(kind)
+        if by_name is None:
+            t = self.t
+            sources: dict[str, Iterable[Key]] = {
+                "task": t.tasks,
+                "target": t.target_families,
+                "variable": t.var_types,
+                "derived": t.defines,
+            }
+            keys = sources[kind]
+            by_name = {}
+            for n, a in keys:
+                by_name.setdefault(n, set()).add(a)
+            self._arity_index[kind] = by_name
+        return by_name.get(name, set())
+
+    def _suggest_kind(self, kind: str, name: str) -> str:
+        """`` (did you mean 'x'?)`` among the declared names of ``kind`` (bounded work).
+
+        Kinds: ``task``, ``target``, ``resource``, ``variable``, ``value`` (variables,
+        derived predicates and built-ins). Indexed once per check, after collection.
+        """
+        if not self.suggest or self.rep.is_quiet:
+            return ""
+        index = self._indexes.get(kind)
+        if index is None:
+            t = self.t
+            names: Iterable[str] = {
+                "task": lambda: (n for (n, _a) in t.tasks),
+                "target": lambda: (n for (n, _a) in t.target_families),
+                "resource": lambda: iter(t.resources),
+                "variable": lambda: (n for (n, _a) in t.var_types),
+                "value": lambda: itertools.chain(
+                    (n for (n, _a) in t.var_types), (n for (n, _a) in t.defines), BUILTINS
+                ),
+            }[kind]()
+            index = self._indexes[kind] = NameIndex(names)
+        return did_you_mean(index.closest(name))
 
     def _ref(self, r: RefRecord) -> None:
         """Record a resolved use for the symbol index (not while only inferring a type)."""
@@ -695,7 +743,11 @@ class Checker(NodeVisitor):
                 return None
             return "atom"
         # an unknown name with arguments
-        others = sorted(a for (n, a) in [*t.var_types, *t.defines] if n == e.name and a != e.arity)
+        others = sorted(
+            a
+            for a in self._arities("variable", e.name) | self._arities("derived", e.name)
+            if a != e.arity
+        )
         if others:
             kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
             self.error(
@@ -720,11 +772,11 @@ class Checker(NodeVisitor):
                 e.span,
             )
             return None
-        names = [n for (n, _a) in [*t.var_types, *t.defines]] + list(BUILTINS)
         self.error(
             "E203",
             f"undefined predicate or variable '{print_expr(e)}'; declare it with "
-            f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'" + _suggest(e.name, names),
+            f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'"
+            + self._suggest_kind("value", e.name),
             e.name_span,
         )
         for a in e.args:
@@ -818,17 +870,16 @@ class Checker(NodeVisitor):
             )
             self._ref(RefRecord("target", a.name, a.arity, a.name_span, g))
             return ok
-        others = sorted(ar for (n, ar) in t.target_families if n == a.name)
+        others = sorted(self._arities("target", a.name))
         if others:
             self.error(
                 "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span
             )
             return False
-        names = [n for (n, _a) in t.target_families]
         self.error(
             "E202",
             f"undefined target '{print_expr(a)}'; declare it with "
-            f"'target {a.name}(...) at (x, y, z) radius r'" + _suggest(a.name, names),
+            f"'target {a.name}(...) at (x, y, z) radius r'" + self._suggest_kind("target", a.name),
             a.name_span,
         )
         return False
@@ -842,11 +893,11 @@ class Checker(NodeVisitor):
             return
         if isinstance(a, ast.Call):
             if not a.args and (a.name, 0) not in self.t.target_families:
-                names = [n for (n, _a) in self.t.target_families]
                 self.error(
                     "E202",
                     f"undefined target '{a.name}' in {builtin}(...); declare it with "
-                    f"'target {a.name} at (x, y, z) radius r'" + _suggest(a.name, names),
+                    f"'target {a.name} at (x, y, z) radius r'"
+                    + self._suggest_kind("target", a.name),
                     a.name_span,
                 )
                 return
@@ -1012,17 +1063,16 @@ class Checker(NodeVisitor):
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
-        others = sorted(a for (n, a) in t.tasks if n == call.name)
+        others = sorted(self._arities("task", call.name))
         if others:
             self.error(
                 "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span
             )
             return
-        names = [n for (n, _a) in t.tasks]
         self.error(
             "E201",
             f"undefined task '{print_expr(call)}': no schema or behavior is named '{call.name}'"
-            + _suggest(call.name, names),
+            + self._suggest_kind("task", call.name),
             call.name_span,
         )
 
@@ -1098,7 +1148,7 @@ class Checker(NodeVisitor):
                 self.error(
                     "E204",
                     f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
-                    + _suggest(r.name, t.resources),
+                    + self._suggest_kind("resource", r.name),
                     r.span,
                 )
         if Primitive(d.primitive).moves and not d.resources:
@@ -1124,7 +1174,7 @@ class Checker(NodeVisitor):
         t = self.t
         key = (ef.target.name, ef.target.arity)
         if key not in t.var_types:
-            others = sorted(a for (n, a) in t.var_types if n == ef.target.name)
+            others = sorted(self._arities("variable", ef.target.name))
             if others:
                 self.error(
                     "E301",
@@ -1136,7 +1186,7 @@ class Checker(NodeVisitor):
                     "E203",
                     f"effect on undeclared variable '{print_expr(ef.target)}'; declare it with "
                     f"'var {ef.target.name}{'(...)' if ef.target.args else ''} = ...'"
-                    + _suggest(ef.target.name, [n for (n, _a) in t.var_types]),
+                    + self._suggest_kind("variable", ef.target.name),
                     ef.target.name_span,
                 )
             return
@@ -1212,13 +1262,15 @@ class Checker(NodeVisitor):
             )
             return
         if len(candidates) > 1:
-            names = ", ".join(print_expr(c.head) for c in candidates)
+            names = ", ".join(print_expr(c.head) for c in candidates[:8])
+            if len(candidates) > 8:
+                names += f", and {len(candidates) - 8} more"
             self.error(
                 "E209",
                 f"several schemas could be the root ({names}): none lists the others; "
                 f"add 'root {candidates[0].head.name}' (or list them under one schema)",
                 candidates[1].head.span,
-                [(f"candidate '{print_expr(c.head)}'", c.head.span) for c in candidates],
+                [(f"candidate '{print_expr(c.head)}'", c.head.span) for c in candidates[:8]],
             )
             return
         head = candidates[0].head
@@ -1352,8 +1404,9 @@ def _is_constant(e: ast.Expr) -> bool:
 
 
 def _suggest(name: str, candidates: Iterable[str]) -> str:
+    """A suggestion among a few names (parameters so far, robots): scored in full."""
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.75)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    return did_you_mean(close[0] if close else None)
 
 
 def _index_expr(i: ast.Expr | ast.Range) -> ast.Expr:

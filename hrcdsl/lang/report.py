@@ -38,6 +38,11 @@ class Reporter:
         self._quiet = 0
         self._block = _Quiet(self)
 
+    @property
+    def is_quiet(self) -> bool:
+        """True inside :meth:`quiet` (findings would be dropped: do not compute them)."""
+        return self._quiet > 0
+
     def quiet(self) -> contextlib.AbstractContextManager[None]:
         """``with reporter.quiet():`` drops every finding reported inside the block (nests)."""
         return self._block
