@@ -20,15 +20,23 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from hrcdsl.diagnostics import Diagnostic, Severity
+from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError, UsageError
 from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
-from hrcdsl.lang.compiler import CompiledLibrary, expand, usage_warnings
-from hrcdsl.lang.loader import decode, load_program
+from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, parse_key, usage_warnings
+from hrcdsl.lang.loader import (
+    FileTooLarge,
+    NotRegularFile,
+    decode,
+    load_program,
+    read_bounded,
+    too_large,
+)
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
-from hrcdsl.ltm import Program
+from hrcdsl.lang.tables import match
+from hrcdsl.ltm import Program, Term
 
 __all__ = [
     "CheckResult",
@@ -111,9 +119,12 @@ def _check(
 ) -> CheckResult:
     loaded = load_program(text, file, read, cache=cache)
     diags = list(loaded.diags)
-    checker = Checker(loaded.order if loaded.order else [ast.Module(file, ())])
-    checker.run()
     syntax_broken = any(d.code in _INPUT_CODES for d in diags)
+    # after a syntax error only the syntax errors are shown: no suggestions to compute
+    checker = Checker(
+        loaded.order if loaded.order else [ast.Module(file, ())], suggest=not syntax_broken
+    )
+    checker.run()
     if not syntax_broken:
         # after a syntax error the declarations are incomplete, so the semantic
         # findings would be mostly noise: report only what the parser found
@@ -122,10 +133,16 @@ def _check(
     t = checker.t
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
         lib = CompiledLibrary(t)
-        usage, ground = expand(lib, checker.root_term)
+        root_span = t.root.term.span if t.root is not None else None
+        usage, ground = expand(lib, checker.root_term, root_span)
         diags.extend(ground)
         if not any(d.is_error for d in diags):
-            diags.extend(usage_warnings(t, usage, checker.used_params))
+            static = StaticUses(
+                frozenset(checker.used_params),
+                checker.decl_params,
+                frozenset((r.kind, r.name, r.arity) for r in checker.refs),
+            )
+            diags.extend(usage_warnings(t, usage, static, lib))
             program = Program(
                 root=checker.root_term,
                 library=lib,
@@ -142,8 +159,21 @@ def _check(
     refs = [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs]
     var_types = dict(t.var_types)
 
+    def site(kind: str, name: str, arity: int, ground: str) -> Span | None:
+        if kind == "variable":
+            v = t.variables.get(ground)
+            return v.span if v is not None else None
+        term = parse_key(ground)
+        if not isinstance(term, Term):
+            return None
+        for c in t.tasks.get((name, arity), []):
+            pats = t.patterns.get(id(c))
+            if pats is not None and match(pats, term.args, {}):
+                return c.head.name_span
+        return None
+
     def symbols() -> SymbolIndex:
-        return build_index(modules.values(), refs, var_types)
+        return build_index(modules.values(), refs, var_types, site)
 
     return CheckResult(_sorted(diags), program, modules, symbols)
 
@@ -152,10 +182,13 @@ def check_file(path: str | os.PathLike[str]) -> CheckResult:
     """:func:`check_source` on a file; a missing or unreadable root file raises ``UsageError``."""
     name = os.fspath(path)
     try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except IsADirectoryError:
-        raise UsageError(f"{name} is a directory, not a task file") from None
+        data = read_bounded(name)
+    except (IsADirectoryError, NotRegularFile) as exc:
+        if isinstance(exc, IsADirectoryError) or "directory" in str(exc.strerror):
+            raise UsageError(f"{name} is a directory, not a task file") from None
+        raise UsageError(f"cannot read {name}: {exc.strerror}") from None
+    except FileTooLarge:
+        return CheckResult((too_large(name),), None, {}, SymbolIndex())
     except OSError as exc:
         raise UsageError(f"cannot read {name}: {exc.strerror or exc}") from None
     text, diag = decode(data, name)

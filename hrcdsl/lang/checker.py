@@ -27,17 +27,34 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
-from collections.abc import Callable, Hashable, Iterable, Sequence
-from dataclasses import dataclass, field
-from typing import TypeVar
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import ast
+from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.printer import print_expr
+from hrcdsl.lang.report import Reporter
+from hrcdsl.lang.suggest import NameIndex, did_you_mean
+from hrcdsl.lang.tables import (
+    ANON,
+    BUILTINS,
+    GVal,
+    Hole,
+    Key,
+    Pattern,
+    PTerm,
+    Resolution,
+    Tables,
+    Type,
+    resolve,
+    show_key,
+    subsumes,
+)
+from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
-    DEFAULT_BALANCE,
     DEFAULT_LAMBDA,
     MODES,
     Mode,
@@ -49,30 +66,12 @@ from hrcdsl.ltm import (
     VariableDef,
     VarType,
 )
-from hrcdsl.robotmodel import Workspace, known_robots, robot_info
+from hrcdsl.robotmodel import known_robots, robot_info
 
-BUILTINS: dict[str, VarType] = {"reached": "bool", "inside": "bool", "distance": "number"}
-"""Robot facts over a target: ``reached(T)`` within its radius, ``inside(T)`` within its
-area, ``distance(T)`` straight-line end-effector distance (m)."""
-KNOWN_PARAMS = frozenset({"lambda", "d_max"})
-"""Parameters the executive reads (others are user constants for expressions)."""
 MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
 MAX_KEYS = 1_000_000
 """Most world-variable keys one ``var`` declaration may create."""
-
-Key = tuple[str, int]
-"""A name and an arity, e.g. ``("tappingTask", 1)``."""
-TaskDecl = ast.SchemaDecl | ast.BehaviorDecl
-GVal = int | str | Term
-"""A ground argument: integer, atom or target term."""
-Type = str
-"""``bool``, ``number``, ``atom``, ``any`` (an upper-case variable) or ``term``."""
-
-
-def show_key(k: Key) -> str:
-    """``tappingTask/1``."""
-    return f"{k[0]}/{k[1]}"
 
 
 @dataclass(frozen=True)
@@ -87,95 +86,21 @@ class RefRecord:
     """The ground key when the use has constant arguments (``hole(1)``)."""
 
 
-@dataclass
-class Tables:
-    """The declarations of one program, collected from all its files."""
+class Checker(NodeVisitor):
+    """Runs the static checks over a program's modules; see the module docstring.
 
-    params: dict[str, float] = field(default_factory=dict)
-    param_decls: dict[str, ast.ParamDecl] = field(default_factory=dict)
-    targets: dict[str, TargetDef] = field(default_factory=dict)
-    target_decls: dict[str, ast.TargetDecl] = field(default_factory=dict)
-    target_families: dict[Key, list[ast.TargetDecl]] = field(default_factory=dict)
-    var_decls: dict[Key, ast.VarDecl] = field(default_factory=dict)
-    var_types: dict[Key, VarType] = field(default_factory=dict)
-    variables: dict[str, VariableDef] = field(default_factory=dict)
-    var_keys: dict[Key, list[str]] = field(default_factory=dict)
-    resources: dict[str, ResourceDef] = field(default_factory=dict)
-    resource_idents: dict[str, ast.Ident] = field(default_factory=dict)
-    defines: dict[Key, ast.DefineDecl] = field(default_factory=dict)
-    define_types: dict[Key, Type] = field(default_factory=dict)
-    tasks: dict[Key, list[TaskDecl]] = field(default_factory=dict)
-    robot: ast.RobotDecl | None = None
-    balance: ast.BalanceDecl | None = None
-    mode: ast.ModeDecl | None = None
-    root: ast.RootDecl | None = None
-    balance_value: float = DEFAULT_BALANCE
-    mode_value: Mode = Mode.PROACTIVE
-    workspace: Workspace | None = None
-
-
-_T = TypeVar("_T", bound=Hashable)
-
-
-def cyclic_components(nodes: Iterable[_T], edges: Callable[[_T], Iterable[_T]]) -> list[list[_T]]:
-    """Strongly connected components that contain a cycle (Tarjan, iterative).
-
-    A component is cyclic when it has more than one node or a self-loop.
-    Components come in a deterministic order (first node in ``nodes`` order).
+    The passes dispatch over the AST node classes (:class:`~hrcdsl.lang.visitor.NodeVisitor`):
+    ``collect_<Decl>`` (1), ``check_<Decl>`` (2), and ``visit_<Expr>`` (the type of an
+    expression, reporting what is wrong with it).
     """
-    index: dict[_T, int] = {}
-    low: dict[_T, int] = {}
-    on_stack: set[_T] = set()
-    stack: list[_T] = []
-    out: list[list[_T]] = []
-    counter = 0
-    for start in nodes:
-        if start in index:
-            continue
-        work: list[tuple[_T, Iterable[_T]]] = [(start, iter(list(edges(start))))]
-        index[start] = low[start] = counter
-        counter += 1
-        stack.append(start)
-        on_stack.add(start)
-        while work:
-            v, it = work[-1]
-            advanced = False
-            for w in it:
-                if w not in index:
-                    index[w] = low[w] = counter
-                    counter += 1
-                    stack.append(w)
-                    on_stack.add(w)
-                    work.append((w, iter(list(edges(w)))))
-                    advanced = True
-                    break
-                if w in on_stack:
-                    low[v] = min(low[v], index[w])
-            if advanced:
-                continue
-            work.pop()
-            if work:
-                u = work[-1][0]
-                low[u] = min(low[u], low[v])
-            if low[v] == index[v]:
-                comp: list[_T] = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    comp.append(w)
-                    if w == v:
-                        break
-                if len(comp) > 1 or v in set(edges(v)):
-                    out.append(list(reversed(comp)))
-    return out
 
-
-class Checker:
-    """Runs the static checks over a program's modules; see the module docstring."""
-
-    def __init__(self, modules: Sequence[ast.Module]) -> None:
+    def __init__(self, modules: Sequence[ast.Module], *, suggest: bool = True) -> None:
         self.modules = modules
-        self.diags: list[Diagnostic] = []
+        self.suggest = suggest
+        """Whether messages suggest a close name (off when only syntax errors are shown)."""
+        self._indexes: dict[str, NameIndex] = {}
+        self._arity_index: dict[str, dict[str, set[int]]] = {}
+        self.rep = Reporter()
         self.t = Tables()
         self.refs: list[RefRecord] = []
         self.used_params: set[str] = set()
@@ -184,25 +109,82 @@ class Checker:
         self._task_edges: dict[Key, list[tuple[Key, Span]]] = {}
         self._first_decl: dict[tuple[str, str], Span] = {}
         self._listed_names: set[str] = set()
+        self._no_refs = 0
+        self._target_names: set[str] = set()
+        self.decl_params: frozenset[str] = frozenset()
+        """Parameters used by declarations (pass 1), as opposed to schemas and behaviors."""
 
     # --- reporting -----------------------------------------------------------------
+
+    @property
+    def diags(self) -> list[Diagnostic]:
+        """The findings so far, in the order found."""
+        return self.rep.diags
 
     def error(
         self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
     ) -> None:
-        """Record an error."""
-        self.diags.append(Diagnostic(code, Severity.ERROR, msg, span, tuple(notes)))
+        """Record an error (unless the reporter is quiet)."""
+        self.rep.error(code, msg, span, notes)
 
     def warn(
         self, code: str, msg: str, span: Span, notes: Sequence[tuple[str, Span | None]] = ()
     ) -> None:
-        """Record a warning."""
-        self.diags.append(Diagnostic(code, Severity.WARNING, msg, span, tuple(notes)))
+        """Record a warning (unless the reporter is quiet)."""
+        self.rep.warn(code, msg, span, notes)
 
     @property
     def has_errors(self) -> bool:
         """True when an error was recorded."""
-        return any(d.is_error for d in self.diags)
+        return self.rep.has_errors
+
+    def _arities(self, kind: str, name: str) -> set[int]:
+        """The declared arities of ``name`` as a ``task``, ``target``, ``variable`` or
+        ``derived`` predicate (indexed once per check, after collection: no scan per use).
+        """
+        by_name = self._arity_index.get(kind)
+        if by_name is None:
+            t = self.t
+            sources: dict[str, Iterable[Key]] = {
+                "task": t.tasks,
+                "target": t.target_families,
+                "variable": t.var_types,
+                "derived": t.defines,
+            }
+            keys = sources[kind]
+            by_name = {}
+            for n, a in keys:
+                by_name.setdefault(n, set()).add(a)
+            self._arity_index[kind] = by_name
+        return by_name.get(name, set())
+
+    def _suggest_kind(self, kind: str, name: str) -> str:
+        """`` (did you mean 'x'?)`` among the declared names of ``kind`` (bounded work).
+
+        Kinds: ``task``, ``target``, ``resource``, ``variable``, ``value`` (variables,
+        derived predicates and built-ins). Indexed once per check, after collection.
+        """
+        if not self.suggest or self.rep.is_quiet:
+            return ""
+        index = self._indexes.get(kind)
+        if index is None:
+            t = self.t
+            names: Iterable[str] = {
+                "task": lambda: (n for (n, _a) in t.tasks),
+                "target": lambda: (n for (n, _a) in t.target_families),
+                "resource": lambda: iter(t.resources),
+                "variable": lambda: (n for (n, _a) in t.var_types),
+                "value": lambda: itertools.chain(
+                    (n for (n, _a) in t.var_types), (n for (n, _a) in t.defines), BUILTINS
+                ),
+            }[kind]()
+            index = self._indexes[kind] = NameIndex(names)
+        return did_you_mean(index.closest(name))
+
+    def _ref(self, r: RefRecord) -> None:
+        """Record a resolved use for the symbol index (not while only inferring a type)."""
+        if not self._no_refs:
+            self.refs.append(r)
 
     def _dup(self, kind: str, name: str, span: Span) -> bool:
         first = self._first_decl.get((kind, name))
@@ -226,6 +208,9 @@ class Checker:
         decls = [d for m in self.modules for d in m.items]
         for d in decls:
             self._collect(d)
+        self._target_names = {n for (n, _a) in self.t.target_families}
+        self._clauses()
+        self.decl_params = frozenset(self.used_params)
         self._define_cycles_and_types()
         for d in decls:
             self._check_decl(d)
@@ -249,7 +234,7 @@ class Checker:
     def fold_number(self, e: ast.Expr, what: str) -> float | None:
         """Evaluate a constant numeric expression (numbers, parameters, + - * /)."""
         if isinstance(e, ast.Num):
-            return float(e.value)
+            return _float(e.value)
         if isinstance(e, ast.Neg):
             v = self.fold_number(e.operand, what)
             return None if v is None else -v
@@ -271,7 +256,7 @@ class Checker:
         if isinstance(e, ast.Call) and not e.args:
             if e.name in self.t.params:
                 self.used_params.add(e.name)
-                self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+                self._ref(RefRecord("param", e.name, 0, e.name_span))
                 return self.t.params[e.name]
             self.error(
                 "E203",
@@ -335,72 +320,79 @@ class Checker:
     # --- 1. collection -------------------------------------------------------------
 
     def _collect(self, d: ast.Decl) -> None:
-        t = self.t
-        if isinstance(d, ast.RobotDecl):
-            if not self._dup("robot declaration", "robot", d.span):
-                t.robot = d
-        elif isinstance(d, ast.BalanceDecl):
-            if not self._dup("balance declaration", "balance", d.span):
-                t.balance = d
-                v = self.fold_number(d.value, "balance")
-                if v is not None:
-                    t.balance_value = v
-        elif isinstance(d, ast.ModeDecl):
-            if not self._dup("mode declaration", "mode", d.span):
-                t.mode = d
-                if d.mode.name in MODES:
-                    t.mode_value = Mode(d.mode.name)
-                else:
-                    self.error(
-                        "E506",
-                        f"unknown mode '{d.mode.name}'; use passive, guided or proactive",
-                        d.mode.span,
-                    )
-        elif isinstance(d, ast.RootDecl):
-            if not self._dup("root declaration", "root", d.span):
-                t.root = d
-        elif isinstance(d, ast.ParamDecl):
-            name = d.name.name
-            if not self._dup("parameter", name, d.name.span):
-                v = self.fold_number(d.value, f"parameter '{name}'")
-                if v is not None:
-                    if not math.isfinite(v):
-                        self.error("E501", f"parameter '{name}' must be finite", d.value.span)
-                    t.params[name] = v
-                    t.param_decls[name] = d
-        elif isinstance(d, ast.TargetDecl):
-            self._collect_target(d)
-        elif isinstance(d, ast.ResourceDecl):
-            for n in d.names:
-                if not self._dup("resource", n.name, n.span):
-                    t.resources[n.name] = ResourceDef(n.name, n.span)
-                    t.resource_idents[n.name] = n
-        elif isinstance(d, ast.VarDecl):
-            self._collect_var(d)
-        elif isinstance(d, ast.DefineDecl):
-            key = (d.name.name, len(d.params))
-            if key in t.var_decls:
-                self._dup("predicate", show_key(key), d.name.span)
-            elif not self._dup("predicate", show_key(key), d.name.span):
-                t.defines[key] = d
-        elif isinstance(d, ast.SchemaDecl | ast.BehaviorDecl):
-            key = (d.head.name, d.head.arity)
-            clauses = t.tasks.setdefault(key, [])
-            for other in clauses:
-                if _heads_overlap(other.head, d.head):
-                    first = other.head.span
-                    what = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
-                    self.error(
-                        "E206",
-                        f"duplicate task '{print_expr(d.head)}': {what} '{print_expr(other.head)}' "
-                        f"(at {first.file}:{first.line}:{first.column}) already defines it; "
-                        "rename or remove one",
-                        d.head.name_span,
-                        [("first defined here", first)],
-                    )
-                    break
+        self.dispatch("collect_", d)
+
+    def collect_RobotDecl(self, d: ast.RobotDecl) -> None:
+        """Pass 1: collect a ``RobotDecl`` into the tables."""
+        if not self._dup("robot declaration", "robot", d.span):
+            self.t.robot = d
+
+    def collect_BalanceDecl(self, d: ast.BalanceDecl) -> None:
+        """Pass 1: collect a ``BalanceDecl`` into the tables."""
+        if not self._dup("balance declaration", "balance", d.span):
+            self.t.balance = d
+            v = self.fold_number(d.value, "balance")
+            if v is not None:
+                self.t.balance_value = v
+
+    def collect_ModeDecl(self, d: ast.ModeDecl) -> None:
+        """Pass 1: collect a ``ModeDecl`` into the tables."""
+        if not self._dup("mode declaration", "mode", d.span):
+            self.t.mode = d
+            if d.mode.name in MODES:
+                self.t.mode_value = Mode(d.mode.name)
             else:
-                clauses.append(d)
+                self.error(
+                    "E506",
+                    f"unknown mode '{d.mode.name}'; use passive, guided or proactive",
+                    d.mode.span,
+                )
+
+    def collect_RootDecl(self, d: ast.RootDecl) -> None:
+        """Pass 1: collect a ``RootDecl`` into the tables."""
+        if not self._dup("root declaration", "root", d.span):
+            self.t.root = d
+
+    def collect_ParamDecl(self, d: ast.ParamDecl) -> None:
+        """Pass 1: collect a ``ParamDecl`` into the tables."""
+        name = d.name.name
+        if not self._dup("parameter", name, d.name.span):
+            v = self.fold_number(d.value, f"parameter '{name}'")
+            if v is not None:
+                if not math.isfinite(v):
+                    self.error("E501", f"parameter '{name}' must be finite", d.value.span)
+                self.t.params[name] = v
+                self.t.param_decls[name] = d
+
+    def collect_TargetDecl(self, d: ast.TargetDecl) -> None:
+        """Pass 1: collect a ``TargetDecl`` into the tables."""
+        self._collect_target(d)
+
+    def collect_ResourceDecl(self, d: ast.ResourceDecl) -> None:
+        """Pass 1: collect a ``ResourceDecl`` into the tables."""
+        for n in d.names:
+            if not self._dup("resource", n.name, n.span):
+                self.t.resources[n.name] = ResourceDef(n.name, n.span)
+                self.t.resource_idents[n.name] = n
+
+    def collect_VarDecl(self, d: ast.VarDecl) -> None:
+        """Pass 1: collect a ``VarDecl`` into the tables."""
+        self._collect_var(d)
+
+    def collect_DefineDecl(self, d: ast.DefineDecl) -> None:
+        """Pass 1: collect a ``DefineDecl`` into the tables."""
+        t = self.t
+        key = (d.name.name, len(d.params))
+        if key in t.var_decls:
+            self._dup("predicate", show_key(key), d.name.span)
+        elif not self._dup("predicate", show_key(key), d.name.span):
+            t.defines[key] = d
+
+    def collect_SchemaDecl(self, d: ast.SchemaDecl | ast.BehaviorDecl) -> None:
+        """Pass 1: collect a ``SchemaDecl`` (or ``BehaviorDecl``) clause into the tables."""
+        self.t.tasks.setdefault((d.head.name, d.head.arity), []).append(d)
+
+    collect_BehaviorDecl = collect_SchemaDecl
 
     def _collect_target(self, d: ast.TargetDecl) -> None:
         t = self.t
@@ -433,6 +425,14 @@ class Checker:
             return
         if area is None:
             area = 2.0 * radius
+            if not math.isfinite(area):
+                self.error(
+                    "E502",
+                    f"target {key} has radius {_num(radius)} m, so its default area (2 x radius) "
+                    "is infinite; give the radius in metres (or an 'area')",
+                    d.radius.span,
+                )
+                return
         elif not (math.isfinite(area) and area > 0):
             self.error(
                 "E502",
@@ -448,7 +448,10 @@ class Checker:
     def _collect_var(self, d: ast.VarDecl) -> None:
         t = self.t
         key = (d.name.name, len(d.indices))
-        if self._dup("variable", show_key(key) if d.indices else d.name.name, d.name.span):
+        family = bool(d.indices) and key in t.var_decls
+        if not family and self._dup(
+            "variable", show_key(key) if d.indices else d.name.name, d.name.span
+        ):
             return
         init = self.fold_value(d.initial, f"the initial value of '{d.name.name}'")
         if init is None:
@@ -456,6 +459,18 @@ class Checker:
         vtype: VarType = (
             "bool" if isinstance(init, bool) else "atom" if isinstance(init, str) else "number"
         )
+        if family and t.var_types[key] != vtype:
+            first = t.var_decls[key].name.span
+            self.error(
+                "E302",
+                f"'{print_expr(ast.Call(d.name.name, tuple(_index_expr(i) for i in d.indices)))}'"
+                f" would be {_article(vtype)} variable, but the family '{show_key(key)}' (first "
+                f"declared at {first.file}:{first.line}:{first.column}) holds "
+                f"{t.var_types[key]} values; one family has one type",
+                d.initial.span,
+                [("first declared here", first)],
+            )
+            return
         axes: list[list[GVal]] = []
         for idx in d.indices:
             if isinstance(idx, ast.Range):
@@ -488,13 +503,31 @@ class Checker:
                 "E503", f"'{d.name.name}' would declare {total} keys (at most {MAX_KEYS})", d.span
             )
             return
-        t.var_decls[key] = d
-        t.var_types[key] = vtype
         keys: list[str] = []
         for combo in itertools.product(*axes):
             k = str(Term(d.name.name, tuple(combo)))
+            if family and k in t.variables:
+                first = t.variables[k].span or d.name.span
+                self.error(
+                    "E206",
+                    f"duplicate variable '{k}' (first declared at {first.file}:{first.line}:"
+                    f"{first.column}); rename or remove one",
+                    d.name.span,
+                    [("first declared here", first)],
+                )
+                return
             keys.append(k)
+        if family and len(t.var_keys[key]) + len(keys) > MAX_KEYS:
+            self.error("E503", f"'{d.name.name}' would declare over {MAX_KEYS} keys in all", d.span)
+            return
+        for k in keys:
             t.variables[k] = VariableDef(k, vtype, init, d.name.span)
+        t.var_families.setdefault(key, []).append(d)
+        if family:
+            t.var_keys[key].extend(keys)
+            return
+        t.var_decls[key] = d
+        t.var_types[key] = vtype
         t.var_keys[key] = keys
 
     # --- 2. derived predicates -----------------------------------------------------
@@ -516,27 +549,24 @@ class Checker:
             for k in comp:
                 t.define_types[k] = "any"
         # types in dependency order (definitions may come in any order)
-        for k in _topo(list(t.defines), lambda k: deps.get(k, [])):
+        for k in topological_order(list(t.defines), lambda k: deps.get(k, [])):
             if k in t.define_types:
                 continue
             d = t.defines[k]
             scope = frozenset(p.name for p in d.params)
-            ty = self._infer(d.body, scope, record=False, quiet=True)
+            ty = self._infer(d.body, scope)
             t.define_types[k] = ty if ty is not None else "any"
 
     # --- 3. expressions ------------------------------------------------------------
 
-    def _infer(
-        self, e: ast.Expr, scope: frozenset[str], *, record: bool = True, quiet: bool = False
-    ) -> Type | None:
-        """The static type of ``e`` (``None`` after an error). ``quiet``: report nothing."""
-        saved = len(self.diags), len(self.refs)
-        ty = self._type(e, scope)
-        if quiet:
-            del self.diags[saved[0] :]
-        if quiet or not record:
-            del self.refs[saved[1] :]
-        return ty
+    def _infer(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
+        """The static type of ``e`` (``None`` when it has none), reporting and recording nothing."""
+        self._no_refs += 1
+        try:
+            with self.rep.quiet():
+                return self._type(e, scope)
+        finally:
+            self._no_refs -= 1
 
     def expect(self, e: ast.Expr, scope: frozenset[str], want: Type, what: str) -> None:
         """Check that ``e`` has type ``want``."""
@@ -549,68 +579,94 @@ class Checker:
             )
 
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
-        if isinstance(e, ast.Num):
-            return "number"
-        if isinstance(e, ast.Bool):
-            return "bool"
-        if isinstance(e, ast.Var):
-            if e.name not in scope:
-                self._unbound(e)
-                return None
-            self._used_vars.add(e.name)
-            return "any"
-        if isinstance(e, ast.Call):
-            return self._call_type(e, scope)
-        if isinstance(e, ast.Not):
-            self.expect(e.operand, scope, "bool", "the operand of 'not'")
-            return "bool"
-        if isinstance(e, ast.BoolOp):
-            for o in e.operands:
-                self.expect(o, scope, "bool", f"an operand of '{e.op}'")
-            return "bool"
-        if isinstance(e, ast.Compare):
-            lt = self._type(e.left, scope)
-            rt = self._type(e.right, scope)
-            if e.op in ("==", "!="):
-                if lt and rt and "any" not in (lt, rt) and lt != rt:
-                    self.error(
-                        "E302",
-                        f"cannot compare {_article(lt)} with {_article(rt)} "
-                        f"('{print_expr(e.left)}' {e.op} '{print_expr(e.right)}')",
-                        e.span,
-                    )
-            else:
-                for side, ty in ((e.left, lt), (e.right, rt)):
-                    if ty and ty not in ("number", "any"):
-                        self.error(
-                            "E302",
-                            f"'{e.op}' compares numbers, but {_describe(side)} is {_article(ty)}",
-                            side.span,
-                        )
-            return "bool"
-        if isinstance(e, ast.Arith | ast.Neg):
-            operands = (e.left, e.right) if isinstance(e, ast.Arith) else (e.operand,)
-            for o in operands:
-                ty = self._type(o, scope)
-                if ty and ty not in ("number", "any"):
-                    op = e.op if isinstance(e, ast.Arith) else "-"
-                    self.error(
-                        "E302",
-                        f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
-                        o.span,
-                    )
-            return "number"
-        if isinstance(e, ast.Quant):
-            self._range(e.range, scope, "quantifier")
-            if e.var in scope:
+        """The static type of ``e`` in ``scope``, reporting what is wrong (``None``: error)."""
+        return self.visit(e, scope)
+
+    def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Num``."""
+        return "number"
+
+    def visit_Bool(self, e: ast.Bool, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Bool``."""
+        return "bool"
+
+    def visit_Var(self, e: ast.Var, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Var``."""
+        if e.name not in scope:
+            self._unbound(e)
+            return None
+        self._used_vars.add(e.name)
+        return "any"
+
+    def visit_Call(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Call``."""
+        return self._call_type(e, scope)
+
+    def visit_Not(self, e: ast.Not, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Not``."""
+        self.expect(e.operand, scope, "bool", "the operand of 'not'")
+        return "bool"
+
+    def visit_BoolOp(self, e: ast.BoolOp, scope: frozenset[str]) -> Type | None:
+        """The type of a ``BoolOp``."""
+        for o in e.operands:
+            self.expect(o, scope, "bool", f"an operand of '{e.op}'")
+        return "bool"
+
+    def visit_Compare(self, e: ast.Compare, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Compare``."""
+        lt = self._type(e.left, scope)
+        rt = self._type(e.right, scope)
+        if e.op in ("==", "!="):
+            if lt and rt and "any" not in (lt, rt) and lt != rt:
                 self.error(
-                    "E206",
-                    f"variable '{e.var}' is already bound here; use another name",
-                    e.var_span,
+                    "E302",
+                    f"cannot compare {_article(lt)} with {_article(rt)} "
+                    f"('{print_expr(e.left)}' {e.op} '{print_expr(e.right)}')",
+                    e.span,
                 )
-            self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
-            return "bool"
-        return None  # pragma: no cover
+        else:
+            for side, ty in ((e.left, lt), (e.right, rt)):
+                if ty and ty not in ("number", "any"):
+                    self.error(
+                        "E302",
+                        f"'{e.op}' compares numbers, but {_describe(side)} is {_article(ty)}",
+                        side.span,
+                    )
+        return "bool"
+
+    def _numeric_operands(
+        self, op: str, operands: Sequence[ast.Expr], scope: frozenset[str]
+    ) -> Type:
+        for o in operands:
+            ty = self._type(o, scope)
+            if ty and ty not in ("number", "any"):
+                self.error(
+                    "E302",
+                    f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
+                    o.span,
+                )
+        return "number"
+
+    def visit_Arith(self, e: ast.Arith, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Arith``."""
+        return self._numeric_operands(e.op, (e.left, e.right), scope)
+
+    def visit_Neg(self, e: ast.Neg, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Neg``."""
+        return self._numeric_operands("-", (e.operand,), scope)
+
+    def visit_Quant(self, e: ast.Quant, scope: frozenset[str]) -> Type | None:
+        """The type of a ``Quant``."""
+        self._range(e.range, scope, "quantifier")
+        if e.var in scope:
+            self.error(
+                "E206",
+                f"variable '{e.var}' is already bound here; use another name",
+                e.var_span,
+            )
+        self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
+        return "bool"
 
     def _range(self, r: ast.Range, scope: frozenset[str], what: str) -> None:
         for b in (r.lo, r.hi):
@@ -633,31 +689,38 @@ class Checker:
                 )
 
     def _unbound(self, e: ast.Var) -> None:
-        bound = "; ".join([])
+        if e.name == ANON:
+            self.error(
+                "E205",
+                "'_' is the anonymous variable: in a head it matches any argument and binds "
+                "nothing, so it has no value here; name it (X) to use the argument",
+                e.span,
+            )
+            return
         self.error(
             "E205",
             f"unbound variable '{e.name}': upper-case names are variables and must appear in the "
-            "head (schema(name(X), ...)), a 'define' parameter list or a quantifier"
-            + (f" ({bound})" if bound else ""),
+            "head (schema(name(X), ...)), a 'define' parameter list or a quantifier",
             e.span,
         )
 
     def _call_type(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
         t = self.t
         key = (e.name, e.arity)
-        if not e.args and e.name in t.params:
+        what = resolve(t, e.name, e.arity)
+        if what is Resolution.PARAM:
             self.used_params.add(e.name)
-            self.refs.append(RefRecord("param", e.name, 0, e.name_span))
+            self._ref(RefRecord("param", e.name, 0, e.name_span))
             return "number"
-        if key in t.var_types:
+        if what is Resolution.VARIABLE:
             g = self._args(e, scope)
-            self.refs.append(RefRecord("variable", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("variable", e.name, e.arity, e.name_span, g))
             return t.var_types[key]
-        if key in t.defines:
+        if what is Resolution.DERIVED:
             g = self._args(e, scope)
-            self.refs.append(RefRecord("derived", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("derived", e.name, e.arity, e.name_span, g))
             return t.define_types.get(key, "any")
-        if e.name in BUILTINS:
+        if what is Resolution.BUILTIN:
             if e.arity != 1:
                 self.error(
                     "E301",
@@ -669,7 +732,7 @@ class Checker:
                 return BUILTINS[e.name]
             self._target_arg(e.args[0], scope, e.name)
             return BUILTINS[e.name]
-        if not e.args:
+        if what is Resolution.ATOM:
             if (e.name, 0) in t.target_families:
                 self.error(
                     "E302",
@@ -680,7 +743,11 @@ class Checker:
                 return None
             return "atom"
         # an unknown name with arguments
-        others = sorted(a for (n, a) in [*t.var_types, *t.defines] if n == e.name and a != e.arity)
+        others = sorted(
+            a
+            for a in self._arities("variable", e.name) | self._arities("derived", e.name)
+            if a != e.arity
+        )
         if others:
             kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
             self.error(
@@ -705,11 +772,11 @@ class Checker:
                 e.span,
             )
             return None
-        names = [n for (n, _a) in [*t.var_types, *t.defines]] + list(BUILTINS)
         self.error(
             "E203",
             f"undefined predicate or variable '{print_expr(e)}'; declare it with "
-            f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'" + _suggest(e.name, names),
+            f"'var {e.name}(...) = ...' or 'define {e.name}(...) = ...'"
+            + self._suggest_kind("value", e.name),
             e.name_span,
         )
         for a in e.args:
@@ -727,13 +794,16 @@ class Checker:
         return None
 
     def _quiet_ground(self, e: ast.Call) -> str | None:
-        n = len(self.diags)
-        args = self.ground_args(e.args, "x")
-        del self.diags[n:]
+        with self.rep.quiet():  # what is wrong with the arguments was reported by _arg()
+            args = self.ground_args(e.args, "x")
         return None if args is None else str(Term(e.name, args))
 
-    def _arg(self, a: ast.Expr, scope: frozenset[str]) -> bool:
-        """Check one argument of a variable, predicate, task or target term."""
+    def _arg(self, a: ast.Expr, scope: frozenset[str], *, terms: bool = False) -> bool:
+        """Check one argument of a variable, predicate, task or target term.
+
+        ``terms``: an argument of a task, where a compound argument that is not a
+        target is a plain term (``kuka(gripper(open))``) matched against the heads.
+        """
         t = self.t
         if isinstance(a, ast.Var):
             if a.name not in scope:
@@ -751,7 +821,7 @@ class Checker:
         if isinstance(a, ast.Call) and not a.args:
             if a.name in t.params:
                 self.used_params.add(a.name)
-                self.refs.append(RefRecord("param", a.name, 0, a.name_span))
+                self._ref(RefRecord("param", a.name, 0, a.name_span))
                 return True
             if (a.name, 0) in t.var_types:
                 self.error(
@@ -762,9 +832,11 @@ class Checker:
                 )
                 return False
             if (a.name, 0) in t.target_families:
-                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
             return True
         if isinstance(a, ast.Call):
+            if terms and a.name not in self._target_names:
+                return all([self._arg(x, scope, terms=True) for x in a.args])
             return self._target_term(a, scope)
         if isinstance(a, ast.Arith | ast.Neg):
             ok = True
@@ -796,19 +868,18 @@ class Checker:
                 if ok and not any(_mentions_var(x, None) for x in a.args)
                 else None
             )
-            self.refs.append(RefRecord("target", a.name, a.arity, a.name_span, g))
+            self._ref(RefRecord("target", a.name, a.arity, a.name_span, g))
             return ok
-        others = sorted(ar for (n, ar) in t.target_families if n == a.name)
+        others = sorted(self._arities("target", a.name))
         if others:
             self.error(
                 "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span
             )
             return False
-        names = [n for (n, _a) in t.target_families]
         self.error(
             "E202",
             f"undefined target '{print_expr(a)}'; declare it with "
-            f"'target {a.name}(...) at (x, y, z) radius r'" + _suggest(a.name, names),
+            f"'target {a.name}(...) at (x, y, z) radius r'" + self._suggest_kind("target", a.name),
             a.name_span,
         )
         return False
@@ -822,16 +893,16 @@ class Checker:
             return
         if isinstance(a, ast.Call):
             if not a.args and (a.name, 0) not in self.t.target_families:
-                names = [n for (n, _a) in self.t.target_families]
                 self.error(
                     "E202",
                     f"undefined target '{a.name}' in {builtin}(...); declare it with "
-                    f"'target {a.name} at (x, y, z) radius r'" + _suggest(a.name, names),
+                    f"'target {a.name} at (x, y, z) radius r'"
+                    + self._suggest_kind("target", a.name),
                     a.name_span,
                 )
                 return
             if not a.args:
-                self.refs.append(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
                 return
             self._target_term(a, scope)
             return
@@ -840,26 +911,124 @@ class Checker:
     # --- declarations --------------------------------------------------------------
 
     def _head(self, head: ast.Call, what: str) -> frozenset[str]:
+        """The variables a clause's head binds (its pattern was checked by :meth:`_clauses`)."""
         names: list[str] = []
-        for a in head.args:
-            if isinstance(a, ast.Var):
-                if a.name in names:
-                    self.error(
-                        "E206", f"variable '{a.name}' appears twice in the head of {what}", a.span
-                    )
+        stack: list[ast.Expr] = list(head.args)
+        while stack:
+            a = stack.pop()
+            if isinstance(a, ast.Var) and a.name != ANON:
                 names.append(a.name)
-            elif (isinstance(a, ast.Num) and isinstance(a.value, int)) or (
-                isinstance(a, ast.Call) and not a.args
-            ):
-                continue
-            else:
+            elif isinstance(a, ast.Call):
+                stack.extend(a.args)
+        return frozenset(names)
+
+    # --- 1b. clauses: head patterns and the first-match rule ----------------------
+
+    def _clauses(self) -> None:
+        """Head patterns of every clause; ``E206`` for a repeated head, ``W606`` for a shadowed one.
+
+        Clauses of one task are tried in source order and the first whose head
+        matches wins (Prolog's rule), so a specific clause must come before a
+        general one. A clause whose head an earlier clause's head subsumes can
+        never be chosen: ``W606``; a clause with the same head as an earlier one
+        (up to renaming variables) is a duplicate: ``E206``.
+        """
+        t = self.t
+        for key, clauses in t.tasks.items():
+            kept: list[ast.SchemaDecl | ast.BehaviorDecl] = []
+            for d in clauses:
+                what = f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{key[0]}'"
+                pats = self._head_pattern(d.head, what)
+                if pats is None:
+                    kept.append(d)
+                    continue
+                dup = False
+                for other in kept:
+                    op = t.patterns.get(id(other))
+                    if op is None or not subsumes(op, pats):
+                        continue
+                    first = other.head.span
+                    kind = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
+                    if subsumes(pats, op):
+                        self.error(
+                            "E206",
+                            f"duplicate task '{print_expr(d.head)}': {kind} "
+                            f"'{print_expr(other.head)}' (at {first.file}:{first.line}:"
+                            f"{first.column}) already defines it; rename or remove one",
+                            d.head.name_span,
+                            [("first defined here", first)],
+                        )
+                        dup = True
+                    elif id(d) not in t.shadowed:
+                        t.shadowed.add(id(d))
+                        self.warn(
+                            "W606",
+                            f"clause '{print_expr(d.head)}' can never be chosen: the earlier "
+                            f"{kind} '{print_expr(other.head)}' (at {first.file}:{first.line}:"
+                            f"{first.column}) matches every term it matches, and the first "
+                            "matching clause wins; put the specific clause first",
+                            d.head.name_span,
+                            [("chosen instead", first)],
+                        )
+                    break
+                if not dup:
+                    t.patterns[id(d)] = pats
+                    kept.append(d)
+            clauses[:] = kept
+
+    def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
+        """The argument patterns of a head (``None`` after reporting a bad argument)."""
+        seen: set[str] = set()
+        ok = True
+
+        def pat(a: ast.Expr) -> Pattern | None:
+            nonlocal ok
+            if isinstance(a, ast.Var):
+                if a.name != ANON:
+                    if a.name in seen:
+                        self.error(
+                            "E206",
+                            f"variable '{a.name}' appears twice in the head of {what}; "
+                            "use '_' for an argument you do not need",
+                            a.span,
+                        )
+                        ok = False
+                    seen.add(a.name)
+                return Hole(a.name)
+            if isinstance(a, ast.Num) and isinstance(a.value, int):
+                return a.value
+            if isinstance(a, ast.Call) and not a.args:
+                if a.name not in self.t.params:
+                    return a.name
+                self.used_params.add(a.name)
+                self._ref(RefRecord("param", a.name, 0, a.name_span))
+                v = self.t.params[a.name]
+                if math.isfinite(v) and v == int(v):
+                    return int(v)
                 self.error(
                     "E302",
-                    "a head argument must be an upper-case variable, an integer or an atom, "
-                    f"not {_describe(a)}",
+                    f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
+                    "argument",
                     a.span,
                 )
-        return frozenset(names)
+                return None
+            if isinstance(a, ast.Call):
+                parts = [pat(x) for x in a.args]
+                if any(p is None for p in parts):
+                    return None
+                return PTerm(a.name, tuple(p for p in parts if p is not None))
+            self.error(
+                "E302",
+                "a head argument must be an upper-case variable, an integer, an atom or a "
+                f"compound term of these, not {_describe(a)}",
+                a.span,
+            )
+            return None
+
+        out = [pat(a) for a in head.args]
+        if not ok or any(p is None for p in out):
+            return None
+        return tuple(p for p in out if p is not None)
 
     def _unused_head_vars(self, head: ast.Call, scope: frozenset[str]) -> None:
         for a in head.args:
@@ -882,125 +1051,130 @@ class Checker:
         if src is not None:
             self._listed_names.add(call.name)
         for a in call.args:
-            self._arg(a, scope)
+            self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
-            self.refs.append(RefRecord(kind, call.name, call.arity, call.name_span))
+            g = (
+                self._quiet_ground(call)
+                if len(t.tasks[key]) > 1 and not any(_mentions_var(a, None) for a in call.args)
+                else None
+            )
+            self._ref(RefRecord(kind, call.name, call.arity, call.name_span, g))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
-        others = sorted(a for (n, a) in t.tasks if n == call.name)
+        others = sorted(self._arities("task", call.name))
         if others:
             self.error(
                 "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span
             )
             return
-        names = [n for (n, _a) in t.tasks]
         self.error(
             "E201",
             f"undefined task '{print_expr(call)}': no schema or behavior is named '{call.name}'"
-            + _suggest(call.name, names),
+            + self._suggest_kind("task", call.name),
             call.name_span,
         )
 
     def _check_decl(self, d: ast.Decl) -> None:
-        t = self.t
-        if isinstance(d, ast.DefineDecl):
-            scope = frozenset(p.name for p in d.params)
-            self._used_vars = set()
-            self._type(d.body, scope)
-            for p in d.params:
-                if p.name not in self._used_vars and not p.name.startswith("_"):
-                    self.warn(
-                        "W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span
-                    )
-        elif isinstance(d, ast.SchemaDecl):
-            key = (d.head.name, d.head.arity)
-            if d not in t.tasks.get(key, []):
-                return
-            scope = self._head(d.head, f"schema '{d.head.name}'")
-            self._used_vars = set()
-            self._task_edges.setdefault(key, [])
-            for en in d.entries:
-                sub_scope = scope
-                sub = en
-                if isinstance(en, ast.ForEach):
-                    self._range(en.range, scope, "'for'")
-                    if en.var.name in scope:
-                        self.error(
-                            "E206", f"variable '{en.var.name}' is already bound here", en.var.span
-                        )
-                    sub_scope = scope | {en.var.name}
-                    sub = en.subtask
-                assert isinstance(sub, ast.Subtask)
-                self._task_ref(sub.task, sub_scope, key)
-                self.expect(sub.releaser, sub_scope, "bool", "a releaser")
-                if sub.weight is not None:
-                    self.expect(sub.weight, sub_scope, "number", "an edge weight")
-                    if not _mentions_var(sub.weight, None):
-                        n = len(self.diags)
-                        w = self.fold_number(sub.weight, "an edge weight")
-                        del self.diags[n:]  # type errors were reported by expect()
-                        if w is not None and not (math.isfinite(w) and w >= 0):
-                            self.error(
-                                "E505",
-                                f"edge weight {w:g} must be a finite number >= 0 (default 1)",
-                                sub.weight.span,
-                            )
-            self.expect(d.postcondition, scope, "bool", "a postcondition")
-            self._unused_head_vars(d.head, scope)
-        elif isinstance(d, ast.BehaviorDecl):
-            key = (d.head.name, d.head.arity)
-            if d not in t.tasks.get(key, []):
-                return
-            scope = self._head(d.head, f"behavior '{d.head.name}'")
-            self._used_vars = set()
-            if d.target is not None:
-                self._target_arg(d.target, scope, d.primitive)
-            elif Primitive(d.primitive).needs_target:
-                self.error(
-                    "E303",
-                    f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
-                    f"{d.primitive} TARGET on RESOURCE'",
-                    d.primitive_span,
-                )
-            for r in d.resources:
-                if r.name in t.resources:
-                    self.refs.append(RefRecord("resource", r.name, 0, r.span))
-                else:
+        self.dispatch("check_", d)
+
+    def check_DefineDecl(self, d: ast.DefineDecl) -> None:
+        """Pass 2: check a ``DefineDecl``."""
+        scope = frozenset(p.name for p in d.params)
+        self._used_vars = set()
+        self._type(d.body, scope)
+        for p in d.params:
+            if p.name not in self._used_vars and not p.name.startswith("_"):
+                self.warn("W604", f"parameter '{p.name}' of '{d.name.name}' is never used", p.span)
+
+    def check_SchemaDecl(self, d: ast.SchemaDecl) -> None:
+        """Pass 2: check a ``SchemaDecl``."""
+        key = (d.head.name, d.head.arity)
+        if not any(c is d for c in self.t.tasks.get(key, [])):
+            return
+        scope = self._head(d.head, f"schema '{d.head.name}'")
+        self._used_vars = set()
+        self._task_edges.setdefault(key, [])
+        for en in d.entries:
+            sub_scope = scope
+            sub = en
+            if isinstance(en, ast.ForEach):
+                self._range(en.range, scope, "'for'")
+                if en.var.name in scope:
                     self.error(
-                        "E204",
-                        f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
-                        + _suggest(r.name, t.resources),
-                        r.span,
+                        "E206", f"variable '{en.var.name}' is already bound here", en.var.span
                     )
-            if Primitive(d.primitive).moves and not d.resources:
+                sub_scope = scope | {en.var.name}
+                sub = en.subtask
+            assert isinstance(sub, ast.Subtask)
+            self._task_ref(sub.task, sub_scope, key)
+            self.expect(sub.releaser, sub_scope, "bool", "a releaser")
+            if sub.weight is not None:
+                self.expect(sub.weight, sub_scope, "number", "an edge weight")
+                if not _mentions_var(sub.weight, None):
+                    with self.rep.quiet():  # type errors were reported by expect()
+                        w = self.fold_number(sub.weight, "an edge weight")
+                    if w is not None and not (math.isfinite(w) and w >= 0):
+                        self.error(
+                            "E505",
+                            f"edge weight {w:g} must be a finite number >= 0 (default 1)",
+                            sub.weight.span,
+                        )
+        self.expect(d.postcondition, scope, "bool", "a postcondition")
+        self._unused_head_vars(d.head, scope)
+
+    def check_BehaviorDecl(self, d: ast.BehaviorDecl) -> None:
+        """Pass 2: check a ``BehaviorDecl``."""
+        t = self.t
+        key = (d.head.name, d.head.arity)
+        if not any(c is d for c in t.tasks.get(key, [])):
+            return
+        scope = self._head(d.head, f"behavior '{d.head.name}'")
+        self._used_vars = set()
+        if d.target is not None:
+            self._target_arg(d.target, scope, d.primitive)
+        elif Primitive(d.primitive).needs_target:
+            self.error(
+                "E303",
+                f"'{d.primitive}' needs a target: write 'behavior {print_expr(d.head)} "
+                f"{d.primitive} TARGET on RESOURCE'",
+                d.primitive_span,
+            )
+        for r in d.resources:
+            if r.name in t.resources:
+                self._ref(RefRecord("resource", r.name, 0, r.span))
+            else:
                 self.error(
-                    "E304",
-                    f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "
-                    "resource, so nothing arbitrates it (Eq. 2); add 'on arm' (and 'resource arm')",
-                    d.head.span,
+                    "E204",
+                    f"undefined resource '{r.name}'; declare it with 'resource {r.name}'"
+                    + self._suggest_kind("resource", r.name),
+                    r.span,
                 )
-            if d.until is not None:
-                self.expect(d.until, scope, "bool", "a completion condition ('until')")
-            for ef in d.effects:
-                self._effect(ef, scope)
-            # a behavior's arguments name its instances (monitorTapping(3)), so an
-            # argument it does not use is fine: no W604 here
-        elif isinstance(d, ast.RootDecl):
-            self._task_ref(d.term, frozenset(), None)
-            for a in d.term.args:
-                if _mentions_var(a, None):
-                    pass  # reported as unbound by _task_ref
-        elif isinstance(d, ast.TargetDecl | ast.VarDecl):
-            # constant arguments were checked while collecting; record target symbols' args
-            pass
+        if Primitive(d.primitive).moves and not d.resources:
+            self.error(
+                "E304",
+                f"behavior '{print_expr(d.head)}' moves the robot ({d.primitive}) but uses no "
+                "resource, so nothing arbitrates it (Eq. 2); add 'on arm' (and 'resource arm')",
+                d.head.span,
+            )
+        if d.until is not None:
+            self.expect(d.until, scope, "bool", "a completion condition ('until')")
+        for ef in d.effects:
+            self._effect(ef, scope)
+        # a behavior's arguments name its instances (monitorTapping(3)), so an
+        # argument it does not use is fine: no W604 here
+
+    def check_RootDecl(self, d: ast.RootDecl) -> None:
+        """Pass 2: check a ``RootDecl``."""
+        # a variable among the arguments is reported as unbound by _task_ref
+        self._task_ref(d.term, frozenset(), None)
 
     def _effect(self, ef: ast.Effect, scope: frozenset[str]) -> None:
         t = self.t
         key = (ef.target.name, ef.target.arity)
         if key not in t.var_types:
-            others = sorted(a for (n, a) in t.var_types if n == ef.target.name)
+            others = sorted(self._arities("variable", ef.target.name))
             if others:
                 self.error(
                     "E301",
@@ -1012,14 +1186,12 @@ class Checker:
                     "E203",
                     f"effect on undeclared variable '{print_expr(ef.target)}'; declare it with "
                     f"'var {ef.target.name}{'(...)' if ef.target.args else ''} = ...'"
-                    + _suggest(ef.target.name, [n for (n, _a) in t.var_types]),
+                    + self._suggest_kind("variable", ef.target.name),
                     ef.target.name_span,
                 )
             return
         g = self._args(ef.target, scope)
-        self.refs.append(
-            RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g)
-        )
+        self._ref(RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g))
         want = t.var_types[key]
         if not _is_constant(ef.value):
             self.error(
@@ -1069,6 +1241,8 @@ class Checker:
             args = self.ground_args(call.args, f"root '{call.name}'")
             if args is not None:
                 self.root_term = Term(call.name, args)
+            # the root is always reached: its parameters are used
+            self.decl_params |= {n for n, _a in _calls(call) if n in t.params}
             return
         listed = {k for edges in self._task_edges.values() for k, _ in edges}
         listed_names = {k[0] for k in listed} | self._listed_names
@@ -1088,13 +1262,15 @@ class Checker:
             )
             return
         if len(candidates) > 1:
-            names = ", ".join(print_expr(c.head) for c in candidates)
+            names = ", ".join(print_expr(c.head) for c in candidates[:8])
+            if len(candidates) > 8:
+                names += f", and {len(candidates) - 8} more"
             self.error(
                 "E209",
                 f"several schemas could be the root ({names}): none lists the others; "
                 f"add 'root {candidates[0].head.name}' (or list them under one schema)",
                 candidates[1].head.span,
-                [(f"candidate '{print_expr(c.head)}'", c.head.span) for c in candidates],
+                [(f"candidate '{print_expr(c.head)}'", c.head.span) for c in candidates[:8]],
             )
             return
         head = candidates[0].head
@@ -1192,23 +1368,6 @@ class Checker:
 # --- helpers --------------------------------------------------------------------------
 
 
-def _heads_overlap(a: ast.Call, b: ast.Call) -> bool:
-    for x, y in zip(a.args, b.args, strict=True):
-        if isinstance(x, ast.Var) or isinstance(y, ast.Var):
-            continue
-        if _const_key(x) != _const_key(y):
-            return False
-    return True
-
-
-def _const_key(e: ast.Expr) -> object:
-    if isinstance(e, ast.Num):
-        return ("n", e.value)
-    if isinstance(e, ast.Call) and not e.args:
-        return ("a", e.name)
-    return ("?", id(e))
-
-
 def _calls(e: ast.Expr) -> list[Key]:
     out: list[Key] = []
     stack: list[object] = [e]
@@ -1244,32 +1403,31 @@ def _is_constant(e: ast.Expr) -> bool:
     return False
 
 
-def _topo(nodes: list[Key], deps: Callable[[Key], list[Key]]) -> list[Key]:
-    seen: set[Key] = set()
-    order: list[Key] = []
-    for n in nodes:
-        if n in seen:
-            continue
-        stack: list[tuple[Key, int]] = [(n, 0)]
-        seen.add(n)
-        while stack:
-            v, i = stack[-1]
-            ds = deps(v)
-            if i < len(ds):
-                stack[-1] = (v, i + 1)
-                w = ds[i]
-                if w not in seen:
-                    seen.add(w)
-                    stack.append((w, 0))
-            else:
-                stack.pop()
-                order.append(v)
-    return order
-
-
 def _suggest(name: str, candidates: Iterable[str]) -> str:
+    """A suggestion among a few names (parameters so far, robots): scored in full."""
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.75)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    return did_you_mean(close[0] if close else None)
+
+
+def _index_expr(i: ast.Expr | ast.Range) -> ast.Expr:
+    """An index as an expression for printing (a range ``a..b`` shown by its bounds' call)."""
+    if isinstance(i, ast.Range):
+        return ast.Call(f"{print_expr(i.lo)}..{print_expr(i.hi)}")
+    return i
+
+
+def _float(v: int | float) -> float:
+    """``float(v)``; an integer too large for a float is infinite (reported as non-finite)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
+def _num(v: float) -> str:
+    """A number for a message: ``2.5``, ``1e+308``; abbreviated when very long."""
+    text = f"{v:g}"
+    return text if len(text) <= 24 else text[:21] + "..."
 
 
 def _article(ty: str) -> str:

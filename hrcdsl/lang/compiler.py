@@ -34,8 +34,21 @@ from dataclasses import dataclass, field
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
-from hrcdsl.lang.checker import BUILTINS, KNOWN_PARAMS, GVal, Key, Tables, TaskDecl, show_key
 from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.lang.report import abbreviate_numbers
+from hrcdsl.lang.tables import (
+    BUILTINS,
+    KNOWN_PARAMS,
+    GVal,
+    Key,
+    Resolution,
+    Tables,
+    TaskDecl,
+    match,
+    resolve,
+    show_key,
+)
+from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
     And,
     Arith,
@@ -76,7 +89,7 @@ class GroundError(ProgramError):
 
 
 def _fail(code: str, msg: str, span: Span) -> GroundError:
-    return GroundError(Diagnostic(code, Severity.ERROR, msg, span))
+    return GroundError(Diagnostic(code, Severity.ERROR, abbreviate_numbers(msg), span))
 
 
 _KEY_TOKEN = re.compile(r"\s*(?:(-?\d+)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
@@ -152,6 +165,8 @@ class _GInst:
     behavior: (
         tuple[Primitive, Term | None, tuple[str, ...], _GCond | None, tuple[Effect, ...]] | None
     )
+    clause: int = 0
+    """``id()`` of the clause chosen (for the per-clause W602)."""
 
 
 @dataclass
@@ -175,6 +190,12 @@ class CompiledLibrary:
         default_factory=dict, repr=False
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
+    _grounder: _Grounder = field(init=False, repr=False)
+    used_params: set[str] = field(default_factory=set, repr=False)
+    """Parameters the grounded conditions and arguments read (for W601)."""
+
+    def __post_init__(self) -> None:
+        self._grounder = _Grounder(self)
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -275,23 +296,14 @@ class CompiledLibrary:
     # --- matching -------------------------------------------------------------------
 
     def _match(self, term: Term) -> tuple[TaskDecl, dict[str, GVal]]:
+        """The first clause (in source order) whose head matches ``term``, and its bindings."""
         clauses = self.tables.tasks.get((term.name, len(term.args)))
         if not clauses:
             raise KeyError(str(term))
+        patterns = self.tables.patterns
         for c in clauses:
             env: dict[str, GVal] = {}
-            for pat, val in zip(c.head.args, term.args, strict=True):
-                if isinstance(pat, ast.Var):
-                    env[pat.name] = val
-                elif isinstance(pat, ast.Num):
-                    if not (isinstance(val, int) and val == pat.value):
-                        break
-                elif isinstance(pat, ast.Call):
-                    if val != pat.name:
-                        break
-                else:  # pragma: no cover - rejected by the checker
-                    break
-            else:
+            if match(patterns[id(c)], term.args, env):
                 return c, env
         raise KeyError(str(term))
 
@@ -308,8 +320,8 @@ class CompiledLibrary:
                 else:
                     subtasks.append(self._subtask(en, env))
             post = self._cond(clause.postcondition, env)
-            return _GInst(term, clause.head.span, tuple(subtasks), post, None)
-        return _GInst(term, clause.head.span, (), None, self._behavior(clause, env))
+            return _GInst(term, clause.head.span, tuple(subtasks), post, None, id(clause))
+        return _GInst(term, clause.head.span, (), None, self._behavior(clause, env), id(clause))
 
     def _subtask(self, st: ast.Subtask, env: dict[str, GVal]) -> tuple[Term, _GCond, float, Span]:
         t = self.term(st.task, env)
@@ -401,46 +413,7 @@ class CompiledLibrary:
 
     def ground(self, e: ast.Expr, env: Mapping[str, GVal]) -> Expr:
         """The ground :mod:`hrcdsl.ltm` expression of ``e`` under ``env``."""
-        if isinstance(e, ast.Num | ast.Bool):
-            return Const(e.value)
-        if isinstance(e, ast.Var):
-            v = env.get(e.name)
-            if v is None:
-                raise _fail("E205", f"unbound variable '{e.name}'", e.span)
-            if isinstance(v, Term):
-                raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
-            return Const(v)
-        if isinstance(e, ast.Call):
-            return self._call(e, env)
-        if isinstance(e, ast.Not):
-            x = self.ground(e.operand, env)
-            if isinstance(x, Const) and isinstance(x.value, bool):
-                return Const(not x.value)
-            return Not(x)
-        if isinstance(e, ast.BoolOp):
-            ops = tuple(self.ground(o, env) for o in e.operands)
-            return And(ops) if e.op == "and" else Or(ops)
-        if isinstance(e, ast.Compare):
-            return Compare(
-                e.op, self._checked(e.left, env, e.op), self._checked(e.right, env, e.op)
-            )
-        if isinstance(e, ast.Arith):
-            a = self._numeric(e.left, env, e.op)
-            b = self._numeric(e.right, env, e.op)
-            if isinstance(a, Const) and isinstance(b, Const):
-                return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
-            return Arith(e.op, a, b)
-        if isinstance(e, ast.Neg):
-            x = self._numeric(e.operand, env, "-")
-            if isinstance(x, Const):
-                return Const(-x.value)  # type: ignore[operator]
-            return Arith("-", Const(0), x)
-        if isinstance(e, ast.Quant):
-            lo, hi = self._range(e.range, env)
-            self._spend(max(0, hi - lo + 1), e.span)
-            body = tuple(self.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
-            return And(body) if e.kind == "all" else Or(body)
-        raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+        return self._grounder.visit(e, env)
 
     def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
@@ -462,12 +435,14 @@ class CompiledLibrary:
 
     def _call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
         t = self.tables
-        if not e.args and e.name in t.params:
-            return Const(t.params[e.name])
         key: Key = (e.name, e.arity)
-        if key in t.var_types:
+        what = resolve(t, e.name, e.arity)
+        if what is Resolution.PARAM:
+            self.used_params.add(e.name)
+            return Const(t.params[e.name])
+        if what is Resolution.VARIABLE:
             return Ref(self._var_key(e, env), t.var_types[key])
-        if key in t.defines:
+        if what is Resolution.DERIVED:
             k = str(self.term(e, env))
             ty = t.define_types.get(key, "any")
             g = self.derived_ground(k)
@@ -476,10 +451,10 @@ class CompiledLibrary:
             dty = _expr_type(g.expr)
             vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
             return Ref(k, vt)
-        if e.name in BUILTINS and e.arity == 1:
+        if what is Resolution.BUILTIN and e.arity == 1:
             target = self._target(e.args[0], env)
             return Ref(f"{e.name}({target})", BUILTINS[e.name])
-        if not e.args:
+        if what is Resolution.ATOM:
             return Const(e.name)
         raise _fail("E203", f"undefined predicate or variable '{show_key(key)}'", e.name_span)
 
@@ -499,6 +474,7 @@ class CompiledLibrary:
         if isinstance(e, ast.Call):
             if not e.args:
                 if e.name in self.tables.params:
+                    self.used_params.add(e.name)
                     pv = self.tables.params[e.name]
                     if math.isfinite(pv) and pv == int(pv):
                         return int(pv)
@@ -530,19 +506,96 @@ class CompiledLibrary:
     def _var_key(self, e: ast.Call, env: Mapping[str, GVal]) -> str:
         key = str(self.term(e, env))
         if key not in self.tables.variables:
-            decl = self.tables.var_decls[(e.name, e.arity)]
-            idx = ", ".join(
-                print_expr(i)
-                if not isinstance(i, ast.Range)
-                else f"{print_expr(i.lo)}..{print_expr(i.hi)}"
-                for i in decl.indices
-            )
+            fam = (e.name, e.arity)
+            decls = self.tables.var_families.get(fam) or [self.tables.var_decls[fam]]
+            shown = ", ".join(f"'{_declared(d)}'" for d in decls[:8])
+            more = f" and {len(decls) - 8} more" if len(decls) > 8 else ""
             raise _fail(
                 "E503",
-                f"'{key}' is outside the declared range of '{e.name}({idx})'",
+                f"'{key}' is outside the declared range of {shown}{more}",
                 e.span,
             )
         return key
+
+
+def _declared(d: ast.VarDecl) -> str:
+    """``tapped(1..5)``: a variable declaration's head as written."""
+    idx = ", ".join(
+        print_expr(i) if not isinstance(i, ast.Range) else f"{print_expr(i.lo)}..{print_expr(i.hi)}"
+        for i in d.indices
+    )
+    return f"{d.name.name}({idx})"
+
+
+class _Grounder(NodeVisitor):
+    """``visit_<Expr>``: the ground :mod:`hrcdsl.ltm` expression of an AST expression."""
+
+    def __init__(self, lib: CompiledLibrary) -> None:
+        self.lib = lib
+
+    def visit_Num(self, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
+        """A number is itself."""
+        return Const(e.value)
+
+    def visit_Bool(self, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
+        """``true``/``false`` are themselves."""
+        return Const(e.value)
+
+    def visit_Var(self, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
+        """A bound variable's value (a target is not a value)."""
+        v = env.get(e.name)
+        if v is None:
+            raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+        if isinstance(v, Term):
+            raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
+        return Const(v)
+
+    def visit_Call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
+        """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
+        return self.lib._call(e, env)
+
+    def visit_Not(self, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
+        """``not``, folded on a constant."""
+        x = self.visit(e.operand, env)
+        if isinstance(x, Const) and isinstance(x.value, bool):
+            return Const(not x.value)
+        return Not(x)
+
+    def visit_BoolOp(self, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
+        """``and``/``or``."""
+        ops = tuple(self.visit(o, env) for o in e.operands)
+        return And(ops) if e.op == "and" else Or(ops)
+
+    def visit_Compare(self, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
+        """A comparison (ordering only between numbers)."""
+        lib = self.lib
+        return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
+
+    def visit_Arith(self, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
+        """``+ - * /``, folded on constants."""
+        a = self.lib._numeric(e.left, env, e.op)
+        b = self.lib._numeric(e.right, env, e.op)
+        if isinstance(a, Const) and isinstance(b, Const):
+            return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+        return Arith(e.op, a, b)
+
+    def visit_Neg(self, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
+        """Unary minus, folded on a constant."""
+        x = self.lib._numeric(e.operand, env, "-")
+        if isinstance(x, Const):
+            return Const(-x.value)  # type: ignore[operator]
+        return Arith("-", Const(0), x)
+
+    def visit_Quant(self, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
+        """``all``/``any`` expanded into ``And``/``Or`` over the range."""
+        lo, hi = self.lib._range(e.range, env)
+        self.lib._spend(max(0, hi - lo + 1), e.span)
+        body = tuple(self.visit(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
+        return And(body) if e.kind == "all" else Or(body)
+
+    def generic_visit(self, node: object, *args: object) -> Expr:
+        """Not an expression."""
+        raise TypeError(f"not an expression: {node!r}")  # pragma: no cover
 
 
 # --- check-time expansion ---------------------------------------------------------------
@@ -558,14 +611,21 @@ class Expansion:
     targets: set[str] = field(default_factory=set)
     resources: set[str] = field(default_factory=set)
     tasks: set[Key] = field(default_factory=set)
+    clauses: set[int] = field(default_factory=set)
+    """``id()`` of every clause chosen for some instance."""
 
 
-def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic]]:
-    """Instantiate every task reachable from ``root`` (breadth first) and its derived predicates."""
+def expand(
+    lib: CompiledLibrary, root: Term, root_span: Span | None = None
+) -> tuple[Expansion, list[Diagnostic]]:
+    """Instantiate every task reachable from ``root`` (breadth first) and its derived predicates.
+
+    ``root_span``: where the root is named (the ``root`` declaration), for its diagnostics.
+    """
     diags: list[Diagnostic] = []
     seen_diag: set[tuple[str, Span, str]] = set()
     usage = Expansion()
-    queue: deque[tuple[Term, Span | None]] = deque([(root, None)])
+    queue: deque[tuple[Term, Span | None]] = deque([(root, root_span)])
     queued: set[Term] = {root}
     derived_done: set[str] = set()
 
@@ -614,14 +674,20 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
         except KeyError:
             clauses = lib.tables.tasks.get((term.name, len(term.args)), [])
             heads = ", ".join(print_expr(c.head) for c in clauses)
-            note(
-                Diagnostic(
-                    "E201",
-                    Severity.ERROR,
-                    f"no schema or behavior matches '{term}' (defined: {heads})",
-                    span or Span("<input>", 1, 1, 1, 2),
+            where = span or Span("<input>", 1, 1, 1, 2)
+            msg = f"no schema or behavior matches '{term}' (defined: {heads})"
+            notes: tuple[tuple[str, Span | None], ...] = ()
+            atom = _lowercase_parameter(clauses, term)
+            if atom is not None:
+                # the likely mistake is at the head: report it there
+                msg += (
+                    f"; '{atom.name}' in the head is an atom (lower case), which matches only "
+                    f"'{atom.name}': write '{atom.name[:1].upper() + atom.name[1:]}' for a "
+                    "parameter"
                 )
-            )
+                notes = ((f"'{term}' is listed here", where),)
+                where = atom.span
+            note(Diagnostic("E201", Severity.ERROR, abbreviate_numbers(msg), where, notes))
             continue
         except GroundError as exc:
             d = exc.diag
@@ -636,6 +702,7 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
             note(d)
             continue
         usage.tasks.add((term.name, len(term.args)))
+        usage.clauses.add(inst.clause)
         deps(inst.post)
         if inst.behavior is not None:
             _prim, target, resources, completion, effects = inst.behavior
@@ -652,9 +719,27 @@ def expand(lib: CompiledLibrary, root: Term) -> tuple[Expansion, list[Diagnostic
     return usage, diags
 
 
-def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> list[Diagnostic]:
-    """W601 (unused declarations) and W602 (tasks unreachable from the root)."""
+@dataclass(frozen=True)
+class StaticUses:
+    """What the checker saw used anywhere in the program text (reachable or not)."""
+
+    params: frozenset[str] = frozenset()
+    """Parameters used anywhere."""
+    decl_params: frozenset[str] = frozenset()
+    """Parameters used by declarations (targets, variables, heads, other parameters)."""
+    names: frozenset[tuple[str, str, int]] = frozenset()
+    """``(kind, name, arity)`` of every resolved use (``variable``, ``derived``)."""
+
+
+def usage_warnings(
+    tables: Tables, usage: Expansion, static: StaticUses, lib: CompiledLibrary | None = None
+) -> list[Diagnostic]:
+    """W601 (unused declarations) and W602 (clauses unreachable from the root).
+
+    A declaration used only by code the root never reaches gets a W601 that says so.
+    """
     out: list[Diagnostic] = []
+    only = "is used only by tasks unreachable from the root"
 
     def w(code: str, msg: str, span: Span) -> None:
         out.append(Diagnostic(code, Severity.WARNING, msg, span))
@@ -669,7 +754,10 @@ def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> l
     for fam, vd in tables.var_decls.items():
         keys = tables.var_keys.get(fam, [])
         if keys and not any(k in usage.reads or k in usage.writes for k in keys):
-            w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
+            if ("variable", fam[0], fam[1]) in static.names:
+                w("W601", f"variable '{vd.name.name}' {only}", vd.name.span)
+            else:
+                w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
     for name, ident in tables.resource_idents.items():
         if name not in usage.resources:
             w(
@@ -680,31 +768,48 @@ def usage_warnings(tables: Tables, usage: Expansion, used_params: set[str]) -> l
     for fam, dd in tables.defines.items():
         used = any(k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads)
         if not used:
-            w(
-                "W601",
-                f"derived predicate '{show_key(fam) if fam[1] else fam[0]}' is never used",
-                dd.name.span,
-            )
+            shown = show_key(fam) if fam[1] else fam[0]
+            if ("derived", fam[0], fam[1]) in static.names:
+                w("W601", f"derived predicate '{shown}' {only}", dd.name.span)
+            else:
+                w("W601", f"derived predicate '{shown}' is never used", dd.name.span)
+    reached_params = static.decl_params | (lib.used_params if lib is not None else static.params)
     for name, pd in tables.param_decls.items():
-        if name not in KNOWN_PARAMS and name not in used_params:
+        if name in KNOWN_PARAMS or name in reached_params:
+            continue
+        if name in static.params:
+            w("W601", f"parameter '{name}' {only}", pd.name.span)
+        else:
             w(
                 "W601",
                 f"parameter '{name}' is never used (the executive reads only lambda and d_max)",
                 pd.name.span,
             )
     for tkey, clauses in tables.tasks.items():
-        if tkey not in usage.tasks:
-            for c in clauses:
-                kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
-                w(
-                    "W602",
-                    f"{kind} '{print_expr(c.head)}' is unreachable from the root",
-                    c.head.span,
-                )
+        for c in clauses:
+            if id(c) in usage.clauses or id(c) in tables.shadowed:
+                continue
+            kind = "schema" if isinstance(c, ast.SchemaDecl) else "behavior"
+            why = ": no task the root expands chooses this clause" if tkey in usage.tasks else ""
+            w(
+                "W602",
+                f"{kind} '{print_expr(c.head)}' is unreachable from the root{why}",
+                c.head.span,
+            )
     return out
 
 
 # --- small helpers ----------------------------------------------------------------------
+
+
+def _lowercase_parameter(clauses: list[TaskDecl], term: Term) -> ast.Call | None:
+    """A lower-case atom of a one-clause head where ``term`` has another value (``id``)."""
+    if len(clauses) != 1:
+        return None
+    for pat, val in zip(clauses[0].head.args, term.args, strict=True):
+        if isinstance(pat, ast.Call) and not pat.args and val != pat.name:
+            return pat
+    return None
 
 
 def _is_num(v: object) -> bool:
