@@ -51,7 +51,8 @@ class FileReadError(HrcError):
         super().__init__(f"cannot read {what} '{self.path}': {reason}")
 
 
-def _kind(mode: int) -> str:
+def file_kind(mode: int) -> str:
+    """What a ``st_mode`` names, for messages ("a FIFO (named pipe)", "a directory", ...)."""
     if stat.S_ISDIR(mode):
         return "a directory"
     if stat.S_ISFIFO(mode):
@@ -90,7 +91,7 @@ def open_regular(path: str | os.PathLike[str], what: str) -> BinaryIO:
     try:
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):
-            kind = _kind(mode)
+            kind = file_kind(mode)
             if kind == "a directory":
                 raise FileReadError(path, what, "it is a directory, not a file")
             raise FileReadError(path, what, f"it is {kind}, not a regular file")

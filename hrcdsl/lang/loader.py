@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.files import file_kind
 from hrcdsl.lang import ast
 from hrcdsl.lang.parser import MAX_FILE_CHARS, ParseCache, parse
 
@@ -44,19 +45,6 @@ class FileTooLarge(Exception):
         self.path = path
 
 
-def _kind(mode: int) -> str:
-    for test, name in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    ):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
 def read_bounded(path: str, limit: int = MAX_FILE_BYTES) -> bytes:
     """The bytes of regular file ``path``; at most ``limit`` + 1 bytes are ever read.
 
@@ -68,7 +56,7 @@ def read_bounded(path: str, limit: int = MAX_FILE_BYTES) -> bytes:
     try:
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):
-            kind = _kind(mode)
+            kind = file_kind(mode)
             raise NotRegularFile(0, f"it is {kind}, not a regular file")
         os.set_blocking(fd, True)
         chunks: list[bytes] = []
