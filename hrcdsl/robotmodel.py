@@ -44,6 +44,11 @@ from dataclasses import dataclass
 Vec3 = tuple[float, float, float]
 
 
+
+def _metres(x: float) -> str:
+    """A distance (m) for a message: mm precision, scientific past 1 000 km (1e308 stays short)."""
+    return f"{x:.3f}" if abs(x) < 1e6 else f"{x:.3g}"
+
 class WorkspaceError(ValueError):
     """A ``[workspace]`` table that cannot describe a workspace; the message names the key."""
 
@@ -75,10 +80,10 @@ class Workspace:
         if d > reach:
             c = ", ".join(f"{v:g}" for v in self.center)
             if d > self.reach:
-                why = (f"is {d:.3f} m from the workspace centre ({c}), beyond the robot's "
+                why = (f"is {_metres(d)} m from the workspace centre ({c}), beyond the robot's "
                        f"reach of {self.reach:g} m")
             else:
-                why = (f"is {d:.3f} m from the workspace centre ({c}), within the "
+                why = (f"is {_metres(d)} m from the workspace centre ({c}), within the "
                        f"{self.reach_margin:g} m margin of the robot's reach of {self.reach:g} m")
             out.append((d - reach, why))
         for axis, v, lo, hi in zip("xyz", p, self.box_min, self.box_max, strict=True):
@@ -89,11 +94,11 @@ class Workspace:
         r_axis = math.hypot(p[0] - self.center[0], p[1] - self.center[1])
         if r_axis < self.base_radius:
             out.append((self.base_radius - r_axis,
-                        f"is {r_axis:.3f} m from the base axis, inside the base keep-out "
+                        f"is {_metres(r_axis)} m from the base axis, inside the base keep-out "
                         f"(radius {self.base_radius:g} m)"))
         if d < self.shoulder_radius:
             out.append((self.shoulder_radius - d,
-                        f"is {d:.3f} m from the shoulder, inside its keep-out sphere "
+                        f"is {_metres(d)} m from the shoulder, inside its keep-out sphere "
                         f"(radius {self.shoulder_radius:g} m)"))
         return out
 

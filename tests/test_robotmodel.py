@@ -126,3 +126,12 @@ def test_run_refuses_an_unreachable_target_before_any_motion(tmp_path):
     with pytest.raises(HrcError, match="beyond the robot's reach"):
         run(prog, RunConfig(robot="ur5", duration=1.0, intention="none", trace=str(trace)))
     assert not trace.exists()
+
+
+def test_a_huge_coordinate_is_reported_short():
+    """Issue 12: a 1e308 coordinate is no 309-digit number in the E504 message."""
+    src = ("robot iiwa\nresource arm\ntarget t at (1e308, 0, 0.2) radius 0.02\n"
+           "schema(main, [(b, true)], false).\nbehavior b reach t on arm\n")
+    (d,) = [d for d in check_source(src).diagnostics if d.code == "E504"]
+    assert "1e+308 m from the workspace centre" in d.message
+    assert len(d.message) < 200
