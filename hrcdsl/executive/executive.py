@@ -43,6 +43,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.executive.contention import Contenders, contend
+from hrcdsl.executive.gating import GuidanceLatch, drive_candidate, mode_allows
 from hrcdsl.executive.intention import IntentionSource
 from hrcdsl.executive.types import (
     GUIDANCE_FORCE,
@@ -57,11 +59,9 @@ from hrcdsl.executive.types import (
 )
 from hrcdsl.ltm import (
     MODES,
-    MOVING_PRIMITIVES,
     BehaviorSpec,
     Condition,
     Mode,
-    Primitive,
     Program,
     Term,
     Value,
@@ -80,19 +80,19 @@ class _Node:
     """One WM node ``(m_b, r_b, p_b, x_b, μ_b)`` plus its runtime state."""
 
     __slots__ = (
-        "anc_done",
+        "accomplished",
+        "ancestor_accomplished",
         "bidx",
         "children",
         "depth",
-        "done",
         "enabled",
         "fired",
         "id",
         "latched",
         "parent",
         "pending",
-        "post",
-        "rel",
+        "postcondition",
+        "released",
         "releaser",
         "seq",
         "spec",
@@ -108,7 +108,7 @@ class _Node:
         parent: _Node | None,
         releaser: Condition,
         weight: float,
-        post: Condition | None,
+        postcondition: Condition | None,
         spec: BehaviorSpec | None,
         seq: int,
     ) -> None:
@@ -118,16 +118,16 @@ class _Node:
         self.children: list[_Node] = []
         self.releaser = releaser
         self.weight = weight
-        self.post = post
+        self.postcondition = postcondition
         self.spec = spec
         self.seq = seq
         self.depth: int = 0 if parent is None else parent.depth + 1
         # runtime state
-        self.rel = True  # releaser value
+        self.released = True  # releaser value
         self.enabled = True  # own and every ancestor's releaser hold
-        self.done = False  # accomplished (postcondition holds / latched)
+        self.accomplished = False  # accomplished (postcondition holds / latched)
         self.latched = False  # primitive reported done (behaviors without completion)
-        self.anc_done = False  # some proper ancestor is accomplished
+        self.ancestor_accomplished = False  # some proper ancestor is accomplished
         self.fired = False  # effects applied
         self.pending = 0  # abstract without postcondition: children not accomplished
         self.t = 0.0  # task-based influence t_b
@@ -140,7 +140,7 @@ class _Node:
     @property
     def live(self) -> bool:
         """Enabled and not inside an accomplished subtree."""
-        return self.enabled and not self.anc_done
+        return self.enabled and not self.ancestor_accomplished
 
 
 @dataclass(frozen=True)
@@ -250,9 +250,7 @@ class Executive:
         self._reached_keys = [f"reached({k})" for k in self._tkeys]
         self._inside_keys = [f"inside({k})" for k in self._tkeys]
         self._dist_keys = [f"distance({k})" for k in self._tkeys]
-        self._robot_keys = (
-            set(self._reached_keys) | set(self._inside_keys) | set(self._dist_keys)
-        )
+        self._robot_keys = set(self._reached_keys) | set(self._inside_keys) | set(self._dist_keys)
         self._reached = np.zeros(n_t, dtype=bool)
         self._inside = np.zeros(n_t, dtype=bool)
         self._dist = np.full(n_t, np.inf)
@@ -288,17 +286,14 @@ class Executive:
         )
         self._drive: Drive | None = None
         self._newly: tuple[str, ...] = ()
-        self._guided = False  # guided mode: guidance seen since the last accomplishment
-        self._force_since: float | None = None
+        self._guidance = GuidanceLatch(self._g_force, self._g_time)
         self._drive_cache: dict[int, Drive] = {}
 
     # ------------------------------------------------------------------
     # allocation
     # ------------------------------------------------------------------
 
-    def _alloc(
-        self, term: Term, parent: _Node | None, releaser: Condition, weight: float
-    ) -> _Node:
+    def _alloc(self, term: Term, parent: _Node | None, releaser: Condition, weight: float) -> _Node:
         nid = str(term) if parent is None else f"{parent.id}/{term}"
         if nid in self._by_id:
             raise ExecutiveError(f"node {nid!r} is already allocated")
@@ -460,20 +455,15 @@ class Executive:
             dtype=np.intp,
         )
         self._resources: list[str] = list(self._program.resources)
-        members: dict[str, list[int]] = {r: [] for r in self._resources}
-        multi = False
-        for b in behaviors:
-            assert b.spec is not None
-            res = tuple(dict.fromkeys(b.spec.resources))
-            if len(res) > 1:
-                multi = True
-            for r in res:
-                members[r].append(b.bidx)
-        self._members = {r: np.array(v, dtype=np.intp) for r, v in members.items()}
+        layout = Contenders.build(
+            self._resources, [b.spec.resources if b.spec else () for b in behaviors]
+        )
+        self._layout = layout
+        self._members = layout.members
         self._has_res = np.array([bool(b.spec and b.spec.resources) for b in behaviors], bool)
-        self._needs = [tuple(b.spec.resources) if b.spec else () for b in behaviors]
-        self._single = (not multi) and len(self._resources) == 1
-        self._multi = multi
+        self._prims = [b.spec.primitive for b in behaviors if b.spec is not None]
+        self._single = layout.single
+        self._multi = layout.multi
         # which behaviors are enabled, not accomplished (compete if they need a resource)
         self._live_open = np.zeros(n_b, dtype=bool)
         # key -> conditions reading it; a slot is (node, is_postcondition)
@@ -481,8 +471,8 @@ class Executive:
         for n in nodes:
             for key in n.releaser.deps:
                 key_slots.setdefault(key, []).append((n, False))
-            if n.post is not None:
-                for key in n.post.deps:
+            if n.postcondition is not None:
+                for key in n.postcondition.deps:
                     key_slots.setdefault(key, []).append((n, True))
         self._key_slots = key_slots
         self._dist_watch = [j for j, k in enumerate(self._dist_keys) if k in key_slots] + [
@@ -499,9 +489,7 @@ class Executive:
         self._sh_t = np.zeros(n_t + 1)
         self._mu = self._t_beh + self._m_a * self._a_t[self._btidx]
         self._candidates_cache: tuple[str, ...] | None = None
-        self._prev_winners = {
-            r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn
-        }
+        self._prev_winners = {r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn}
         self._winner_idx = {"": -1}  # never equal to a real leader map: refresh the names
 
     def _full_eval(self) -> None:
@@ -510,14 +498,16 @@ class Executive:
             cond = self._derived[key]
             w[key] = cond.evaluate(w)
         for n in self._nodes:  # preorder: parents before children
-            n.rel = bool(n.releaser.evaluate(w))
-            n.enabled = n.rel and (n.parent is None or n.parent.enabled)
+            n.released = bool(n.releaser.evaluate(w))
+            n.enabled = n.released and (n.parent is None or n.parent.enabled)
         for n in reversed(self._nodes):  # children before parents
-            n.done = self._done_value(n)
-            if not n.is_behavior and n.post is None:
-                n.pending = sum(1 for c in n.children if not c.done)
+            n.accomplished = self._done_value(n)
+            if not n.is_behavior and n.postcondition is None:
+                n.pending = sum(1 for c in n.children if not c.accomplished)
         for n in self._nodes:
-            n.anc_done = n.parent is not None and (n.parent.done or n.parent.anc_done)
+            n.ancestor_accomplished = n.parent is not None and (
+                n.parent.accomplished or n.parent.ancestor_accomplished
+            )
         self._fire_check: set[_Node] = set(self._behaviors)
         self._live_check: set[_Node] = set(self._behaviors)
         self._dirty.clear()
@@ -526,12 +516,12 @@ class Executive:
 
     def _done_value(self, n: _Node) -> bool:
         if n.is_behavior:
-            if n.post is None:
+            if n.postcondition is None:
                 return n.latched
-            return bool(n.post.evaluate(self._world))
-        if n.post is None:
-            return all(c.done for c in n.children)
-        return bool(n.post.evaluate(self._world))
+            return bool(n.postcondition.evaluate(self._world))
+        if n.postcondition is None:
+            return all(c.accomplished for c in n.children)
+        return bool(n.postcondition.evaluate(self._world))
 
     # ------------------------------------------------------------------
     # world
@@ -631,9 +621,9 @@ class Executive:
         if obs.primitive_done:
             for nid in obs.primitive_done:
                 node = self._node(nid)
-                if node.is_behavior and node.post is None and not node.latched:
+                if node.is_behavior and node.postcondition is None and not node.latched:
                     node.latched = True
-                    if not node.done:
+                    if not node.accomplished:
                         self._set_done(node, True, newly)
         self._settle(newly, completions)
         if self._live_check:
@@ -667,13 +657,15 @@ class Executive:
         drive = self._decide_drive(winners, obs, completions)
         if newly:
             idx = self._node_index
-            done = dict.fromkeys(n for n in newly if self._by_id[n].done)
+            done = dict.fromkeys(n for n in newly if self._by_id[n].accomplished)
             newly = sorted(done, key=idx.__getitem__)
         self._newly = tuple(newly)
         cands = self._candidates_cache
         if cands is None:
             cands = self._candidates()
-        return Decision(self._time, self._winners, drive, cands, self._root.done, self._newly)
+        return Decision(
+            self._time, self._winners, drive, cands, self._root.accomplished, self._newly
+        )
 
     def _path_lengths(self, obs: Observation, dist: _F64) -> _F64:
         pl = obs.path_lengths
@@ -743,20 +735,20 @@ class Executive:
                         seen.add(slot)
                         n, is_post = slot
                         if is_post:
-                            assert n.post is not None
-                            v = bool(n.post.evaluate(w))
-                            if v != n.done:
+                            assert n.postcondition is not None
+                            v = bool(n.postcondition.evaluate(w))
+                            if v != n.accomplished:
                                 self._set_done(n, v, newly)
                         else:
                             v = bool(n.releaser.evaluate(w))
-                            if v != n.rel:
-                                n.rel = v
+                            if v != n.released:
+                                n.released = v
                                 self._update_enabled(n)
             if self._fire_check:
                 check = sorted(self._fire_check, key=_seq)  # effects in allocation order
                 self._fire_check = set()
                 for n in check:
-                    if n.done and not n.fired and n.enabled and not n.anc_done:
+                    if n.accomplished and not n.fired and n.enabled and not n.ancestor_accomplished:
                         n.fired = True
                         completions.append(n)
                         assert n.spec is not None
@@ -792,13 +784,13 @@ class Executive:
                     todo.add(rank[dk])
 
     def _update_enabled(self, node: _Node) -> None:
-        new = node.rel and (node.parent is None or node.parent.enabled)
+        new = node.released and (node.parent is None or node.parent.enabled)
         if new == node.enabled:
             return
         stack = [node]
         while stack:
             n = stack.pop()
-            en = n.rel and (n.parent is None or n.parent.enabled)
+            en = n.released and (n.parent is None or n.parent.enabled)
             if en == n.enabled:
                 continue
             n.enabled = en
@@ -808,7 +800,7 @@ class Executive:
             stack.extend(n.children)
 
     def _set_done(self, node: _Node, value: bool, newly: list[str]) -> None:
-        node.done = value
+        node.accomplished = value
         if value:
             newly.append(node.id)
         if node.bidx >= 0:
@@ -820,26 +812,26 @@ class Executive:
                 c = stack.pop()
                 p = c.parent
                 assert p is not None
-                ad = p.done or p.anc_done
-                if ad == c.anc_done:
+                ad = p.accomplished or p.ancestor_accomplished
+                if ad == c.ancestor_accomplished:
                     continue
-                c.anc_done = ad
+                c.ancestor_accomplished = ad
                 if c.bidx >= 0:
                     self._fire_check.add(c)
                     self._live_check.add(c)
                 stack.extend(c.children)
         p = node.parent
-        if p is not None and p.post is None and not p.is_behavior:
+        if p is not None and p.postcondition is None and not p.is_behavior:
             p.pending += -1 if value else 1
             pv = p.pending == 0
-            if pv != p.done:
+            if pv != p.accomplished:
                 self._set_done(p, pv, newly)
 
     def _refresh_live(self) -> None:
         lo = self._live_open
         changed = False
         for n in self._live_check:
-            v = n.enabled and not n.done and not n.anc_done
+            v = n.enabled and not n.accomplished and not n.ancestor_accomplished
             if lo[n.bidx] != v:
                 lo[n.bidx] = v
                 changed = True
@@ -853,38 +845,15 @@ class Executive:
     # ------------------------------------------------------------------
 
     def _contend(self, mu: _F64) -> dict[str, int]:
-        comp = self._comp
-        mu_c = np.where(comp, mu, -np.inf)
-        leaders: dict[str, int] = {}
-        if self._single and not self._hyst:
-            r = self._resources[0]
-            if mu_c.size:
-                j = int(mu_c.argmax())
-                if mu_c[j] != -np.inf:
-                    leaders[r] = j
-        else:
-            for r in self._resources:
-                cand = self._members[r]
-                if not cand.size:
-                    continue
-                vals = mu_c[cand]
-                j = int(vals.argmax())
-                best = vals[j]
-                if best == -np.inf:
-                    continue
-                lead = int(cand[j])
-                if self._hyst:
-                    inc = self._prev_winners.get(r, -1)
-                    if inc >= 0 and inc != lead and comp[inc] and mu[inc] + self._hyst >= best:
-                        lead = inc
-                leaders[r] = lead
-            if self._multi:
-                # a behavior wins only the resources of which it leads every one it needs;
-                # a resource whose leader lost another resource has no winner this tick
-                needs = self._needs
-                leaders = {
-                    r: b for r, b in leaders.items() if all(leaders.get(q) == b for q in needs[b])
-                }
+        leaders = contend(
+            self._layout,
+            mu,
+            self._comp,
+            previous=self._prev_winners,
+            hysteresis=self._hyst,
+            single=self._single,
+            multi=self._multi,
+        )
         if leaders != self._winner_idx:
             self._winner_idx = leaders
             self._winners = MappingProxyType(
@@ -902,47 +871,22 @@ class Executive:
         mode = self._mode
         if mode == Mode.GUIDED:
             for n in completions:
-                if n.spec is not None and n.spec.primitive in MOVING_PRIMITIVES:
-                    self._guided = False
-                    self._force_since = None
-        if not winners:
-            self._drive = None
-            return None
-        best = -1
-        if len(winners) == 1:
-            (b,) = winners.values()
-            spec = self._behaviors[b].spec
-            assert spec is not None
-            if spec.primitive in MOVING_PRIMITIVES:
-                best = b
-        else:
-            best_mu = -np.inf
-            for r in self._resources:  # ties: resource declaration order
-                b = winners.get(r, -1)
-                if b < 0:
-                    continue
-                spec = self._behaviors[b].spec
-                assert spec is not None
-                if spec.primitive in MOVING_PRIMITIVES and self._mu[b] > best_mu:
-                    best, best_mu = b, float(self._mu[b])
+                if n.spec is not None and n.spec.primitive.moves:
+                    self._guidance.reset()
+        best = drive_candidate(winners, self._resources, self._prims, self._mu) if winners else -1
         if best < 0:
             self._drive = None
             return None
         node = self._behaviors[best]
-        spec = node.spec
-        assert spec is not None
-        prim = spec.primitive
+        prim = self._prims[best]
         tj = int(self._btidx[best])
         has_target = tj < len(self._tkeys)
-        allow = True
-        if mode == Mode.PASSIVE:
-            # the operator brings the end effector into the target's area; then the
-            # robot adjusts and executes the operation there
-            allow = prim == Primitive.FOLLOW or (has_target and bool(self._inside[tj]))
-        elif mode == Mode.GUIDED and prim == Primitive.REACH:
-            if not self._guided:
-                self._guided = self._guidance(obs, tj)
-            allow = self._guided
+        allow = mode_allows(
+            mode,
+            prim,
+            inside=has_target and bool(self._inside[tj]),
+            guided=lambda: self._guidance.update(obs.time, obs.human_force, float(self._h_t[tj])),
+        )
         if not allow:
             self._drive = None
             return None
@@ -957,23 +901,6 @@ class Executive:
             self._drive_cache[best] = drv
         self._drive = drv
         return drv
-
-    def _guidance(self, obs: Observation, tj: int) -> bool:
-        """Guided mode: whether the operator guided the robot since the last accomplishment."""
-        if tj < len(self._tkeys) and self._h_t[tj] > 0.0:
-            return True
-        f = obs.human_force
-        fn = math.sqrt(float(f[0]) ** 2 + float(f[1]) ** 2 + float(f[2]) ** 2)
-        if not math.isfinite(fn):
-            raise ObservationError(
-                f"human_force must be a finite (3,) vector in newtons, got {np.asarray(f).tolist()}"
-            )
-        if fn >= self._g_force:
-            if self._force_since is None:
-                self._force_since = float(obs.time)
-            return float(obs.time) - self._force_since >= self._g_time
-        self._force_since = None
-        return False
 
     # ------------------------------------------------------------------
     # introspection: views, explanations, trace
@@ -1005,13 +932,13 @@ class Executive:
             parent=None if n.parent is None else n.parent.id,
             children=tuple(c.id for c in n.children),
             releaser=n.releaser,
-            postcondition=n.post,
+            postcondition=n.postcondition,
             spec=n.spec,
             weight=n.weight,
-            released=n.rel,
+            released=n.released,
             enabled=n.enabled,
-            accomplished=n.done,
-            ancestor_accomplished=n.anc_done,
+            accomplished=n.accomplished,
+            ancestor_accomplished=n.ancestor_accomplished,
             competing=competing,
             mu=mu,
             t=n.t,
@@ -1044,7 +971,8 @@ class Executive:
         """
         from hrcdsl.executive.explain import explain_node
 
-        return explain_node(self, self._node(node_id))
+        self._node(node_id)  # an unknown id raises UnknownNodeError
+        return explain_node(self, node_id)
 
     def record(self) -> dict[str, object]:
         """The JSON-able trace record of the last tick (format: ``docs/trace.md``)."""
@@ -1094,14 +1022,45 @@ class Executive:
             "nodes": nodes,
             "winners": dict(self._winners),
             "drive": drive,
-            "accomplished": self._root.done,
+            "accomplished": self._root.accomplished,
             "newly_accomplished": list(self._newly),
         }
 
-    # internal accessors for explain/graph (same package)
+    # ------------------------------------------------------------------
+    # read-only state of the last tick (for explanations, graphs, tools)
+    # ------------------------------------------------------------------
+
     @property
-    def _lambda(self) -> float:
+    def winners(self) -> Mapping[str, str | None]:
+        """The winner's node id per declared resource at the last tick (``None``: nobody)."""
+        return self._winners
+
+    @property
+    def drive(self) -> Drive | None:
+        """The drive decided at the last tick (``None``: fully compliant)."""
+        return self._drive
+
+    @property
+    def lam(self) -> float:
+        """λ of Eq. 5: the intention score below which the human influence is 0."""
         return self._lam
+
+    @property
+    def d_max(self) -> float:
+        """``d_MAX`` of Eq. 4 in metres."""
+        return self._d_max
+
+    @property
+    def hysteresis(self) -> float:
+        """The contention hysteresis margin δ ≥ 0 (0: the paper's plain argmax)."""
+        return self._hyst
+
+    def path_length(self, target: str) -> float:
+        """``d(i)`` of Eq. 4 (metres) for ``target`` at the last tick (inf before any)."""
+        j = self._tindex.get(target)
+        if j is None:
+            raise ExecutiveError(f"unknown target {target!r}")
+        return float(self._d[j])
 
 
 def _seq(n: _Node) -> int:
@@ -1120,4 +1079,3 @@ def _check_type(key: str, vtype: str, value: Value) -> None:
         raise ExecutiveError(f"variable {key!r} is a {vtype}; {value!r} is not")
     if vtype == "number" and not math.isfinite(float(value)):
         raise ExecutiveError(f"variable {key!r} must be finite, got {value!r}")
-

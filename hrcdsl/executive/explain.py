@@ -26,7 +26,7 @@ from hrcdsl.ltm import (
 )
 
 if TYPE_CHECKING:
-    from hrcdsl.executive.executive import Executive, _Node
+    from hrcdsl.executive.executive import Executive, NodeView
 
 
 @dataclass(frozen=True)
@@ -109,9 +109,10 @@ def _why_false(cond: Condition, w: object) -> str:
     return _atoms(cond, w)
 
 
-def explain_node(ex: Executive, n: _Node) -> Explanation:
-    """Build the explanation of node ``n`` of executive ``ex``."""
-    w = ex._world
+def explain_node(ex: Executive, node_id: str) -> Explanation:
+    """Build the explanation of node ``node_id`` of executive ``ex`` (public API only)."""
+    w = ex.world
+    n = ex.view(node_id)
     lines: list[str] = []
     kind = "abstract task"
     if n.spec is not None:
@@ -129,60 +130,57 @@ def explain_node(ex: Executive, n: _Node) -> Explanation:
                 f"enabled: its releaser '{n.releaser.text}' holds, and so do all its ancestors'."
             )
     else:
-        path: list[_Node] = []
-        a: _Node | None = n
-        while a is not None:
-            path.append(a)
-            a = a.parent
-        culprit = next(x for x in reversed(path) if not x.rel)
-        who = "its releaser" if culprit is n else f"the releaser of its ancestor {culprit.id}"
+        path: list[NodeView] = [n]
+        while path[-1].parent is not None:
+            path.append(ex.view(path[-1].parent))
+        culprit = next(x for x in reversed(path) if not x.released)
+        who = "its releaser" if culprit.id == n.id else f"the releaser of its ancestor {culprit.id}"
         lines.append(
-            f"disabled: {who} '{culprit.releaser.text}' is false"
-            f"{_why_false(culprit.releaser, w)}."
+            f"disabled: {who} '{culprit.releaser.text}' is false{_why_false(culprit.releaser, w)}."
         )
 
     # accomplished
-    if n.done:
-        if n.spec is not None and n.post is None:
+    if n.accomplished:
+        if n.spec is not None and n.postcondition is None:
             lines.append(f"accomplished: its {n.spec.primitive} primitive reported done.")
-        elif n.post is None:
+        elif n.postcondition is None:
             lines.append("accomplished: all its subtasks are accomplished.")
         else:
-            atoms = _atoms(n.post, w)
-            lines.append(f"accomplished: its postcondition '{n.post.text}' holds{atoms}.")
+            atoms = _atoms(n.postcondition, w)
+            lines.append(f"accomplished: its postcondition '{n.postcondition.text}' holds{atoms}.")
     else:
-        if n.spec is not None and n.post is None:
+        if n.spec is not None and n.postcondition is None:
             lines.append(
                 f"not accomplished: it finishes when its {n.spec.primitive} primitive reports done."
             )
-        elif n.post is None:
-            left = [c.id.rsplit("/", 1)[-1] for c in n.children if not c.done]
+        elif n.postcondition is None:
+            left = [c.rsplit("/", 1)[-1] for c in n.children if not ex.view(c).accomplished]
             lines.append(
                 f"not accomplished: {len(left)} of {len(n.children)} subtasks are not yet "
                 f"accomplished ({', '.join(left)})."
             )
         else:
             lines.append(
-                f"not accomplished: its postcondition '{n.post.text}' is false"
-                f"{_why_false(n.post, w)}."
+                f"not accomplished: its postcondition '{n.postcondition.text}' is false"
+                f"{_why_false(n.postcondition, w)}."
             )
-    if n.anc_done:
-        a2 = n.parent
-        while a2 is not None and not a2.done:
-            a2 = a2.parent
+    if n.ancestor_accomplished:
+        a2 = None if n.parent is None else ex.view(n.parent)
+        while a2 is not None and not a2.accomplished:
+            a2 = None if a2.parent is None else ex.view(a2.parent)
         lines.append(
             f"retired: its ancestor {a2.id if a2 else '?'} is accomplished, "
             "so it no longer competes."
         )
 
-    view = ex._view(n)
+    view = n
     lines.append(_activation_line(ex, n, view.mu, view.a, view.h, view.s_h))
 
     won: list[str] = []
     lost: list[tuple[str, str | None]] = []
     if n.spec is not None and n.spec.resources:
         for r in n.spec.resources:
-            winner = ex._winners.get(r)
+            winner = ex.winners.get(r)
             if not view.competing:
                 continue
             if winner == n.id:
@@ -205,11 +203,11 @@ def explain_node(ex: Executive, n: _Node) -> Explanation:
                 "it is disabled"
                 if not n.enabled
                 else "it is accomplished"
-                if n.done
+                if n.accomplished
                 else "an ancestor is accomplished"
             )
             lines.append(f"does not compete for {', '.join(n.spec.resources)}: {why}.")
-        drv = ex._drive
+        drv = ex.drive
         if drv is not None and drv.node == n.id:
             lines.append(f"drives the robot ({ex.mode} mode).")
         elif won and n.spec.primitive.moves:
@@ -217,7 +215,7 @@ def explain_node(ex: Executive, n: _Node) -> Explanation:
     return Explanation(
         node=n.id,
         enabled=n.enabled,
-        accomplished=n.done,
+        accomplished=n.accomplished,
         competing=view.competing,
         mu=view.mu,
         won=tuple(won),
@@ -227,25 +225,26 @@ def explain_node(ex: Executive, n: _Node) -> Explanation:
 
 
 def _activation_line(
-    ex: Executive, n: _Node, mu: float, a: float | None, h: float | None, sh: float | None
+    ex: Executive, n: NodeView, mu: float, a: float | None, h: float | None, sh: float | None
 ) -> str:
     if n.parent is None:
         t_txt = f"t = {n.t:.4f} (μ of the root)"
     else:
-        t_txt = f"t = {n.t:.4f} (w {n.weight:g} × μ {n.parent.t:.4f} of {n.parent.id})"
+        pt = ex.view(n.parent).t
+        t_txt = f"t = {n.t:.4f} (w {n.weight:g} × μ {pt:.4f} of {n.parent})"
     if a is None or h is None or sh is None:
         return f"μ = {mu:.4f} = {t_txt}; no target, so no bottom-up contribution."
-    j = ex._tindex[str(n.spec.target)] if n.spec and n.spec.target is not None else 0
-    d = float(ex._d[j])
-    rel = "≥" if sh >= ex._lambda else "<"
+    assert n.spec is not None and n.spec.target is not None  # a is set only with a target
+    d = ex.path_length(str(n.spec.target))
+    rel = "≥" if sh >= ex.lam else "<"
     return (
         f"μ = {mu:.4f} = {t_txt} + m_h·h {ex.balance:g}×{h:.4f} + m_a·a "
-        f"{1 - ex.balance:g}×{a:.4f}; a from d = {fmt(d)} m (d_MAX = {ex._d_max:g} m), "
-        f"h from s_h = {sh:.4f} {rel} λ = {ex._lambda:g}."
+        f"{1 - ex.balance:g}×{a:.4f}; a from d = {fmt(d)} m (d_MAX = {ex.d_max:g} m), "
+        f"h from s_h = {sh:.4f} {rel} λ = {ex.lam:g}."
     )
 
 
-def _lost_line(ex: Executive, n: _Node, r: str, winner: str | None, mu: float) -> str:
+def _lost_line(ex: Executive, n: NodeView, r: str, winner: str | None, mu: float) -> str:
     if winner is None:
         lead = _leader(ex, r)
         if lead == n.id:
@@ -274,7 +273,7 @@ def _lost_line(ex: Executive, n: _Node, r: str, winner: str | None, mu: float) -
         )
     return (
         f"lost {r} to {winner} (μ = {wv.mu:.4f}), which keeps it by the hysteresis margin "
-        f"{ex._hyst:g} or because {n.id} does not lead every resource it needs."
+        f"{ex.hysteresis:g} or because {n.id} does not lead every resource it needs."
     )
 
 
@@ -289,7 +288,7 @@ def _leader(ex: Executive, r: str) -> str | None:
     return best
 
 
-def _no_drive_reason(ex: Executive, n: _Node) -> str:
+def _no_drive_reason(ex: Executive, n: NodeView) -> str:
     spec = n.spec
     assert spec is not None
     if ex.mode == Mode.PASSIVE:

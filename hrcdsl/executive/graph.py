@@ -36,7 +36,7 @@ def to_dot(ex: Executive, record: Mapping[str, object] | None = None) -> str:
         w = record.get("winners")
         winners = w if isinstance(w, dict) else {}
     else:
-        winners = ex._winners
+        winners = ex.winners
     wins: dict[str, list[str]] = {}
     for r, nid in winners.items():
         if isinstance(nid, str):
