@@ -35,6 +35,7 @@ operations over the behaviors.
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -43,6 +44,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.executive.arrays import Codes, ExprProgram, NotVectorisable, TreeProgram
 from hrcdsl.executive.contention import Contenders, contend
 from hrcdsl.executive.gating import GuidanceLatch, drive_candidate, mode_allows
 from hrcdsl.executive.intention import IntentionSource
@@ -70,32 +72,75 @@ from hrcdsl.ltm import (
 if TYPE_CHECKING:
     from hrcdsl.executive.explain import Explanation
 
+REGIMES = ("auto", "incremental", "arrays")
+"""Evaluation regimes of :class:`Executive` (``regime=``)."""
+CROSSOVER_BASE = 40
+"""``auto``: changed inputs per tick from which the array program runs, plus …"""
+CROSSOVER_PER_NODE = 0.02
+"""… this many per WM node (measured on the bench box, ``docs/executive.md``)."""
 MAX_DEPTH = 64
 """Allocation depth guard: a schema expansion deeper than this is an error."""
 _EMPTY: frozenset[str] = frozenset()
 _F64 = npt.NDArray[np.float64]
 
 
-class _Node:
-    """One WM node ``(m_b, r_b, p_b, x_b, μ_b)`` plus its runtime state."""
+class _State:
+    """The WM's runtime flags, one entry per node in preorder.
+
+    Each flag is a ``bytearray`` (fast single-entry access for the incremental
+    regime) with a numpy boolean view of the same memory (whole-array writes
+    for the array regime); ``pending`` likewise as int64.
+    """
 
     __slots__ = (
-        "accomplished",
-        "ancestor_accomplished",
+        "acc",
+        "anc",
+        "en",
+        "fired",
+        "latched",
+        "pend",
+        "rel",
+        "v_acc",
+        "v_anc",
+        "v_en",
+        "v_fired",
+        "v_latched",
+        "v_pend",
+        "v_rel",
+    )
+
+    def __init__(self, n: int) -> None:
+        self.rel = bytearray(b"\x01" * n)  # releaser value
+        self.en = bytearray(b"\x01" * n)  # own and every ancestor's releaser hold
+        self.acc = bytearray(n)  # accomplished (postcondition holds / latched)
+        self.anc = bytearray(n)  # some proper ancestor is accomplished
+        self.latched = bytearray(n)  # primitive reported done (behaviors without completion)
+        self.fired = bytearray(n)  # effects applied
+        self.pend = array("q", bytes(8 * n))  # abstract without postcondition: open children
+        self.v_rel = np.frombuffer(self.rel, dtype=np.bool_)
+        self.v_en = np.frombuffer(self.en, dtype=np.bool_)
+        self.v_acc = np.frombuffer(self.acc, dtype=np.bool_)
+        self.v_anc = np.frombuffer(self.anc, dtype=np.bool_)
+        self.v_latched = np.frombuffer(self.latched, dtype=np.bool_)
+        self.v_fired = np.frombuffer(self.fired, dtype=np.bool_)
+        self.v_pend = np.frombuffer(self.pend, dtype=np.int64)
+
+
+class _Node:
+    """One WM node ``(m_b, r_b, p_b, x_b, μ_b)``; its runtime flags live in a :class:`_State`."""
+
+    __slots__ = (
         "bidx",
         "children",
         "depth",
-        "enabled",
-        "fired",
+        "i",
         "id",
-        "latched",
         "parent",
-        "pending",
         "postcondition",
-        "released",
         "releaser",
         "seq",
         "spec",
+        "st",
         "t",
         "term",
         "weight",
@@ -122,16 +167,67 @@ class _Node:
         self.spec = spec
         self.seq = seq
         self.depth: int = 0 if parent is None else parent.depth + 1
-        # runtime state
-        self.released = True  # releaser value
-        self.enabled = True  # own and every ancestor's releaser hold
-        self.accomplished = False  # accomplished (postcondition holds / latched)
-        self.latched = False  # primitive reported done (behaviors without completion)
-        self.ancestor_accomplished = False  # some proper ancestor is accomplished
-        self.fired = False  # effects applied
-        self.pending = 0  # abstract without postcondition: children not accomplished
+        self.st = _State(1)  # its own until the WM is (re)indexed
+        self.i = 0  # preorder index into st
         self.t = 0.0  # task-based influence t_b
         self.bidx = -1  # index among behaviors, -1 for abstract nodes
+
+    # runtime flags (0/1) in the shared state
+    @property
+    def released(self) -> int:
+        return self.st.rel[self.i]
+
+    @released.setter
+    def released(self, v: int) -> None:
+        self.st.rel[self.i] = v
+
+    @property
+    def enabled(self) -> int:
+        return self.st.en[self.i]
+
+    @enabled.setter
+    def enabled(self, v: int) -> None:
+        self.st.en[self.i] = v
+
+    @property
+    def accomplished(self) -> int:
+        return self.st.acc[self.i]
+
+    @accomplished.setter
+    def accomplished(self, v: int) -> None:
+        self.st.acc[self.i] = v
+
+    @property
+    def ancestor_accomplished(self) -> int:
+        return self.st.anc[self.i]
+
+    @ancestor_accomplished.setter
+    def ancestor_accomplished(self, v: int) -> None:
+        self.st.anc[self.i] = v
+
+    @property
+    def latched(self) -> int:
+        return self.st.latched[self.i]
+
+    @latched.setter
+    def latched(self, v: int) -> None:
+        self.st.latched[self.i] = v
+
+    @property
+    def fired(self) -> int:
+        return self.st.fired[self.i]
+
+    @fired.setter
+    def fired(self, v: int) -> None:
+        self.st.fired[self.i] = v
+
+    @property
+    def pending(self) -> int:
+        return self.st.pend[self.i]
+
+    @pending.setter
+    def pending(self, v: int) -> None:
+        self.st.pend[self.i] = v
 
     @property
     def is_behavior(self) -> bool:
@@ -140,7 +236,7 @@ class _Node:
     @property
     def live(self) -> bool:
         """Enabled and not inside an accomplished subtree."""
-        return self.enabled and not self.ancestor_accomplished
+        return bool(self.enabled and not self.ancestor_accomplished)
 
 
 @dataclass(frozen=True)
@@ -182,7 +278,9 @@ class Executive:
     resource (0: the paper's plain argmax); ``d_max`` ``d_MAX`` of Eq. 4 in
     metres (default: the program's ``param d_max``, else 1.0);
     ``guidance_force`` (N) and ``guidance_time`` (s) define hand guidance in
-    guided mode.
+    guided mode. ``regime`` picks the evaluator: ``auto`` (per tick, by the
+    number of changed inputs), ``incremental`` or ``arrays`` (the compiled
+    array program, :mod:`hrcdsl.executive.arrays`); all give the same results.
     """
 
     def __init__(
@@ -196,8 +294,12 @@ class Executive:
         d_max: float | None = None,
         guidance_force: float = GUIDANCE_FORCE,
         guidance_time: float = GUIDANCE_TIME,
+        regime: str = "auto",
     ) -> None:
         self._program = program
+        if regime not in REGIMES:
+            raise ExecutiveError(f"unknown regime {regime!r}; use {', '.join(REGIMES)}")
+        self._regime = regime
         m_h = program.balance if balance is None else balance
         if not (isinstance(m_h, int | float) and math.isfinite(m_h) and 0.0 <= m_h <= 1.0):
             raise ExecutiveError(f"balance m_h must be a number in [0, 1], got {m_h!r}")
@@ -269,6 +371,14 @@ class Executive:
         self._derived_order: list[str] = []
         self._derived_rank: dict[str, int] = {}
         self._key_derived: dict[str, list[str]] = {}
+
+        # --- array program (compiled at every (re)build) ------------------
+        self._codes = Codes()
+        self._ap: ExprProgram | None = None
+        self._tp: TreeProgram | None = None
+        self._crossover = 0
+        self._world_stale = False  # robot facts / derived in the dict lag the arrays
+        self._bulk = False
 
         # --- working memory ----------------------------------------------
         self._prev_winners: dict[str, int] = {}
@@ -434,6 +544,15 @@ class Executive:
             nodes.append(n)
             stack.extend(reversed(n.children))
         self._nodes = nodes  # preorder
+        # the flags move to one state over the new preorder; latches and fired
+        # effects are history and carry over, the rest is re-evaluated below
+        carried = [(n.latched, n.fired) for n in nodes]
+        st = _State(len(nodes))
+        for i, n in enumerate(nodes):
+            n.st = st
+            n.i = i
+            st.latched[i], st.fired[i] = carried[i]
+        self._st = st
         behaviors = sorted((n for n in nodes if n.is_behavior), key=lambda n: n.seq)
         self._behaviors = behaviors
         for n in nodes:
@@ -481,6 +600,8 @@ class Executive:
             if k in self._key_derived and k not in key_slots
         ]
         self._node_index = {n.id: i for i, n in enumerate(nodes)}
+        self._bnode = np.array([b.i for b in behaviors], dtype=np.intp)
+        self._compile_arrays()
         self._full_eval()
         self._drive_cache = {}
         # arrays of the last tick (initial: nothing observed yet)
@@ -491,6 +612,94 @@ class Executive:
         self._candidates_cache: tuple[str, ...] | None = None
         self._prev_winners = {r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn}
         self._winner_idx = {"": -1}  # never equal to a real leader map: refresh the names
+
+    def _compile_arrays(self) -> None:
+        """Compile every condition of the WM into the array program (``docs/executive.md``)."""
+        self._ap = self._tp = None
+        self._world_stale = False  # the dict is current after a rebuild's full evaluation
+        if self._regime == "incremental":
+            return
+        kinds: dict[str, str] = {k: vd.type for k, vd in self._program.variables.items()}
+        for j in range(len(self._tkeys)):
+            kinds[self._reached_keys[j]] = "bool"
+            kinds[self._inside_keys[j]] = "bool"
+            kinds[self._dist_keys[j]] = "number"
+        ap = ExprProgram(kinds, self._derived, self._codes)
+        try:
+            rel = [ap.slot(n.releaser) for n in self._nodes]
+            post = [
+                None if n.postcondition is None else ap.slot(n.postcondition) for n in self._nodes
+            ]
+        except NotVectorisable as exc:
+            if self._regime == "arrays":
+                raise ExecutiveError(f"regime 'arrays': {exc}; use regime 'auto'") from exc
+            return
+        ap.finish()
+        self._tp = TreeProgram.build(
+            [-1 if n.parent is None else n.parent.i for n in self._nodes],
+            [ap.slot_index(r) for r in rel],
+            [None if p is None else ap.slot_index(p) for p in post],
+            [n.is_behavior and n.postcondition is None for n in self._nodes],
+            [not n.is_behavior and n.postcondition is None for n in self._nodes],
+        )
+        w = self._world
+        for key, slot in ap.key_slot.items():
+            ap.base[slot] = self._codes.value(w[key])
+        ks = ap.key_slot
+        self._reached_slots = np.array([ks[k] for k in self._reached_keys], dtype=np.intp)
+        self._inside_slots = np.array([ks[k] for k in self._inside_keys], dtype=np.intp)
+        self._dist_slots = np.array([ks[k] for k in self._dist_keys], dtype=np.intp)
+        self._ap = ap
+        self._crossover = int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
+
+    def _settle_arrays(self, newly: list[str], completions: list[_Node]) -> None:
+        """The array regime: evaluate the whole WM as array operations until stable."""
+        ap, tp, st = self._ap, self._tp, self._st
+        assert ap is not None and tp is not None
+        bn = self._bnode
+        behaviors = self._behaviors
+        w = self._world
+        acc_prev = st.v_acc.copy()
+        rose = np.zeros(tp.n, dtype=bool)
+        guard = len(behaviors) + 2
+        while True:
+            v = ap.run()
+            rel, en, acc, anc = tp.flags(v, st.v_latched, st.v_pend)
+            rose |= acc & ~acc_prev
+            acc_prev = acc
+            open_b = en[bn] & ~anc[bn]
+            fire = np.flatnonzero(open_b & acc[bn] & ~st.v_fired[bn])
+            wrote = False
+            for b in fire.tolist():  # behavior order is allocation order
+                n = behaviors[b]
+                st.fired[n.i] = 1
+                completions.append(n)
+                assert n.spec is not None
+                for eff in n.spec.effects:
+                    if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
+                        self._write_variable(eff.key, eff.value)
+                        wrote = True
+            if not wrote:
+                break
+            guard -= 1
+            if guard < 0:  # pragma: no cover - effects fire once each, so this cannot loop
+                raise ExecutiveError("world state does not settle")
+        st.v_rel[:] = rel
+        st.v_en[:] = en
+        st.v_acc[:] = acc
+        st.v_anc[:] = anc
+        got = np.flatnonzero(rose & acc)
+        if got.size:
+            nodes = self._nodes
+            newly.extend(nodes[i].id for i in got.tolist())
+        lo = open_b & ~acc[bn]
+        if not np.array_equal(lo, self._live_open):
+            self._live_open = lo
+            self._candidates_cache = None
+            self._comp = lo & self._has_res
+        self._dirty.clear()
+        self._fire_check.clear()
+        self._live_check.clear()
 
     def _full_eval(self) -> None:
         w = self._world
@@ -517,7 +726,7 @@ class Executive:
     def _done_value(self, n: _Node) -> bool:
         if n.is_behavior:
             if n.postcondition is None:
-                return n.latched
+                return bool(n.latched)
             return bool(n.postcondition.evaluate(self._world))
         if n.postcondition is None:
             return all(c.accomplished for c in n.children)
@@ -540,13 +749,52 @@ class Executive:
             raise ExecutiveError(f"unknown variable {key!r}; declared: {declared}")
         _check_type(key, vd.type, value)
         if self._world[key] != value or type(self._world[key]) is not type(value):
-            self._world[key] = value
-            self._dirty.add(key)
+            self._write_variable(key, value)
+
+    def _write_variable(self, key: str, value: Value) -> None:
+        """Write a variable into the world (dict and array column) and mark it changed."""
+        self._world[key] = value
+        self._dirty.add(key)
+        if self._ap is not None:
+            self._ap.base[self._ap.key_slot[key]] = self._codes.value(value)
 
     @property
     def world(self) -> Mapping[str, Value]:
         """The current world state (variables, derived predicates, robot facts), read-only."""
+        if self._world_stale:
+            self._sync_world()
         return MappingProxyType(self._world)
+
+    @property
+    def regime(self) -> str:
+        """The evaluation regime asked for: ``auto``, ``incremental`` or ``arrays``.
+
+        ``auto`` picks per tick: the array program when the number of changed
+        inputs reaches :attr:`crossover`, else the incremental evaluator.
+        """
+        return self._regime
+
+    @property
+    def crossover(self) -> int:
+        """Changed inputs per tick from which ``auto`` evaluates the array program."""
+        return self._crossover
+
+    @property
+    def last_tick_bulk(self) -> bool:
+        """Whether the last tick was evaluated by the array program."""
+        return self._bulk
+
+    def _sync_world(self) -> None:
+        """Bring the world dict up to date after array-program ticks (robot facts, derived)."""
+        w = self._world
+        for j in range(len(self._tkeys)):
+            w[self._reached_keys[j]] = bool(self._reached[j])
+            w[self._inside_keys[j]] = bool(self._inside[j])
+        for j in self._dist_watch:
+            w[self._dist_keys[j]] = float(self._dist[j])
+        for key in self._derived_order:
+            w[key] = self._derived[key].evaluate(w)
+        self._world_stale = False
 
     @property
     def program(self) -> Program:
@@ -589,45 +837,69 @@ class Executive:
         s = float(ee[0] + ee[1] + ee[2])
         if s != s or s in (math.inf, -math.inf):
             raise ObservationError(f"ee_position must be finite (metres), got {ee.tolist()}")
-        w = self._world
-        dirty = self._dirty
         n_t = len(self._tkeys)
+        latch: list[_Node] = []
+        if obs.primitive_done:
+            for nid in obs.primitive_done:
+                node = self._node(nid)
+                if node.is_behavior and node.postcondition is None and not node.latched:
+                    node.latched = True
+                    latch.append(node)
+        n_changed = len(self._dirty) + len(latch)
         if n_t:
             diff = self._tpos - ee
             dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
             reached = dist <= self._trad
             inside = dist <= self._tarea
             changed = np.flatnonzero((reached != self._reached) | (inside != self._inside))
-            if changed.size:
-                for j in changed.tolist():
-                    r = bool(reached[j])
-                    i = bool(inside[j])
-                    if w[self._reached_keys[j]] is not r:
-                        w[self._reached_keys[j]] = r
-                        dirty.add(self._reached_keys[j])
-                    if w[self._inside_keys[j]] is not i:
-                        w[self._inside_keys[j]] = i
-                        dirty.add(self._inside_keys[j])
-            self._reached = reached
-            self._inside = inside
-            self._dist = dist
-            for j in self._dist_watch:
-                dj = float(dist[j])
-                if w[self._dist_keys[j]] != dj:
-                    w[self._dist_keys[j]] = dj
-                    dirty.add(self._dist_keys[j])
+            n_changed += 2 * changed.size + len(self._dist_watch)
+        ap = self._ap
+        bulk = ap is not None and (self._regime == "arrays" or n_changed >= self._crossover)
+        self._bulk = bulk
         newly: list[str] = []
         completions: list[_Node] = []
-        if obs.primitive_done:
-            for nid in obs.primitive_done:
-                node = self._node(nid)
-                if node.is_behavior and node.postcondition is None and not node.latched:
-                    node.latched = True
-                    if not node.accomplished:
-                        self._set_done(node, True, newly)
-        self._settle(newly, completions)
-        if self._live_check:
-            self._refresh_live()
+        if bulk:
+            assert ap is not None
+            if n_t:
+                base = ap.base
+                base[self._reached_slots] = reached
+                base[self._inside_slots] = inside
+                base[self._dist_slots] = dist
+                self._reached = reached
+                self._inside = inside
+                self._dist = dist
+            self._world_stale = True
+            self._settle_arrays(newly, completions)
+        else:
+            if self._world_stale:
+                self._sync_world()
+            w = self._world
+            dirty = self._dirty
+            if n_t:
+                if changed.size:
+                    for j in changed.tolist():
+                        r = bool(reached[j])
+                        i = bool(inside[j])
+                        if w[self._reached_keys[j]] is not r:
+                            w[self._reached_keys[j]] = r
+                            dirty.add(self._reached_keys[j])
+                        if w[self._inside_keys[j]] is not i:
+                            w[self._inside_keys[j]] = i
+                            dirty.add(self._inside_keys[j])
+                self._reached = reached
+                self._inside = inside
+                self._dist = dist
+                for j in self._dist_watch:
+                    dj = float(dist[j])
+                    if w[self._dist_keys[j]] != dj:
+                        w[self._dist_keys[j]] = dj
+                        dirty.add(self._dist_keys[j])
+            for node in latch:
+                if not node.accomplished:
+                    self._set_done(node, True, newly)
+            self._settle(newly, completions)
+            if self._live_check:
+                self._refresh_live()
 
         # --- activations (Eqs. 1, 3, 4, 5) -------------------------------
         if n_t:
@@ -664,7 +936,7 @@ class Executive:
         if cands is None:
             cands = self._candidates()
         return Decision(
-            self._time, self._winners, drive, cands, self._root.accomplished, self._newly
+            self._time, self._winners, drive, cands, bool(self._root.accomplished), self._newly
         )
 
     def _path_lengths(self, obs: Observation, dist: _F64) -> _F64:
@@ -754,8 +1026,7 @@ class Executive:
                         assert n.spec is not None
                         for eff in n.spec.effects:
                             if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
-                                w[eff.key] = eff.value
-                                self._dirty.add(eff.key)
+                                self._write_variable(eff.key, eff.value)
             if not self._dirty:
                 return
             guard -= 1
@@ -935,10 +1206,10 @@ class Executive:
             postcondition=n.postcondition,
             spec=n.spec,
             weight=n.weight,
-            released=n.released,
-            enabled=n.enabled,
-            accomplished=n.accomplished,
-            ancestor_accomplished=n.ancestor_accomplished,
+            released=bool(n.released),
+            enabled=bool(n.enabled),
+            accomplished=bool(n.accomplished),
+            ancestor_accomplished=bool(n.ancestor_accomplished),
             competing=competing,
             mu=mu,
             t=n.t,
@@ -976,6 +1247,8 @@ class Executive:
 
     def record(self) -> dict[str, object]:
         """The JSON-able trace record of the last tick (format: ``docs/trace.md``)."""
+        if self._world_stale:
+            self._sync_world()
         world: dict[str, object] = {}
         for key in self._program.variables:
             world[key] = self._world[key]
@@ -1022,7 +1295,7 @@ class Executive:
             "nodes": nodes,
             "winners": dict(self._winners),
             "drive": drive,
-            "accomplished": self._root.accomplished,
+            "accomplished": bool(self._root.accomplished),
             "newly_accomplished": list(self._newly),
         }
 

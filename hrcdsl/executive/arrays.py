@@ -1,0 +1,389 @@
+"""The working memory compiled to an array program (the executive's bulk regime).
+
+:class:`ExprProgram` flattens every releaser, postcondition and derived
+predicate of a WM into one value vector ``V`` (float64): the world keys
+(variables and robot facts ``reached``/``inside``/``distance`` per target)
+are its first columns, constants follow, then one slot per distinct
+sub-expression. Sub-expressions are hash-consed (a condition written a
+thousand times is one slot) and grouped by (depth, operator): each group is
+one vectorised gather / compare / reduce over index arrays — ``and``/``or``
+operands in a CSR layout (one flat index array plus segment starts, reduced
+with ``minimum``/``maximum.reduceat``). A derived predicate is an alias of
+its expression's slot. Evaluating the whole program is therefore a fixed
+number of numpy operations per tick, however many nodes read it.
+
+:class:`TreeProgram` turns the values into the node flags of the semantics
+(``docs/executive.md``): *released* (the releaser's slot is true),
+*enabled* (released and the parent enabled: one masked gather per tree
+level), *accomplished* (postcondition, latched primitive, or — abstract
+tasks without one — every child accomplished: one ``bincount`` per tree
+level, bottom-up) and *ancestor accomplished* (one gather per level).
+
+Values follow the Python semantics of :func:`hrcdsl.ltm.compile_expr`:
+booleans are 0/1, atoms are interned to integer codes (only ``==``/``!=``
+compare them), truthiness is ``!= 0`` (NaN is true), division by zero
+gives ±inf (0/0 gives 0). Expressions whose Python value is not a number
+(``and``/``or`` over non-booleans, ordering or arithmetic on atoms, truth
+of an atom) are not compiled: :func:`compile_program` raises
+:class:`NotVectorisable` and the executive keeps its incremental regime.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hrcdsl.ltm import And, Arith, Compare, Condition, Const, Expr, Not, Or, Ref, Value
+
+F64 = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
+Index = npt.NDArray[np.intp]
+Kind = str  # "bool" | "number" | "atom"
+
+
+class NotVectorisable(Exception):
+    """An expression whose Python value the array program cannot reproduce."""
+
+
+class Codes:
+    """Interned atom codes: each distinct atom string gets one float code."""
+
+    def __init__(self) -> None:
+        self._codes: dict[str, float] = {}
+
+    def code(self, s: str) -> float:
+        """The code of atom ``s`` (a new one on first sight)."""
+        c = self._codes.get(s)
+        if c is None:
+            c = float(len(self._codes))
+            self._codes[s] = c
+        return c
+
+    def value(self, v: Value) -> float:
+        """``v`` as a column value: bool 0/1, number as float, atom as its code."""
+        if isinstance(v, str):
+            return self.code(v)
+        return float(v)
+
+
+_CMP: dict[str, Callable[[F64, F64], Mask]] = {
+    "==": np.equal,
+    "!=": np.not_equal,
+    "<": np.less,
+    "<=": np.less_equal,
+    ">": np.greater,
+    ">=": np.greater_equal,
+}
+
+
+def _div(a: F64, b: F64) -> F64:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = a / np.where(b == 0.0, 1.0, b)
+    z = np.where(a > 0, np.inf, np.where(a < 0, -np.inf, 0.0))
+    return np.where(b == 0.0, z, q)
+
+
+_ARITH: dict[str, Callable[[F64, F64], F64]] = {
+    "+": np.add,
+    "-": np.subtract,
+    "*": np.multiply,
+    "/": _div,
+}
+
+
+@dataclass
+class _Op:
+    level: int
+    kind: str  # "not", "cmp:<op>", "arith:<op>", "and", "or"
+    args: tuple[int, ...]  # operand expression ids
+
+
+class ExprProgram:
+    """Every condition of a WM as grouped vector operations over one value vector.
+
+    ``keys`` maps each base world key to its kind; ``derived`` the derived
+    predicates' conditions (resolved by alias). :meth:`slot` compiles a
+    condition and returns its slot; :meth:`finish` lays the slots out; then
+    :attr:`base` (the first ``len(keys)`` entries of :attr:`values`) is
+    written by the owner and :meth:`run` evaluates everything.
+    """
+
+    def __init__(
+        self, keys: Mapping[str, Kind], derived: Mapping[str, Condition], codes: Codes
+    ) -> None:
+        self._codes = codes
+        self.key_slot: dict[str, int] = {k: i for i, k in enumerate(keys)}
+        self._key_kind: dict[str, Kind] = dict(keys)
+        self._derived = derived
+        self._memo: dict[object, int] = {}  # hash-consing: expression -> id
+        self._kind: list[Kind] = [self._key_kind[k] for k in keys]
+        self._level: list[int] = [0] * len(keys)
+        self._const: dict[int, float] = {}  # constant id -> value
+        self._ops: dict[int, _Op] = {}
+        self._resolving: set[str] = set()
+        self._slot_of: list[int] = []
+        self.values: F64 = np.zeros(0)
+        self.base: F64 = np.zeros(0)
+        self._steps: list[Callable[[F64], None]] = []
+
+    # --- compilation ------------------------------------------------------
+
+    def _new(self, kind: Kind, level: int) -> int:
+        self._kind.append(kind)
+        self._level.append(level)
+        return len(self._kind) - 1
+
+    def expr(self, e: Expr) -> int:
+        """The id of expression ``e`` (compiled once per distinct expression)."""
+        key: object = ("c", type(e.value), e.value) if isinstance(e, Const) else e
+        got = self._memo.get(key)
+        if got is not None:
+            return got
+        i = self._compile(e)
+        self._memo[key] = i
+        return i
+
+    def _compile(self, e: Expr) -> int:
+        if isinstance(e, Const):
+            v = e.value
+            kind = "atom" if isinstance(v, str) else "bool" if isinstance(v, bool) else "number"
+            i = self._new(kind, 0)
+            self._const[i] = self._codes.value(v)
+            return i
+        if isinstance(e, Ref):
+            if e.key in self.key_slot:
+                return self.key_slot[e.key]
+            cond = self._derived.get(e.key)
+            if cond is None or e.key in self._resolving:
+                raise NotVectorisable(f"unknown or cyclic key {e.key!r}")
+            self._resolving.add(e.key)
+            try:
+                return self.expr(cond.expr)
+            finally:
+                self._resolving.discard(e.key)
+        if isinstance(e, Not):
+            a = self.expr(e.operand)
+            if self._kind[a] == "atom":
+                raise NotVectorisable("truth of an atom")
+            return self._op("not", (a,), "bool")
+        if isinstance(e, And | Or):
+            if not e.operands:
+                return self.expr(Const(isinstance(e, And)))
+            args = tuple(self.expr(o) for o in e.operands)
+            for a in args:
+                if self._kind[a] != "bool" and not self._is_01(a):
+                    raise NotVectorisable("and/or over a value that is not a boolean")
+            if len(args) == 1:
+                return args[0]
+            return self._op("and" if isinstance(e, And) else "or", args, "bool")
+        if isinstance(e, Compare):
+            a, b = self.expr(e.left), self.expr(e.right)
+            ka, kb = self._kind[a], self._kind[b]
+            if (ka == "atom") != (kb == "atom"):
+                raise NotVectorisable("comparison of an atom with a number")
+            if ka == "atom" and e.op not in ("==", "!="):
+                raise NotVectorisable("ordering of atoms")
+            return self._op("cmp:" + e.op, (a, b), "bool")
+        if isinstance(e, Arith):
+            a, b = self.expr(e.left), self.expr(e.right)
+            if "atom" in (self._kind[a], self._kind[b]):
+                raise NotVectorisable("arithmetic on an atom")
+            return self._op("arith:" + e.op, (a, b), "number")
+        raise NotVectorisable(f"not an expression: {e!r}")  # pragma: no cover
+
+    def _is_01(self, i: int) -> bool:
+        return self._const.get(i) in (0.0, 1.0)
+
+    def _op(self, kind: str, args: tuple[int, ...], result: Kind) -> int:
+        level = 1 + max(self._level[a] for a in args)
+        i = self._new(result, level)
+        self._ops[i] = _Op(level, kind, args)
+        return i
+
+    def slot(self, cond: Condition) -> int:
+        """Compile ``cond``; its value's slot after :meth:`finish`."""
+        return self.expr(cond.expr)
+
+    def finish(self) -> None:
+        """Lay out the slots (base keys, constants, then ops grouped by level and kind)."""
+        n_keys = len(self.key_slot)
+        order = list(range(n_keys)) + list(self._const)
+        groups: dict[tuple[int, str], list[int]] = {}
+        for i, op in self._ops.items():
+            groups.setdefault((op.level, op.kind), []).append(i)
+        keys = sorted(groups)
+        for g in keys:
+            order.extend(groups[g])
+        slot_of = [0] * len(self._kind)
+        for s, i in enumerate(order):
+            slot_of[i] = s
+        self._slot_of = slot_of
+        self.values = np.zeros(len(order))
+        self.base = self.values[:n_keys]
+        for i, v in self._const.items():
+            self.values[slot_of[i]] = v
+        steps: list[Callable[[F64], None]] = []
+        for g in keys:
+            ids = groups[g]
+            lo = slot_of[ids[0]]
+            hi = lo + len(ids)
+            kind = g[1]
+            ops = [self._ops[i] for i in ids]
+            if kind == "not":
+                a = np.array([slot_of[o.args[0]] for o in ops], dtype=np.intp)
+                steps.append(_not_step(lo, hi, a))
+            elif kind.startswith("cmp:") or kind.startswith("arith:"):
+                fn = _CMP[kind[4:]] if kind.startswith("cmp:") else _ARITH[kind[6:]]
+                a = np.array([slot_of[o.args[0]] for o in ops], dtype=np.intp)
+                b = np.array([slot_of[o.args[1]] for o in ops], dtype=np.intp)
+                steps.append(_bin_step(lo, hi, a, b, fn))
+            else:  # and / or: CSR over operands
+                flat = np.array([slot_of[a] for o in ops for a in o.args], dtype=np.intp)
+                lens = np.array([len(o.args) for o in ops], dtype=np.intp)
+                starts = np.concatenate(([0], np.cumsum(lens)[:-1])).astype(np.intp)
+                red = np.minimum if kind == "and" else np.maximum
+                steps.append(_reduce_step(lo, hi, flat, starts, red))
+        self._steps = steps
+
+    def slot_index(self, i: int) -> int:
+        """The value-vector slot of expression id ``i`` (after :meth:`finish`)."""
+        return self._slot_of[i]
+
+    @property
+    def n_steps(self) -> int:
+        """Vector operations per evaluation (does not grow with the number of nodes)."""
+        return len(self._steps)
+
+    def run(self) -> F64:
+        """Evaluate every slot from :attr:`base`; returns :attr:`values`."""
+        v = self.values
+        for step in self._steps:
+            step(v)
+        return v
+
+
+def _not_step(lo: int, hi: int, a: Index) -> Callable[[F64], None]:
+    def step(v: F64) -> None:
+        v[lo:hi] = v[a] == 0.0
+
+    return step
+
+
+def _bin_step(
+    lo: int, hi: int, a: Index, b: Index, fn: Callable[[F64, F64], F64 | Mask]
+) -> Callable[[F64], None]:
+    def step(v: F64) -> None:
+        with np.errstate(all="ignore"):
+            v[lo:hi] = fn(v[a], v[b])
+
+    return step
+
+
+def _reduce_step(
+    lo: int, hi: int, flat: Index, starts: Index, red: np.ufunc
+) -> Callable[[F64], None]:
+    def step(v: F64) -> None:
+        v[lo:hi] = red.reduceat(v[flat] != 0.0, starts)
+
+    return step
+
+
+@dataclass(frozen=True)
+class TreeProgram:
+    """The WM tree as index arrays over nodes in preorder (for Eqs. 1–5's flags).
+
+    ``rel_slot[i]`` the value slot of node ``i``'s releaser; ``post_nodes``/
+    ``post_slot`` the nodes with a postcondition and its slot; ``latch_nodes``
+    the behaviors without a completion condition; ``levels`` per depth ≥ 1
+    the (nodes, parents) index pair; ``agg`` deepest first, per depth, the
+    abstract nodes without postcondition, their children flattened and each
+    child's owner position (for ``bincount``).
+    """
+
+    n: int
+    rel_slot: Index
+    post_nodes: Index
+    post_slot: Index
+    latch_nodes: Index
+    levels: tuple[tuple[Index, Index], ...]
+    agg: tuple[tuple[Index, Index, Index], ...]
+
+    @staticmethod
+    def build(
+        parents: Sequence[int],
+        rel_slots: Sequence[int],
+        post_slots: Sequence[int | None],
+        latch: Sequence[bool],
+        aggregate: Sequence[bool],
+    ) -> TreeProgram:
+        """From per-node parent index (-1: root), slots, latch and aggregate flags."""
+        n = len(parents)
+        depth = [0] * n
+        for i, p in enumerate(parents):  # preorder: a parent comes before its children
+            depth[i] = 0 if p < 0 else depth[p] + 1
+        dmax = max(depth, default=0)
+        by_depth: list[list[int]] = [[] for _ in range(dmax + 1)]
+        for i, d in enumerate(depth):
+            by_depth[d].append(i)
+        levels = tuple(
+            (
+                np.array(by_depth[d], dtype=np.intp),
+                np.array([parents[i] for i in by_depth[d]], dtype=np.intp),
+            )
+            for d in range(1, dmax + 1)
+        )
+        children: list[list[int]] = [[] for _ in range(n)]
+        for i, p in enumerate(parents):
+            if p >= 0:
+                children[p].append(i)
+        agg = []
+        for d in range(dmax, -1, -1):
+            owners = [i for i in by_depth[d] if aggregate[i]]
+            if not owners:
+                continue
+            flat = [c for i in owners for c in children[i]]
+            own = [k for k, i in enumerate(owners) for _ in children[i]]
+            agg.append(
+                (
+                    np.array(owners, dtype=np.intp),
+                    np.array(flat, dtype=np.intp),
+                    np.array(own, dtype=np.intp),
+                )
+            )
+        post_nodes = [i for i in range(n) if post_slots[i] is not None]
+        return TreeProgram(
+            n,
+            np.array(rel_slots, dtype=np.intp),
+            np.array(post_nodes, dtype=np.intp),
+            np.array([post_slots[i] for i in post_nodes], dtype=np.intp),
+            np.array([i for i in range(n) if latch[i]], dtype=np.intp),
+            levels,
+            tuple(agg),
+        )
+
+    def flags(
+        self, v: F64, latched: Mask, pending: npt.NDArray[np.int64]
+    ) -> tuple[Mask, Mask, Mask, Mask]:
+        """(released, enabled, accomplished, ancestor accomplished) from values ``v``.
+
+        ``latched`` the behaviors' primitive-done latches (per node);
+        ``pending`` is written: per aggregating node, its children not accomplished.
+        """
+        rel = v[self.rel_slot] != 0.0
+        en = rel.copy()
+        for idx, par in self.levels:
+            en[idx] &= en[par]
+        acc = np.zeros(self.n, dtype=bool)
+        acc[self.post_nodes] = v[self.post_slot] != 0.0
+        acc[self.latch_nodes] = latched[self.latch_nodes]
+        for owners, flat, own in self.agg:
+            left = np.bincount(own, weights=~acc[flat], minlength=owners.size)
+            pending[owners] = left
+            acc[owners] = left == 0
+        anc = np.zeros(self.n, dtype=bool)
+        for idx, par in self.levels:
+            anc[idx] = acc[par] | anc[par]
+        return rel, en, acc, anc
