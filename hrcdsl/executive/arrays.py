@@ -293,14 +293,16 @@ def _reduce_step(
 
 @dataclass(frozen=True)
 class TreeProgram:
-    """The WM tree as index arrays over nodes in preorder (for Eqs. 1–5's flags).
+    """The WM tree as index arrays over nodes in breadth-first order (the flags' layout).
 
-    ``rel_slot[i]`` the value slot of node ``i``'s releaser; ``post_nodes``/
-    ``post_slot`` the nodes with a postcondition and its slot; ``latch_nodes``
-    the behaviors without a completion condition; ``levels`` per depth ≥ 1
-    the (nodes, parents) index pair; ``agg`` deepest first, per depth, the
-    abstract nodes without postcondition, their children flattened and each
-    child's owner position (for ``bincount``).
+    Nodes are numbered breadth first, so each tree level is one contiguous
+    range and each node's children are one contiguous range. ``rel_slot[i]``
+    the value slot of node ``i``'s releaser; ``post_nodes``/``post_slot`` the
+    nodes with a postcondition and its slot; ``latch_nodes`` the behaviors
+    without a completion condition; ``levels`` per depth ≥ 1 the range
+    ``(lo, hi)`` and the parents of its nodes; ``agg`` deepest first, per
+    depth, the abstract nodes without postcondition and the start and end of
+    their children's range.
     """
 
     n: int
@@ -308,7 +310,7 @@ class TreeProgram:
     post_nodes: Index
     post_slot: Index
     latch_nodes: Index
-    levels: tuple[tuple[Index, Index], ...]
+    levels: tuple[tuple[int, int, Index], ...]
     agg: tuple[tuple[Index, Index, Index], ...]
 
     @staticmethod
@@ -319,40 +321,43 @@ class TreeProgram:
         latch: Sequence[bool],
         aggregate: Sequence[bool],
     ) -> TreeProgram:
-        """From per-node parent index (-1: root), slots, latch and aggregate flags."""
+        """From per-node parent index (-1: root; breadth-first order), slots and flags."""
         n = len(parents)
         depth = [0] * n
-        for i, p in enumerate(parents):  # preorder: a parent comes before its children
+        for i, p in enumerate(parents):
+            if p >= i:
+                raise ValueError("nodes must be numbered breadth first (parents first)")
             depth[i] = 0 if p < 0 else depth[p] + 1
         dmax = max(depth, default=0)
-        by_depth: list[list[int]] = [[] for _ in range(dmax + 1)]
-        for i, d in enumerate(depth):
-            by_depth[d].append(i)
-        levels = tuple(
-            (
-                np.array(by_depth[d], dtype=np.intp),
-                np.array([parents[i] for i in by_depth[d]], dtype=np.intp),
-            )
-            for d in range(1, dmax + 1)
-        )
-        children: list[list[int]] = [[] for _ in range(n)]
+        lo_of = [n] * (dmax + 2)
+        for i in range(n - 1, -1, -1):
+            lo_of[depth[i]] = i
+        levels = []
+        for d in range(1, dmax + 1):
+            lo, hi = lo_of[d], lo_of[d + 1]
+            if any(depth[i] != d for i in range(lo, hi)):
+                raise ValueError("nodes must be numbered breadth first (levels contiguous)")
+            levels.append((lo, hi, np.array(parents[lo:hi], dtype=np.intp)))
+        first = [0] * n
+        count = [0] * n
         for i, p in enumerate(parents):
             if p >= 0:
-                children[p].append(i)
+                if count[p] == 0:
+                    first[p] = i
+                elif first[p] + count[p] != i:
+                    raise ValueError("nodes must be numbered breadth first (children contiguous)")
+                count[p] += 1
         agg = []
         for d in range(dmax, -1, -1):
-            owners = [i for i in by_depth[d] if aggregate[i]]
-            if not owners:
-                continue
-            flat = [c for i in owners for c in children[i]]
-            own = [k for k, i in enumerate(owners) for _ in children[i]]
-            agg.append(
-                (
-                    np.array(owners, dtype=np.intp),
-                    np.array(flat, dtype=np.intp),
-                    np.array(own, dtype=np.intp),
+            owners = [i for i in range(lo_of[d], lo_of[d + 1]) if aggregate[i]]
+            if owners:
+                agg.append(
+                    (
+                        np.array(owners, dtype=np.intp),
+                        np.array([first[i] for i in owners], dtype=np.intp),
+                        np.array([first[i] + count[i] for i in owners], dtype=np.intp),
+                    )
                 )
-            )
         post_nodes = [i for i in range(n) if post_slots[i] is not None]
         return TreeProgram(
             n,
@@ -360,7 +365,7 @@ class TreeProgram:
             np.array(post_nodes, dtype=np.intp),
             np.array([post_slots[i] for i in post_nodes], dtype=np.intp),
             np.array([i for i in range(n) if latch[i]], dtype=np.intp),
-            levels,
+            tuple(levels),
             tuple(agg),
         )
 
@@ -374,16 +379,20 @@ class TreeProgram:
         """
         rel = v[self.rel_slot] != 0.0
         en = rel.copy()
-        for idx, par in self.levels:
-            en[idx] &= en[par]
+        for lo, hi, par in self.levels:
+            en[lo:hi] &= en[par]
         acc = np.zeros(self.n, dtype=bool)
         acc[self.post_nodes] = v[self.post_slot] != 0.0
         acc[self.latch_nodes] = latched[self.latch_nodes]
-        for owners, flat, own in self.agg:
-            left = np.bincount(own, weights=~acc[flat], minlength=owners.size)
-            pending[owners] = left
-            acc[owners] = left == 0
+        if self.agg:
+            open_ = np.empty(self.n + 1, dtype=np.int64)
+            open_[0] = 0
+            for owners, start, end in self.agg:  # deepest level first: children are final
+                np.cumsum(~acc, out=open_[1:])
+                left = open_[end] - open_[start]
+                pending[owners] = left
+                acc[owners] = left == 0
         anc = np.zeros(self.n, dtype=bool)
-        for idx, par in self.levels:
-            anc[idx] = acc[par] | anc[par]
+        for lo, hi, par in self.levels:
+            anc[lo:hi] = acc[par] | anc[par]
         return rel, en, acc, anc

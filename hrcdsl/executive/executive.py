@@ -330,6 +330,7 @@ class Executive:
         # --- targets and robot facts -------------------------------------
         self._tkeys: list[str] = list(program.targets)
         self._tindex = {k: j for j, k in enumerate(self._tkeys)}
+        self._tkeys_obj = np.array(self._tkeys, dtype=object)
         n_t = len(self._tkeys)
         self._tpos = np.zeros((n_t, 3))
         self._trad = np.zeros(n_t)
@@ -379,6 +380,7 @@ class Executive:
         self._crossover = 0
         self._world_stale = False  # robot facts / derived in the dict lag the arrays
         self._bulk = False
+        self._overflow = False  # more changed variables than the crossover: not all in _dirty
 
         # --- working memory ----------------------------------------------
         self._prev_winners: dict[str, int] = {}
@@ -534,6 +536,8 @@ class Executive:
     # ------------------------------------------------------------------
 
     def _rebuild(self) -> None:
+        if self._world_stale:
+            self._sync_world()
         # behavior indices change: remember the previous winners by node
         old: list[_Node] = getattr(self, "_behaviors", [])
         prev: dict[str, _Node] = {r: old[b] for r, b in self._prev_winners.items()}
@@ -546,13 +550,19 @@ class Executive:
         self._nodes = nodes  # preorder
         # the flags move to one state over the new preorder; latches and fired
         # effects are history and carry over, the rest is re-evaluated below
-        carried = [(n.latched, n.fired) for n in nodes]
-        st = _State(len(nodes))
-        for i, n in enumerate(nodes):
+        # state index: breadth-first order, so that each tree level (and each node's
+        # children) is one contiguous range of the state arrays
+        bfs = [self._root]
+        for n in bfs:
+            bfs.extend(n.children)
+        carried = [(n.latched, n.fired) for n in bfs]
+        st = _State(len(bfs))
+        for i, n in enumerate(bfs):
             n.st = st
             n.i = i
             st.latched[i], st.fired[i] = carried[i]
         self._st = st
+        self._bfs = bfs
         behaviors = sorted((n for n in nodes if n.is_behavior), key=lambda n: n.seq)
         self._behaviors = behaviors
         for n in nodes:
@@ -616,7 +626,6 @@ class Executive:
     def _compile_arrays(self) -> None:
         """Compile every condition of the WM into the array program (``docs/executive.md``)."""
         self._ap = self._tp = None
-        self._world_stale = False  # the dict is current after a rebuild's full evaluation
         if self._regime == "incremental":
             return
         kinds: dict[str, str] = {k: vd.type for k, vd in self._program.variables.items()}
@@ -625,22 +634,21 @@ class Executive:
             kinds[self._inside_keys[j]] = "bool"
             kinds[self._dist_keys[j]] = "number"
         ap = ExprProgram(kinds, self._derived, self._codes)
+        bfs = self._bfs
         try:
-            rel = [ap.slot(n.releaser) for n in self._nodes]
-            post = [
-                None if n.postcondition is None else ap.slot(n.postcondition) for n in self._nodes
-            ]
+            rel = [ap.slot(n.releaser) for n in bfs]
+            post = [None if n.postcondition is None else ap.slot(n.postcondition) for n in bfs]
         except NotVectorisable as exc:
             if self._regime == "arrays":
                 raise ExecutiveError(f"regime 'arrays': {exc}; use regime 'auto'") from exc
             return
         ap.finish()
         self._tp = TreeProgram.build(
-            [-1 if n.parent is None else n.parent.i for n in self._nodes],
+            [-1 if n.parent is None else n.parent.i for n in bfs],
             [ap.slot_index(r) for r in rel],
             [None if p is None else ap.slot_index(p) for p in post],
-            [n.is_behavior and n.postcondition is None for n in self._nodes],
-            [not n.is_behavior and n.postcondition is None for n in self._nodes],
+            [n.is_behavior and n.postcondition is None for n in bfs],
+            [not n.is_behavior and n.postcondition is None for n in bfs],
         )
         w = self._world
         for key, slot in ap.key_slot.items():
@@ -650,7 +658,11 @@ class Executive:
         self._inside_slots = np.array([ks[k] for k in self._inside_keys], dtype=np.intp)
         self._dist_slots = np.array([ks[k] for k in self._dist_keys], dtype=np.intp)
         self._ap = ap
-        self._crossover = int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
+        self._crossover = (
+            0
+            if self._regime == "arrays"
+            else int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
+        )
 
     def _settle_arrays(self, newly: list[str], completions: list[_Node]) -> None:
         """The array regime: evaluate the whole WM as array operations until stable."""
@@ -690,14 +702,15 @@ class Executive:
         st.v_anc[:] = anc
         got = np.flatnonzero(rose & acc)
         if got.size:
-            nodes = self._nodes
-            newly.extend(nodes[i].id for i in got.tolist())
+            bfs = self._bfs
+            newly.extend(bfs[i].id for i in got.tolist())
         lo = open_b & ~acc[bn]
         if not np.array_equal(lo, self._live_open):
             self._live_open = lo
             self._candidates_cache = None
             self._comp = lo & self._has_res
         self._dirty.clear()
+        self._overflow = False
         self._fire_check.clear()
         self._live_check.clear()
 
@@ -720,6 +733,7 @@ class Executive:
         self._fire_check: set[_Node] = set(self._behaviors)
         self._live_check: set[_Node] = set(self._behaviors)
         self._dirty.clear()
+        self._overflow = False
         self._refresh_live()
         self._comp = self._live_open & self._has_res
 
@@ -749,7 +763,13 @@ class Executive:
             raise ExecutiveError(f"unknown variable {key!r}; declared: {declared}")
         _check_type(key, vd.type, value)
         if self._world[key] != value or type(self._world[key]) is not type(value):
-            self._write_variable(key, value)
+            if self._ap is not None and len(self._dirty) >= self._crossover:
+                # the next tick runs the array program, which needs no list of keys
+                self._world[key] = value
+                self._ap.base[self._ap.key_slot[key]] = self._codes.value(value)
+                self._overflow = True
+            else:
+                self._write_variable(key, value)
 
     def _write_variable(self, key: str, value: Value) -> None:
         """Write a variable into the world (dict and array column) and mark it changed."""
@@ -854,7 +874,9 @@ class Executive:
             changed = np.flatnonzero((reached != self._reached) | (inside != self._inside))
             n_changed += 2 * changed.size + len(self._dist_watch)
         ap = self._ap
-        bulk = ap is not None and (self._regime == "arrays" or n_changed >= self._crossover)
+        bulk = ap is not None and (
+            self._regime == "arrays" or self._overflow or n_changed >= self._crossover
+        )
         self._bulk = bulk
         newly: list[str] = []
         completions: list[_Node] = []
@@ -983,8 +1005,7 @@ class Executive:
         if n_t:
             mask = np.zeros(n_t + 1, dtype=bool)
             mask[self._btidx[self._live_open]] = True
-            keys = self._tkeys
-            out = tuple(keys[j] for j in np.flatnonzero(mask[:n_t]).tolist())
+            out = tuple(self._tkeys_obj[mask[:n_t]].tolist())
         self._candidates_cache = out
         return out
 
