@@ -248,6 +248,10 @@ class ExprProgram:
                 steps.append(_reduce_step(lo, hi, flat, starts, red))
         self._steps = steps
 
+    def constant_slots(self) -> dict[int, float]:
+        """Slots holding constants, with their values (after :meth:`finish`)."""
+        return {self._slot_of[i]: v for i, v in self._const.items()}
+
     def slot_index(self, i: int) -> int:
         """The value-vector slot of expression id ``i`` (after :meth:`finish`)."""
         return self._slot_of[i]
@@ -312,6 +316,12 @@ class TreeProgram:
     latch_nodes: Index
     levels: tuple[tuple[int, int, Index], ...]
     agg: tuple[tuple[Index, Index, Index], ...]
+    rel_const: Mask  # released where the releaser is a constant (folded at build)
+    rel_var: Index  # nodes whose releaser reads the world, and their slots
+    rel_var_slot: Index
+    acc_const: Mask  # accomplished where the postcondition is a constant
+    post_var: Index
+    post_var_slot: Index
 
     @staticmethod
     def build(
@@ -320,8 +330,13 @@ class TreeProgram:
         post_slots: Sequence[int | None],
         latch: Sequence[bool],
         aggregate: Sequence[bool],
+        constants: Mapping[int, float] | None = None,
     ) -> TreeProgram:
-        """From per-node parent index (-1: root; breadth-first order), slots and flags."""
+        """From per-node parent index (-1: root; breadth-first order), slots and flags.
+
+        ``constants`` maps the slots that hold constants to their values: those
+        releasers and postconditions are folded at build time.
+        """
         n = len(parents)
         depth = [0] * n
         for i, p in enumerate(parents):
@@ -359,6 +374,18 @@ class TreeProgram:
                     )
                 )
         post_nodes = [i for i in range(n) if post_slots[i] is not None]
+        const = constants or {}
+        rel_const = np.array([const.get(rel_slots[i], 1.0) != 0.0 for i in range(n)], bool)
+        rel_var = [i for i in range(n) if rel_slots[i] not in const]
+        acc_const = np.zeros(n, dtype=bool)
+        post_var = []
+        for i in post_nodes:
+            ps = post_slots[i]
+            assert ps is not None
+            if ps in const:
+                acc_const[i] = const[ps] != 0.0
+            else:
+                post_var.append(i)
         return TreeProgram(
             n,
             np.array(rel_slots, dtype=np.intp),
@@ -367,6 +394,12 @@ class TreeProgram:
             np.array([i for i in range(n) if latch[i]], dtype=np.intp),
             tuple(levels),
             tuple(agg),
+            rel_const,
+            np.array(rel_var, dtype=np.intp),
+            np.array([rel_slots[i] for i in rel_var], dtype=np.intp),
+            acc_const,
+            np.array(post_var, dtype=np.intp),
+            np.array([post_slots[i] for i in post_var], dtype=np.intp),
         )
 
     def flags(
@@ -377,13 +410,17 @@ class TreeProgram:
         ``latched`` the behaviors' primitive-done latches (per node);
         ``pending`` is written: per aggregating node, its children not accomplished.
         """
-        rel = v[self.rel_slot] != 0.0
+        rel = self.rel_const.copy()
+        if self.rel_var.size:
+            rel[self.rel_var] = v[self.rel_var_slot] != 0.0
         en = rel.copy()
         for lo, hi, par in self.levels:
             en[lo:hi] &= en[par]
-        acc = np.zeros(self.n, dtype=bool)
-        acc[self.post_nodes] = v[self.post_slot] != 0.0
-        acc[self.latch_nodes] = latched[self.latch_nodes]
+        acc = self.acc_const.copy()
+        if self.post_var.size:
+            acc[self.post_var] = v[self.post_var_slot] != 0.0
+        if self.latch_nodes.size:
+            acc[self.latch_nodes] = latched[self.latch_nodes]
         if self.agg:
             open_ = np.empty(self.n + 1, dtype=np.int64)
             open_[0] = 0

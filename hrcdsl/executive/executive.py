@@ -82,6 +82,7 @@ MAX_DEPTH = 64
 """Allocation depth guard: a schema expansion deeper than this is an error."""
 _EMPTY: frozenset[str] = frozenset()
 _F64 = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
 
 
 class _State:
@@ -281,6 +282,7 @@ class Executive:
     guided mode. ``regime`` picks the evaluator: ``auto`` (per tick, by the
     number of changed inputs), ``incremental`` or ``arrays`` (the compiled
     array program, :mod:`hrcdsl.executive.arrays`); all give the same results.
+    ``crossover`` overrides ``auto``'s measured threshold (changed inputs per tick).
     """
 
     def __init__(
@@ -295,11 +297,15 @@ class Executive:
         guidance_force: float = GUIDANCE_FORCE,
         guidance_time: float = GUIDANCE_TIME,
         regime: str = "auto",
+        crossover: int | None = None,
     ) -> None:
         self._program = program
         if regime not in REGIMES:
             raise ExecutiveError(f"unknown regime {regime!r}; use {', '.join(REGIMES)}")
         self._regime = regime
+        if crossover is not None and not (isinstance(crossover, int) and crossover >= 0):
+            raise ExecutiveError(f"crossover must be an int >= 0 (changed inputs), got {crossover!r}")
+        self._crossover_fixed = crossover
         m_h = program.balance if balance is None else balance
         if not (isinstance(m_h, int | float) and math.isfinite(m_h) and 0.0 <= m_h <= 1.0):
             raise ExecutiveError(f"balance m_h must be a number in [0, 1], got {m_h!r}")
@@ -331,6 +337,8 @@ class Executive:
         self._tkeys: list[str] = list(program.targets)
         self._tindex = {k: j for j, k in enumerate(self._tkeys)}
         self._tkeys_obj = np.array(self._tkeys, dtype=object)
+        self._cand_mask: Mask | None = None
+        self._cand_keys: tuple[str, ...] = ()
         n_t = len(self._tkeys)
         self._tpos = np.zeros((n_t, 3))
         self._trad = np.zeros(n_t)
@@ -649,7 +657,9 @@ class Executive:
             [None if p is None else ap.slot_index(p) for p in post],
             [n.is_behavior and n.postcondition is None for n in bfs],
             [not n.is_behavior and n.postcondition is None for n in bfs],
+            ap.constant_slots(),
         )
+        self._is_beh = np.array([n.is_behavior for n in bfs], dtype=bool)
         w = self._world
         for key, slot in ap.key_slot.items():
             ap.base[slot] = self._codes.value(w[key])
@@ -658,11 +668,12 @@ class Executive:
         self._inside_slots = np.array([ks[k] for k in self._inside_keys], dtype=np.intp)
         self._dist_slots = np.array([ks[k] for k in self._dist_keys], dtype=np.intp)
         self._ap = ap
-        self._crossover = (
-            0
-            if self._regime == "arrays"
-            else int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
-        )
+        if self._regime == "arrays":
+            self._crossover = 0
+        elif self._crossover_fixed is not None:
+            self._crossover = self._crossover_fixed
+        else:
+            self._crossover = int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
 
     def _settle_arrays(self, newly: list[str], completions: list[_Node]) -> None:
         """The array regime: evaluate the whole WM as array operations until stable."""
@@ -670,41 +681,47 @@ class Executive:
         assert ap is not None and tp is not None
         bn = self._bnode
         behaviors = self._behaviors
+        bfs = self._bfs
         w = self._world
-        acc_prev = st.v_acc.copy()
-        rose = np.zeros(tp.n, dtype=bool)
+        acc_start = st.v_acc.copy()
+        rose: Mask | None = None
         guard = len(behaviors) + 2
         while True:
             v = ap.run()
             rel, en, acc, anc = tp.flags(v, st.v_latched, st.v_pend)
-            rose |= acc & ~acc_prev
-            acc_prev = acc
-            open_b = en[bn] & ~anc[bn]
-            fire = np.flatnonzero(open_b & acc[bn] & ~st.v_fired[bn])
+            open_n = en & ~anc
+            fire = np.flatnonzero(open_n & acc & self._is_beh & ~st.v_fired)
             wrote = False
-            for b in fire.tolist():  # behavior order is allocation order
-                n = behaviors[b]
-                st.fired[n.i] = 1
-                completions.append(n)
-                assert n.spec is not None
-                for eff in n.spec.effects:
-                    if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
-                        self._write_variable(eff.key, eff.value)
-                        wrote = True
+            if fire.size:
+                # effects in allocation order (behavior index order)
+                for b in sorted(bfs[i].bidx for i in fire.tolist()):
+                    n = behaviors[b]
+                    st.fired[n.i] = 1
+                    completions.append(n)
+                    assert n.spec is not None
+                    for eff in n.spec.effects:
+                        if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
+                            self._write_variable(eff.key, eff.value)
+                            wrote = True
             if not wrote:
                 break
+            # effects changed the world: another round; remember what rose in this one
+            up = acc & ~acc_start
+            rose = up if rose is None else rose | up
+            acc_start = acc
             guard -= 1
             if guard < 0:  # pragma: no cover - effects fire once each, so this cannot loop
                 raise ExecutiveError("world state does not settle")
+        up = acc & ~acc_start
+        rose = up if rose is None else rose | up
         st.v_rel[:] = rel
         st.v_en[:] = en
         st.v_acc[:] = acc
         st.v_anc[:] = anc
         got = np.flatnonzero(rose & acc)
         if got.size:
-            bfs = self._bfs
             newly.extend(bfs[i].id for i in got.tolist())
-        lo = open_b & ~acc[bn]
+        lo = (open_n & ~acc)[bn]
         if not np.array_equal(lo, self._live_open):
             self._live_open = lo
             self._candidates_cache = None
@@ -1005,7 +1022,13 @@ class Executive:
         if n_t:
             mask = np.zeros(n_t + 1, dtype=bool)
             mask[self._btidx[self._live_open]] = True
-            out = tuple(self._tkeys_obj[mask[:n_t]].tolist())
+            prev = self._cand_mask
+            if prev is not None and np.array_equal(prev, mask):
+                out = self._cand_keys
+            else:
+                out = tuple(self._tkeys_obj[mask[:n_t]].tolist())
+                self._cand_mask = mask
+                self._cand_keys = out
         self._candidates_cache = out
         return out
 
