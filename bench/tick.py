@@ -1,6 +1,7 @@
 """Median time of one executive tick, side by side with py_trees and BehaviorTree.CPP.
 
-Usage: .venv/bin/python bench/tick.py [--sizes 100 1000 10000] [--ticks N] [--seed S]
+Usage: .venv/bin/python bench/tick.py [--sizes 100 1000 10000] [--changes 0.01 0.1 1.0]
+       [--ticks N] [--seed S] [--incremental]
 
 Rows: the tapping example (examples/tapping.hrc when the front end loads it,
 else the same WM built in Python) and generated WMs of 1 + 3k nodes (a root
@@ -8,9 +9,16 @@ over k tasks, each a reach released by one boolean variable plus a monitor).
 The peers get the same node count and shape: a parallel root over k reactive
 sequences of a condition leaf reading a blackboard variable and a running
 action leaf (py_trees Sequence(memory=False); BehaviorTree.CPP ReactiveSequence
-with ScriptCondition leaves). Every tick moves the end effector and flips
-about 1 % of the variables (outside the timed region, for all three); the
-intention source is off (its inference is not the executive's cost).
+with ScriptCondition leaves). Every tick moves the end effector and flips the
+fraction ``--changes`` of the k releaser inputs (k · F random draws, the same
+seeded sequence for all three, outside the timed region; one row per F); the
+intention source is off (its inference is not the executive's cost). hrcdsl
+runs in its default ``auto`` regime (``docs/executive.md``); ``--incremental``
+adds a column with the incremental evaluator alone. The geometry row: k
+targets, every releaser and postcondition reading ``reached``/``inside``/
+``distance`` of its own target, the end effector jumping to a random point
+every tick (so all k distances and many facts change; the peers have no
+geometry and get no row).
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from hrcdsl.executive import Executive, Observation
-from hrcdsl.executive.programs import generated_program, tapping_program
+from hrcdsl.executive.programs import generated_program, geometry_program, tapping_program
 
 
 def _median_us(step: Callable[[int], None], tick: Callable[[], object], n: int) -> float:
@@ -40,12 +48,15 @@ def _median_us(step: Callable[[int], None], tick: Callable[[], object], n: int) 
     return statistics.median(ts) * 1e6
 
 
-def _flipper(k: int, seed: int, set_value: Callable[[int, bool], None]) -> Callable[[], None]:
-    """Flips k // 100 (at least one) of the k boolean releaser inputs per call, the same
-    seeded sequence for every peer, through ``set_value(j, value)``."""
+def _flipper(
+    k: int, seed: int, set_value: Callable[[int, bool], None], changes: float = 0.01
+) -> Callable[[], None]:
+    """Flips round(``changes`` · k) (at least one) randomly drawn ones of the k boolean
+    releaser inputs per call (drawn with replacement, as issue 14 measured "all": k
+    draws), the same seeded sequence for every peer, through ``set_value(j, value)``."""
     rng = random.Random(seed)
     vals = [True] * k
-    flips = max(1, k // 100)
+    flips = max(1, round(k * changes))
 
     def flip() -> None:
         for _ in range(flips):
@@ -56,9 +67,9 @@ def _flipper(k: int, seed: int, set_value: Callable[[int, bool], None]) -> Calla
     return flip
 
 
-def bench_hrcdsl(k: int, n: int, seed: int) -> float:
-    ex = Executive(generated_program(k, seed=seed))
-    flip = _flipper(k, seed, lambda j, v: ex.set_variable(f"v({j})", v))
+def bench_hrcdsl(k: int, n: int, seed: int, changes: float, regime: str = "auto") -> float:
+    ex = Executive(generated_program(k, seed=seed), regime=regime)
+    flip = _flipper(k, seed, lambda j, v: ex.set_variable(f"v({j})", v), changes)
     state = {"obs": Observation(0.0, np.zeros(3))}
 
     def step(i: int) -> None:
@@ -95,7 +106,19 @@ def bench_tapping(n: int) -> tuple[float, int, str]:
     return _median_us(step, lambda: ex.tick(cur["o"]), n), len(ex.node_ids()), source
 
 
-def bench_py_trees(k: int, n: int, seed: int) -> float:
+def bench_geometry(k: int, n: int, seed: int, regime: str = "auto") -> float:
+    ex = Executive(geometry_program(k, seed=seed), regime=regime)
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-0.6, 0.6, size=(n + 20, 3))
+    cur = {"o": Observation(0.0, pts[0])}
+
+    def step(i: int) -> None:
+        cur["o"] = Observation(0.01 * i, pts[i])
+
+    return _median_us(step, lambda: ex.tick(cur["o"]), n)
+
+
+def bench_py_trees(k: int, n: int, seed: int, changes: float) -> float:
     import py_trees
 
     class Cond(py_trees.behaviour.Behaviour):  # type: ignore[misc]
@@ -125,11 +148,11 @@ def bench_py_trees(k: int, n: int, seed: int) -> float:
         seq = py_trees.composites.Sequence(name=f"s{j}", memory=False)
         seq.add_children([Cond(f"v{j}"), Run(name=f"a{j}")])
         root.add_child(seq)
-    flip = _flipper(k, seed, lambda j, v: writer.set(f"v{j}", v))
+    flip = _flipper(k, seed, lambda j, v: writer.set(f"v{j}", v), changes)
     return _median_us(lambda i: flip(), root.tick_once, n)
 
 
-def bench_btcpp(k: int, n: int, seed: int) -> float:
+def bench_btcpp(k: int, n: int, seed: int, changes: float) -> float:
     import behaviortreepy as bt
 
     f = bt.BehaviorTreeFactory()
@@ -149,24 +172,44 @@ def bench_btcpp(k: int, n: int, seed: int) -> float:
     for j in range(k):
         bb.set_bool(f"v{j}", True)
     tree = f.create_tree("Main", bb)
-    flip = _flipper(k, seed, lambda j, v: bb.set_bool(f"v{j}", v))
+    flip = _flipper(k, seed, lambda j, v: bb.set_bool(f"v{j}", v), changes)
     return _median_us(lambda i: flip(), tree.tick_once, n)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 10000])
+    ap.add_argument(
+        "--changes",
+        type=float,
+        nargs="+",
+        default=[0.01, 0.1, 1.0],
+        metavar="F",
+        help="fractions of the releaser inputs flipped per tick, one row each "
+        "(default: 0.01 0.1 1.0)",
+    )
     ap.add_argument("--ticks", type=int, default=0, help="ticks per measurement (0: by size)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--geometry", type=int, default=1000, help="targets of the geometry row (0: none)"
+    )
+    ap.add_argument(
+        "--incremental", action="store_true", help="add a column: the incremental regime alone"
+    )
     args = ap.parse_args()
+    for f in args.changes:
+        if not 0.0 < f <= 1.0:
+            ap.error(f"--changes takes fractions in (0, 1], got {f}")
+    if any(s < 4 for s in args.sizes):
+        ap.error("--sizes must be >= 4 nodes")
 
     tap_us, tap_nodes, src = bench_tapping(args.ticks or 3000)
-    print(f"tapping ({src}): {tap_nodes} nodes, {tap_us:.1f} us/tick (goal < 30 us)")
+    print(f"tapping ({src}): {tap_nodes} nodes, {tap_us:.1f} us/tick (goal <= 15 us)")
     print()
+    inc_h = f" {'incr. us':>9}" if args.incremental else ""
     hdr = (
-        f"{'nodes':>7} {'hrcdsl us/tick':>15} {'us/node':>8} {'py_trees us/tick':>17} "
-        f"{'us/node':>8} {'BT.CPP us/tick':>15} {'us/node':>8} {'vs BT.CPP':>10} "
-        f"{'vs py_trees':>12}"
+        f"{'nodes':>7} {'changes':>7} {'hrcdsl us':>10}{inc_h} {'us/node':>8} "
+        f"{'py_trees us':>12} {'BT.CPP us':>10} {'vs BT.CPP':>10} {'vs py_trees':>12}"
     )
     print(hdr)
     print("-" * len(hdr))
@@ -174,12 +217,29 @@ def main() -> None:
         k = max(1, (size - 1) // 3)
         nodes = 1 + 3 * k
         n = args.ticks or max(30, min(2000, 200_000 // nodes))
-        ours = bench_hrcdsl(k, n, args.seed)
-        pyt = bench_py_trees(k, n, args.seed)
-        btc = bench_btcpp(k, n, args.seed)
+        for f in args.changes:
+            ours = bench_hrcdsl(k, n, args.seed, f)
+            inc = (
+                f" {bench_hrcdsl(k, n, args.seed, f, 'incremental'):>9.1f}"
+                if args.incremental
+                else ""
+            )
+            pyt = bench_py_trees(k, n, args.seed, f)
+            btc = bench_btcpp(k, n, args.seed, f)
+            print(
+                f"{nodes:>7} {f:>7.2f} {ours:>10.1f}{inc} {ours / nodes:>8.3f} {pyt:>12.1f} "
+                f"{btc:>10.1f} {ours / btc:>10.3f} {ours / pyt:>12.4f}",
+                flush=True,
+            )
+    if args.geometry:
+        k = args.geometry
+        n = args.ticks or max(30, min(2000, 200_000 // (3 * k)))
+        geo = bench_geometry(k, n, args.seed)
+        geo_i = bench_geometry(k, n, args.seed, "incremental")
+        print()
         print(
-            f"{nodes:>7} {ours:>15.1f} {ours / nodes:>8.3f} {pyt:>17.1f} {pyt / nodes:>8.3f} "
-            f"{btc:>15.1f} {btc / nodes:>8.3f} {ours / btc:>10.3f} {ours / pyt:>12.4f}"
+            f"geometry: {k} targets all moving, {k + 1} nodes: {geo:.1f} us/tick "
+            f"(incremental alone {geo_i:.1f} us/tick)"
         )
     print()
     print("ratios: hrcdsl time / peer time (medians of the same run; < 1: hrcdsl is faster)")

@@ -74,9 +74,9 @@ if TYPE_CHECKING:
 
 REGIMES = ("auto", "incremental", "arrays")
 """Evaluation regimes of :class:`Executive` (``regime=``)."""
-CROSSOVER_BASE = 40
+CROSSOVER_BASE = 6
 """``auto``: changed inputs per tick from which the array program runs, plus …"""
-CROSSOVER_PER_NODE = 0.02
+CROSSOVER_PER_NODE = 0.001
 """… this many per WM node (measured on the bench box, ``docs/executive.md``)."""
 MAX_DEPTH = 64
 """Allocation depth guard: a schema expansion deeper than this is an error."""
@@ -304,7 +304,7 @@ class Executive:
             raise ExecutiveError(f"unknown regime {regime!r}; use {', '.join(REGIMES)}")
         self._regime = regime
         if crossover is not None and not (isinstance(crossover, int) and crossover >= 0):
-            raise ExecutiveError(f"crossover must be an int >= 0 (changed inputs), got {crossover!r}")
+            raise ExecutiveError(f"crossover must be an int >= 0 (inputs), got {crossover!r}")
         self._crossover_fixed = crossover
         m_h = program.balance if balance is None else balance
         if not (isinstance(m_h, int | float) and math.isfinite(m_h) and 0.0 <= m_h <= 1.0):

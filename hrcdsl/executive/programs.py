@@ -8,7 +8,9 @@ the language front end, for tests, the Fig. 4 reproduction and the benchmark:
 * :func:`waypoints_program` — Fig. 3's five always-enabled waypoints;
 * :func:`generated_program` — a root over ``k`` tasks, each with a reach
   released by one boolean variable and a monitor (``1 + 3k`` nodes), the
-  benchmark's shape.
+  benchmark's shape;
+* :func:`geometry_program` — ``k`` reaches released by robot facts of ``k``
+  targets (the benchmark's geometry row).
 """
 
 from __future__ import annotations
@@ -260,4 +262,28 @@ def generated_program(k: int, *, n_targets: int | None = None, seed: int = 0) ->
         b.behavior(T("mon", j), "monitor")
         subs.append((T("task", j), cond(True)))
     b.schema(T("root"), subs, cond(False))
+    return b.build(params={"lambda": 0.5, "d_max": 1.5})
+
+
+def geometry_program(k: int, *, seed: int = 0) -> Program:
+    """A WM of ``1 + k`` nodes whose releasers read the robot facts of ``k`` targets.
+
+    ``go(j)`` reaches target ``t(j)`` on ``arm``, released by
+    ``inside(t(j)) or not reached(t(j))`` and accomplished when ``reached(t(j))``
+    and ``distance(t(j)) < 0.05``. Targets lie at seeded random positions in a
+    1 m cube with a 0.3 m reach radius and a 0.5 m area, so a moving end
+    effector changes many facts every tick.
+    """
+    rng = np.random.default_rng(seed)
+    b = ProgramBuilder(T("root"))
+    b.resource("arm")
+    subs = []
+    for j in range(k):
+        t = T("t", j)
+        b.target(t, rng.uniform(-0.5, 0.5, size=3).tolist(), 0.3, 0.5)
+        reached = var(f"reached({t})")
+        done = And((reached, Compare("<", var(f"distance({t})", "number"), Const(0.05))))
+        b.behavior(T("go", j), "reach", t, ["arm"], cond(done))
+        subs.append((T("go", j), cond(Or((var(f"inside({t})"), Not(reached))))))
+    b.schema(T("root"), subs, None)
     return b.build(params={"lambda": 0.5, "d_max": 1.5})
