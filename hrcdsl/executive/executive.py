@@ -26,10 +26,14 @@ One :class:`Executive` holds the working memory ``(r, B, E)`` of a compiled
   a behavior needing several resources wins only if it is the argmax of each
   (otherwise those resources have no winner this tick).
 
-Evaluation is incremental: only conditions whose world keys changed are
-re-evaluated, enablement and accomplishment changes are propagated through
-the affected subtrees only, and activations and contention are numpy array
-operations over the behaviors.
+Two evaluation regimes give the same results (``regime=``). Incremental:
+only conditions whose world keys changed are re-evaluated, and enablement
+and accomplishment changes are propagated through the affected subtrees
+only. Arrays: the whole WM compiled to a fixed number of array operations
+(:mod:`hrcdsl.executive.arrays`). ``auto`` picks per tick by the number of
+changed inputs against a measured crossover (``docs/executive.md``).
+Activations and contention are numpy array operations over the behaviors in
+both.
 """
 
 from __future__ import annotations

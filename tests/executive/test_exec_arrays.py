@@ -12,6 +12,8 @@ effects, latches or allocation) equal the independent recomputation of
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from exec_support import obs, reference
@@ -204,25 +206,17 @@ def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
     program = data.draw(programs(effects=True))
     seq = data.draw(st.lists(steps(), min_size=2, max_size=6))
     exes = _executives(program, seq[0]["sh"])
-    extra = 0
     for k, s in enumerate(seq):
         ids = exes[0].node_ids()
         if s["alloc"] == "add":
-            extra += 1
-            parent = next(
-                (v.id for v in exes[0].views() if v.spec is None and v.parent is not None),
-                None,
-            )
-            sub = next(
-                (v.term for v in exes[0].views() if v.spec is None and v.parent is not None),
-                None,
-            )
-            if parent is not None and sub is not None and sub != exes[0].view(parent).term:
-                for ex in exes:
-                    try:
-                        ex.allocate(sub, parent)
-                    except ExecutiveError:
-                        pass
+            # a copy of some task under the root (or under another abstract task)
+            views = exes[0].views()
+            sub = views[-1].term
+            parent = next((v.id for v in views if v.spec is None and v.parent is not None), None)
+            for ex in exes:
+                for where in (None, parent):
+                    with contextlib.suppress(ExecutiveError):  # e.g. already allocated there
+                        ex.allocate(sub, where)
         elif s["alloc"] == "remove" and len(ids) > 2:
             victim = ids[-1]
             for ex in exes:
