@@ -1,7 +1,7 @@
 """Median time of one executive tick, side by side with py_trees and BehaviorTree.CPP.
 
 Usage: .venv/bin/python bench/tick.py [--sizes 100 1000 10000] [--changes 0.01 0.1 1.0]
-       [--ticks N] [--seed S] [--incremental]
+       [--ticks N] [--seed S] [--incremental] [--no-py-trees] [--geometry K]
 
 Rows: the tapping example (examples/tapping.hrc when the front end loads it,
 else the same WM built in Python) and generated WMs of 1 + 3k nodes (a root
@@ -24,6 +24,7 @@ geometry and get no row).
 from __future__ import annotations
 
 import argparse
+import math
 import random
 import statistics
 import time
@@ -196,6 +197,9 @@ def main() -> None:
     ap.add_argument(
         "--incremental", action="store_true", help="add a column: the incremental regime alone"
     )
+    ap.add_argument(
+        "--no-py-trees", action="store_true", help="skip py_trees (minutes per row at 100 000)"
+    )
     args = ap.parse_args()
     for f in args.changes:
         if not 0.0 < f <= 1.0:
@@ -224,7 +228,7 @@ def main() -> None:
                 if args.incremental
                 else ""
             )
-            pyt = bench_py_trees(k, n, args.seed, f)
+            pyt = math.nan if args.no_py_trees else bench_py_trees(k, n, args.seed, f)
             btc = bench_btcpp(k, n, args.seed, f)
             print(
                 f"{nodes:>7} {f:>7.2f} {ours:>10.1f}{inc} {ours / nodes:>8.3f} {pyt:>12.1f} "
