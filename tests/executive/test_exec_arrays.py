@@ -184,7 +184,7 @@ def test_array_program_equals_reference_at_every_tick(data) -> None:
             d = ex.tick(obs(k, s["ee"]))
             snaps.append((ex, d))
         ref_nodes, ref_mu, ref_win = reference(
-            program, s["vars"], s["ee"], seq[0]["sh"], program.balance, d_max=1.0
+            program, s["vars"], s["ee"], seq[0]["sh"], program.balance, d_max=1.0, lam=0.3
         )
         for ex, d in snaps:
             assert dict(d.winners) == ref_win
