@@ -26,15 +26,20 @@ One :class:`Executive` holds the working memory ``(r, B, E)`` of a compiled
   a behavior needing several resources wins only if it is the argmax of each
   (otherwise those resources have no winner this tick).
 
-Evaluation is incremental: only conditions whose world keys changed are
-re-evaluated, enablement and accomplishment changes are propagated through
-the affected subtrees only, and activations and contention are numpy array
-operations over the behaviors.
+Two evaluation regimes give the same results (``regime=``). Incremental:
+only conditions whose world keys changed are re-evaluated, and enablement
+and accomplishment changes are propagated through the affected subtrees
+only. Arrays: the whole WM compiled to a fixed number of array operations
+(:mod:`hrcdsl.executive.arrays`). ``auto`` picks per tick by the number of
+changed inputs against a measured crossover (``docs/executive.md``).
+Activations and contention are numpy array operations over the behaviors in
+both.
 """
 
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -43,6 +48,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from hrcdsl.executive.arrays import Codes, ExprProgram, NotVectorisable, TreeProgram
+from hrcdsl.executive.contention import Contenders, contend
+from hrcdsl.executive.gating import GuidanceLatch, drive_candidate, mode_allows
 from hrcdsl.executive.intention import IntentionSource
 from hrcdsl.executive.types import (
     GUIDANCE_FORCE,
@@ -57,11 +65,9 @@ from hrcdsl.executive.types import (
 )
 from hrcdsl.ltm import (
     MODES,
-    MOVING_PRIMITIVES,
     BehaviorSpec,
     Condition,
     Mode,
-    Primitive,
     Program,
     Term,
     Value,
@@ -70,32 +76,76 @@ from hrcdsl.ltm import (
 if TYPE_CHECKING:
     from hrcdsl.executive.explain import Explanation
 
+REGIMES = ("auto", "incremental", "arrays")
+"""Evaluation regimes of :class:`Executive` (``regime=``)."""
+CROSSOVER_BASE = 6
+"""``auto``: changed inputs per tick from which the array program runs, plus …"""
+CROSSOVER_PER_NODE = 0.001
+"""… this many per WM node (measured on the bench box, ``docs/executive.md``)."""
 MAX_DEPTH = 64
 """Allocation depth guard: a schema expansion deeper than this is an error."""
 _EMPTY: frozenset[str] = frozenset()
 _F64 = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
+
+
+class _State:
+    """The WM's runtime flags, one entry per node in preorder.
+
+    Each flag is a ``bytearray`` (fast single-entry access for the incremental
+    regime) with a numpy boolean view of the same memory (whole-array writes
+    for the array regime); ``pending`` likewise as int64.
+    """
+
+    __slots__ = (
+        "acc",
+        "anc",
+        "en",
+        "fired",
+        "latched",
+        "pend",
+        "rel",
+        "v_acc",
+        "v_anc",
+        "v_en",
+        "v_fired",
+        "v_latched",
+        "v_pend",
+        "v_rel",
+    )
+
+    def __init__(self, n: int) -> None:
+        self.rel = bytearray(b"\x01" * n)  # releaser value
+        self.en = bytearray(b"\x01" * n)  # own and every ancestor's releaser hold
+        self.acc = bytearray(n)  # accomplished (postcondition holds / latched)
+        self.anc = bytearray(n)  # some proper ancestor is accomplished
+        self.latched = bytearray(n)  # primitive reported done (behaviors without completion)
+        self.fired = bytearray(n)  # effects applied
+        self.pend = array("q", bytes(8 * n))  # abstract without postcondition: open children
+        self.v_rel = np.frombuffer(self.rel, dtype=np.bool_)
+        self.v_en = np.frombuffer(self.en, dtype=np.bool_)
+        self.v_acc = np.frombuffer(self.acc, dtype=np.bool_)
+        self.v_anc = np.frombuffer(self.anc, dtype=np.bool_)
+        self.v_latched = np.frombuffer(self.latched, dtype=np.bool_)
+        self.v_fired = np.frombuffer(self.fired, dtype=np.bool_)
+        self.v_pend = np.frombuffer(self.pend, dtype=np.int64)
 
 
 class _Node:
-    """One WM node ``(m_b, r_b, p_b, x_b, μ_b)`` plus its runtime state."""
+    """One WM node ``(m_b, r_b, p_b, x_b, μ_b)``; its runtime flags live in a :class:`_State`."""
 
     __slots__ = (
-        "anc_done",
         "bidx",
         "children",
         "depth",
-        "done",
-        "enabled",
-        "fired",
+        "i",
         "id",
-        "latched",
         "parent",
-        "pending",
-        "post",
-        "rel",
+        "postcondition",
         "releaser",
         "seq",
         "spec",
+        "st",
         "t",
         "term",
         "weight",
@@ -108,7 +158,7 @@ class _Node:
         parent: _Node | None,
         releaser: Condition,
         weight: float,
-        post: Condition | None,
+        postcondition: Condition | None,
         spec: BehaviorSpec | None,
         seq: int,
     ) -> None:
@@ -118,20 +168,71 @@ class _Node:
         self.children: list[_Node] = []
         self.releaser = releaser
         self.weight = weight
-        self.post = post
+        self.postcondition = postcondition
         self.spec = spec
         self.seq = seq
         self.depth: int = 0 if parent is None else parent.depth + 1
-        # runtime state
-        self.rel = True  # releaser value
-        self.enabled = True  # own and every ancestor's releaser hold
-        self.done = False  # accomplished (postcondition holds / latched)
-        self.latched = False  # primitive reported done (behaviors without completion)
-        self.anc_done = False  # some proper ancestor is accomplished
-        self.fired = False  # effects applied
-        self.pending = 0  # abstract without postcondition: children not accomplished
+        self.st = _State(1)  # its own until the WM is (re)indexed
+        self.i = 0  # preorder index into st
         self.t = 0.0  # task-based influence t_b
         self.bidx = -1  # index among behaviors, -1 for abstract nodes
+
+    # runtime flags (0/1) in the shared state
+    @property
+    def released(self) -> int:
+        return self.st.rel[self.i]
+
+    @released.setter
+    def released(self, v: int) -> None:
+        self.st.rel[self.i] = v
+
+    @property
+    def enabled(self) -> int:
+        return self.st.en[self.i]
+
+    @enabled.setter
+    def enabled(self, v: int) -> None:
+        self.st.en[self.i] = v
+
+    @property
+    def accomplished(self) -> int:
+        return self.st.acc[self.i]
+
+    @accomplished.setter
+    def accomplished(self, v: int) -> None:
+        self.st.acc[self.i] = v
+
+    @property
+    def ancestor_accomplished(self) -> int:
+        return self.st.anc[self.i]
+
+    @ancestor_accomplished.setter
+    def ancestor_accomplished(self, v: int) -> None:
+        self.st.anc[self.i] = v
+
+    @property
+    def latched(self) -> int:
+        return self.st.latched[self.i]
+
+    @latched.setter
+    def latched(self, v: int) -> None:
+        self.st.latched[self.i] = v
+
+    @property
+    def fired(self) -> int:
+        return self.st.fired[self.i]
+
+    @fired.setter
+    def fired(self, v: int) -> None:
+        self.st.fired[self.i] = v
+
+    @property
+    def pending(self) -> int:
+        return self.st.pend[self.i]
+
+    @pending.setter
+    def pending(self, v: int) -> None:
+        self.st.pend[self.i] = v
 
     @property
     def is_behavior(self) -> bool:
@@ -140,7 +241,7 @@ class _Node:
     @property
     def live(self) -> bool:
         """Enabled and not inside an accomplished subtree."""
-        return self.enabled and not self.anc_done
+        return bool(self.enabled and not self.ancestor_accomplished)
 
 
 @dataclass(frozen=True)
@@ -182,7 +283,10 @@ class Executive:
     resource (0: the paper's plain argmax); ``d_max`` ``d_MAX`` of Eq. 4 in
     metres (default: the program's ``param d_max``, else 1.0);
     ``guidance_force`` (N) and ``guidance_time`` (s) define hand guidance in
-    guided mode.
+    guided mode. ``regime`` picks the evaluator: ``auto`` (per tick, by the
+    number of changed inputs), ``incremental`` or ``arrays`` (the compiled
+    array program, :mod:`hrcdsl.executive.arrays`); all give the same results.
+    ``crossover`` overrides ``auto``'s measured threshold (changed inputs per tick).
     """
 
     def __init__(
@@ -196,8 +300,16 @@ class Executive:
         d_max: float | None = None,
         guidance_force: float = GUIDANCE_FORCE,
         guidance_time: float = GUIDANCE_TIME,
+        regime: str = "auto",
+        crossover: int | None = None,
     ) -> None:
         self._program = program
+        if regime not in REGIMES:
+            raise ExecutiveError(f"unknown regime {regime!r}; use {', '.join(REGIMES)}")
+        self._regime = regime
+        if crossover is not None and not (isinstance(crossover, int) and crossover >= 0):
+            raise ExecutiveError(f"crossover must be an int >= 0 (inputs), got {crossover!r}")
+        self._crossover_fixed = crossover
         m_h = program.balance if balance is None else balance
         if not (isinstance(m_h, int | float) and math.isfinite(m_h) and 0.0 <= m_h <= 1.0):
             raise ExecutiveError(f"balance m_h must be a number in [0, 1], got {m_h!r}")
@@ -228,6 +340,9 @@ class Executive:
         # --- targets and robot facts -------------------------------------
         self._tkeys: list[str] = list(program.targets)
         self._tindex = {k: j for j, k in enumerate(self._tkeys)}
+        self._tkeys_obj = np.array(self._tkeys, dtype=object)
+        self._cand_mask: Mask | None = None
+        self._cand_keys: tuple[str, ...] = ()
         n_t = len(self._tkeys)
         self._tpos = np.zeros((n_t, 3))
         self._trad = np.zeros(n_t)
@@ -250,9 +365,7 @@ class Executive:
         self._reached_keys = [f"reached({k})" for k in self._tkeys]
         self._inside_keys = [f"inside({k})" for k in self._tkeys]
         self._dist_keys = [f"distance({k})" for k in self._tkeys]
-        self._robot_keys = (
-            set(self._reached_keys) | set(self._inside_keys) | set(self._dist_keys)
-        )
+        self._robot_keys = set(self._reached_keys) | set(self._inside_keys) | set(self._dist_keys)
         self._reached = np.zeros(n_t, dtype=bool)
         self._inside = np.zeros(n_t, dtype=bool)
         self._dist = np.full(n_t, np.inf)
@@ -272,6 +385,15 @@ class Executive:
         self._derived_rank: dict[str, int] = {}
         self._key_derived: dict[str, list[str]] = {}
 
+        # --- array program (compiled at every (re)build) ------------------
+        self._codes = Codes()
+        self._ap: ExprProgram | None = None
+        self._tp: TreeProgram | None = None
+        self._crossover = 0
+        self._world_stale = False  # robot facts / derived in the dict lag the arrays
+        self._bulk = False
+        self._overflow = False  # more changed variables than the crossover: not all in _dirty
+
         # --- working memory ----------------------------------------------
         self._prev_winners: dict[str, int] = {}
         self._winner_idx: dict[str, int] = {}
@@ -288,17 +410,14 @@ class Executive:
         )
         self._drive: Drive | None = None
         self._newly: tuple[str, ...] = ()
-        self._guided = False  # guided mode: guidance seen since the last accomplishment
-        self._force_since: float | None = None
+        self._guidance = GuidanceLatch(self._g_force, self._g_time)
         self._drive_cache: dict[int, Drive] = {}
 
     # ------------------------------------------------------------------
     # allocation
     # ------------------------------------------------------------------
 
-    def _alloc(
-        self, term: Term, parent: _Node | None, releaser: Condition, weight: float
-    ) -> _Node:
+    def _alloc(self, term: Term, parent: _Node | None, releaser: Condition, weight: float) -> _Node:
         nid = str(term) if parent is None else f"{parent.id}/{term}"
         if nid in self._by_id:
             raise ExecutiveError(f"node {nid!r} is already allocated")
@@ -429,6 +548,8 @@ class Executive:
     # ------------------------------------------------------------------
 
     def _rebuild(self) -> None:
+        if self._world_stale:
+            self._sync_world()
         # behavior indices change: remember the previous winners by node
         old: list[_Node] = getattr(self, "_behaviors", [])
         prev: dict[str, _Node] = {r: old[b] for r, b in self._prev_winners.items()}
@@ -439,6 +560,21 @@ class Executive:
             nodes.append(n)
             stack.extend(reversed(n.children))
         self._nodes = nodes  # preorder
+        # the flags move to one state over the new preorder; latches and fired
+        # effects are history and carry over, the rest is re-evaluated below
+        # state index: breadth-first order, so that each tree level (and each node's
+        # children) is one contiguous range of the state arrays
+        bfs = [self._root]
+        for n in bfs:
+            bfs.extend(n.children)
+        carried = [(n.latched, n.fired) for n in bfs]
+        st = _State(len(bfs))
+        for i, n in enumerate(bfs):
+            n.st = st
+            n.i = i
+            st.latched[i], st.fired[i] = carried[i]
+        self._st = st
+        self._bfs = bfs
         behaviors = sorted((n for n in nodes if n.is_behavior), key=lambda n: n.seq)
         self._behaviors = behaviors
         for n in nodes:
@@ -460,20 +596,15 @@ class Executive:
             dtype=np.intp,
         )
         self._resources: list[str] = list(self._program.resources)
-        members: dict[str, list[int]] = {r: [] for r in self._resources}
-        multi = False
-        for b in behaviors:
-            assert b.spec is not None
-            res = tuple(dict.fromkeys(b.spec.resources))
-            if len(res) > 1:
-                multi = True
-            for r in res:
-                members[r].append(b.bidx)
-        self._members = {r: np.array(v, dtype=np.intp) for r, v in members.items()}
+        layout = Contenders.build(
+            self._resources, [b.spec.resources if b.spec else () for b in behaviors]
+        )
+        self._layout = layout
+        self._members = layout.members
         self._has_res = np.array([bool(b.spec and b.spec.resources) for b in behaviors], bool)
-        self._needs = [tuple(b.spec.resources) if b.spec else () for b in behaviors]
-        self._single = (not multi) and len(self._resources) == 1
-        self._multi = multi
+        self._prims = [b.spec.primitive for b in behaviors if b.spec is not None]
+        self._single = layout.single
+        self._multi = layout.multi
         # which behaviors are enabled, not accomplished (compete if they need a resource)
         self._live_open = np.zeros(n_b, dtype=bool)
         # key -> conditions reading it; a slot is (node, is_postcondition)
@@ -481,8 +612,8 @@ class Executive:
         for n in nodes:
             for key in n.releaser.deps:
                 key_slots.setdefault(key, []).append((n, False))
-            if n.post is not None:
-                for key in n.post.deps:
+            if n.postcondition is not None:
+                for key in n.postcondition.deps:
                     key_slots.setdefault(key, []).append((n, True))
         self._key_slots = key_slots
         self._dist_watch = [j for j, k in enumerate(self._dist_keys) if k in key_slots] + [
@@ -491,6 +622,8 @@ class Executive:
             if k in self._key_derived and k not in key_slots
         ]
         self._node_index = {n.id: i for i, n in enumerate(nodes)}
+        self._bnode = np.array([b.i for b in behaviors], dtype=np.intp)
+        self._compile_arrays()
         self._full_eval()
         self._drive_cache = {}
         # arrays of the last tick (initial: nothing observed yet)
@@ -499,10 +632,108 @@ class Executive:
         self._sh_t = np.zeros(n_t + 1)
         self._mu = self._t_beh + self._m_a * self._a_t[self._btidx]
         self._candidates_cache: tuple[str, ...] | None = None
-        self._prev_winners = {
-            r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn
-        }
+        self._prev_winners = {r: pn.bidx for r, pn in prev.items() if self._by_id.get(pn.id) is pn}
         self._winner_idx = {"": -1}  # never equal to a real leader map: refresh the names
+
+    def _compile_arrays(self) -> None:
+        """Compile every condition of the WM into the array program (``docs/executive.md``)."""
+        self._ap = self._tp = None
+        if self._regime == "incremental":
+            return
+        kinds: dict[str, str] = {k: vd.type for k, vd in self._program.variables.items()}
+        for j in range(len(self._tkeys)):
+            kinds[self._reached_keys[j]] = "bool"
+            kinds[self._inside_keys[j]] = "bool"
+            kinds[self._dist_keys[j]] = "number"
+        ap = ExprProgram(kinds, self._derived, self._codes)
+        bfs = self._bfs
+        try:
+            rel = [ap.slot(n.releaser) for n in bfs]
+            post = [None if n.postcondition is None else ap.slot(n.postcondition) for n in bfs]
+        except NotVectorisable as exc:
+            if self._regime == "arrays":
+                raise ExecutiveError(f"regime 'arrays': {exc}; use regime 'auto'") from exc
+            return
+        ap.finish()
+        self._tp = TreeProgram.build(
+            [-1 if n.parent is None else n.parent.i for n in bfs],
+            [ap.slot_index(r) for r in rel],
+            [None if p is None else ap.slot_index(p) for p in post],
+            [n.is_behavior and n.postcondition is None for n in bfs],
+            [not n.is_behavior and n.postcondition is None for n in bfs],
+            ap.constant_slots(),
+        )
+        self._is_beh = np.array([n.is_behavior for n in bfs], dtype=bool)
+        w = self._world
+        for key, slot in ap.key_slot.items():
+            ap.base[slot] = self._codes.value(w[key])
+        ks = ap.key_slot
+        self._reached_slots = np.array([ks[k] for k in self._reached_keys], dtype=np.intp)
+        self._inside_slots = np.array([ks[k] for k in self._inside_keys], dtype=np.intp)
+        self._dist_slots = np.array([ks[k] for k in self._dist_keys], dtype=np.intp)
+        self._ap = ap
+        if self._regime == "arrays":
+            self._crossover = 0
+        elif self._crossover_fixed is not None:
+            self._crossover = self._crossover_fixed
+        else:
+            self._crossover = int(CROSSOVER_BASE + CROSSOVER_PER_NODE * len(self._nodes))
+
+    def _settle_arrays(self, newly: list[str], completions: list[_Node]) -> None:
+        """The array regime: evaluate the whole WM as array operations until stable."""
+        ap, tp, st = self._ap, self._tp, self._st
+        assert ap is not None and tp is not None
+        bn = self._bnode
+        behaviors = self._behaviors
+        bfs = self._bfs
+        w = self._world
+        acc_start = st.v_acc.copy()
+        rose: Mask | None = None
+        guard = len(behaviors) + 2
+        while True:
+            v = ap.run()
+            rel, en, acc, anc = tp.flags(v, st.v_latched, st.v_pend)
+            open_n = en & ~anc
+            fire = np.flatnonzero(open_n & acc & self._is_beh & ~st.v_fired)
+            wrote = False
+            if fire.size:
+                # effects in allocation order (behavior index order)
+                for b in sorted(bfs[i].bidx for i in fire.tolist()):
+                    n = behaviors[b]
+                    st.fired[n.i] = 1
+                    completions.append(n)
+                    assert n.spec is not None
+                    for eff in n.spec.effects:
+                        if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
+                            self._write_variable(eff.key, eff.value)
+                            wrote = True
+            if not wrote:
+                break
+            # effects changed the world: another round; remember what rose in this one
+            up = acc & ~acc_start
+            rose = up if rose is None else rose | up
+            acc_start = acc
+            guard -= 1
+            if guard < 0:  # pragma: no cover - effects fire once each, so this cannot loop
+                raise ExecutiveError("world state does not settle")
+        up = acc & ~acc_start
+        rose = up if rose is None else rose | up
+        st.v_rel[:] = rel
+        st.v_en[:] = en
+        st.v_acc[:] = acc
+        st.v_anc[:] = anc
+        got = np.flatnonzero(rose & acc)
+        if got.size:
+            newly.extend(bfs[i].id for i in got.tolist())
+        lo = (open_n & ~acc)[bn]
+        if not np.array_equal(lo, self._live_open):
+            self._live_open = lo
+            self._candidates_cache = None
+            self._comp = lo & self._has_res
+        self._dirty.clear()
+        self._overflow = False
+        self._fire_check.clear()
+        self._live_check.clear()
 
     def _full_eval(self) -> None:
         w = self._world
@@ -510,28 +741,31 @@ class Executive:
             cond = self._derived[key]
             w[key] = cond.evaluate(w)
         for n in self._nodes:  # preorder: parents before children
-            n.rel = bool(n.releaser.evaluate(w))
-            n.enabled = n.rel and (n.parent is None or n.parent.enabled)
+            n.released = bool(n.releaser.evaluate(w))
+            n.enabled = n.released and (n.parent is None or n.parent.enabled)
         for n in reversed(self._nodes):  # children before parents
-            n.done = self._done_value(n)
-            if not n.is_behavior and n.post is None:
-                n.pending = sum(1 for c in n.children if not c.done)
+            n.accomplished = self._done_value(n)
+            if not n.is_behavior and n.postcondition is None:
+                n.pending = sum(1 for c in n.children if not c.accomplished)
         for n in self._nodes:
-            n.anc_done = n.parent is not None and (n.parent.done or n.parent.anc_done)
+            n.ancestor_accomplished = n.parent is not None and (
+                n.parent.accomplished or n.parent.ancestor_accomplished
+            )
         self._fire_check: set[_Node] = set(self._behaviors)
         self._live_check: set[_Node] = set(self._behaviors)
         self._dirty.clear()
+        self._overflow = False
         self._refresh_live()
         self._comp = self._live_open & self._has_res
 
     def _done_value(self, n: _Node) -> bool:
         if n.is_behavior:
-            if n.post is None:
-                return n.latched
-            return bool(n.post.evaluate(self._world))
-        if n.post is None:
-            return all(c.done for c in n.children)
-        return bool(n.post.evaluate(self._world))
+            if n.postcondition is None:
+                return bool(n.latched)
+            return bool(n.postcondition.evaluate(self._world))
+        if n.postcondition is None:
+            return all(c.accomplished for c in n.children)
+        return bool(n.postcondition.evaluate(self._world))
 
     # ------------------------------------------------------------------
     # world
@@ -550,13 +784,58 @@ class Executive:
             raise ExecutiveError(f"unknown variable {key!r}; declared: {declared}")
         _check_type(key, vd.type, value)
         if self._world[key] != value or type(self._world[key]) is not type(value):
-            self._world[key] = value
-            self._dirty.add(key)
+            if self._ap is not None and len(self._dirty) >= self._crossover:
+                # the next tick runs the array program, which needs no list of keys
+                self._world[key] = value
+                self._ap.base[self._ap.key_slot[key]] = self._codes.value(value)
+                self._overflow = True
+            else:
+                self._write_variable(key, value)
+
+    def _write_variable(self, key: str, value: Value) -> None:
+        """Write a variable into the world (dict and array column) and mark it changed."""
+        self._world[key] = value
+        self._dirty.add(key)
+        if self._ap is not None:
+            self._ap.base[self._ap.key_slot[key]] = self._codes.value(value)
 
     @property
     def world(self) -> Mapping[str, Value]:
         """The current world state (variables, derived predicates, robot facts), read-only."""
+        if self._world_stale:
+            self._sync_world()
         return MappingProxyType(self._world)
+
+    @property
+    def regime(self) -> str:
+        """The evaluation regime asked for: ``auto``, ``incremental`` or ``arrays``.
+
+        ``auto`` picks per tick: the array program when the number of changed
+        inputs reaches :attr:`crossover`, else the incremental evaluator.
+        """
+        return self._regime
+
+    @property
+    def crossover(self) -> int:
+        """Changed inputs per tick from which ``auto`` evaluates the array program."""
+        return self._crossover
+
+    @property
+    def last_tick_bulk(self) -> bool:
+        """Whether the last tick was evaluated by the array program."""
+        return self._bulk
+
+    def _sync_world(self) -> None:
+        """Bring the world dict up to date after array-program ticks (robot facts, derived)."""
+        w = self._world
+        for j in range(len(self._tkeys)):
+            w[self._reached_keys[j]] = bool(self._reached[j])
+            w[self._inside_keys[j]] = bool(self._inside[j])
+        for j in self._dist_watch:
+            w[self._dist_keys[j]] = float(self._dist[j])
+        for key in self._derived_order:
+            w[key] = self._derived[key].evaluate(w)
+        self._world_stale = False
 
     @property
     def program(self) -> Program:
@@ -599,45 +878,71 @@ class Executive:
         s = float(ee[0] + ee[1] + ee[2])
         if s != s or s in (math.inf, -math.inf):
             raise ObservationError(f"ee_position must be finite (metres), got {ee.tolist()}")
-        w = self._world
-        dirty = self._dirty
         n_t = len(self._tkeys)
+        latch: list[_Node] = []
+        if obs.primitive_done:
+            for nid in obs.primitive_done:
+                node = self._node(nid)
+                if node.is_behavior and node.postcondition is None and not node.latched:
+                    node.latched = True
+                    latch.append(node)
+        n_changed = len(self._dirty) + len(latch)
         if n_t:
             diff = self._tpos - ee
             dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
             reached = dist <= self._trad
             inside = dist <= self._tarea
             changed = np.flatnonzero((reached != self._reached) | (inside != self._inside))
-            if changed.size:
-                for j in changed.tolist():
-                    r = bool(reached[j])
-                    i = bool(inside[j])
-                    if w[self._reached_keys[j]] is not r:
-                        w[self._reached_keys[j]] = r
-                        dirty.add(self._reached_keys[j])
-                    if w[self._inside_keys[j]] is not i:
-                        w[self._inside_keys[j]] = i
-                        dirty.add(self._inside_keys[j])
-            self._reached = reached
-            self._inside = inside
-            self._dist = dist
-            for j in self._dist_watch:
-                dj = float(dist[j])
-                if w[self._dist_keys[j]] != dj:
-                    w[self._dist_keys[j]] = dj
-                    dirty.add(self._dist_keys[j])
+            n_changed += 2 * changed.size + len(self._dist_watch)
+        ap = self._ap
+        bulk = ap is not None and (
+            self._regime == "arrays" or self._overflow or n_changed >= self._crossover
+        )
+        self._bulk = bulk
         newly: list[str] = []
         completions: list[_Node] = []
-        if obs.primitive_done:
-            for nid in obs.primitive_done:
-                node = self._node(nid)
-                if node.is_behavior and node.post is None and not node.latched:
-                    node.latched = True
-                    if not node.done:
-                        self._set_done(node, True, newly)
-        self._settle(newly, completions)
-        if self._live_check:
-            self._refresh_live()
+        if bulk:
+            assert ap is not None
+            if n_t:
+                base = ap.base
+                base[self._reached_slots] = reached
+                base[self._inside_slots] = inside
+                base[self._dist_slots] = dist
+                self._reached = reached
+                self._inside = inside
+                self._dist = dist
+            self._world_stale = True
+            self._settle_arrays(newly, completions)
+        else:
+            if self._world_stale:
+                self._sync_world()
+            w = self._world
+            dirty = self._dirty
+            if n_t:
+                if changed.size:
+                    for j in changed.tolist():
+                        r = bool(reached[j])
+                        i = bool(inside[j])
+                        if w[self._reached_keys[j]] is not r:
+                            w[self._reached_keys[j]] = r
+                            dirty.add(self._reached_keys[j])
+                        if w[self._inside_keys[j]] is not i:
+                            w[self._inside_keys[j]] = i
+                            dirty.add(self._inside_keys[j])
+                self._reached = reached
+                self._inside = inside
+                self._dist = dist
+                for j in self._dist_watch:
+                    dj = float(dist[j])
+                    if w[self._dist_keys[j]] != dj:
+                        w[self._dist_keys[j]] = dj
+                        dirty.add(self._dist_keys[j])
+            for node in latch:
+                if not node.accomplished:
+                    self._set_done(node, True, newly)
+            self._settle(newly, completions)
+            if self._live_check:
+                self._refresh_live()
 
         # --- activations (Eqs. 1, 3, 4, 5) -------------------------------
         if n_t:
@@ -667,13 +972,15 @@ class Executive:
         drive = self._decide_drive(winners, obs, completions)
         if newly:
             idx = self._node_index
-            done = dict.fromkeys(n for n in newly if self._by_id[n].done)
+            done = dict.fromkeys(n for n in newly if self._by_id[n].accomplished)
             newly = sorted(done, key=idx.__getitem__)
         self._newly = tuple(newly)
         cands = self._candidates_cache
         if cands is None:
             cands = self._candidates()
-        return Decision(self._time, self._winners, drive, cands, self._root.done, self._newly)
+        return Decision(
+            self._time, self._winners, drive, cands, bool(self._root.accomplished), self._newly
+        )
 
     def _path_lengths(self, obs: Observation, dist: _F64) -> _F64:
         pl = obs.path_lengths
@@ -719,8 +1026,13 @@ class Executive:
         if n_t:
             mask = np.zeros(n_t + 1, dtype=bool)
             mask[self._btidx[self._live_open]] = True
-            keys = self._tkeys
-            out = tuple(keys[j] for j in np.flatnonzero(mask[:n_t]).tolist())
+            prev = self._cand_mask
+            if prev is not None and np.array_equal(prev, mask):
+                out = self._cand_keys
+            else:
+                out = tuple(self._tkeys_obj[mask[:n_t]].tolist())
+                self._cand_mask = mask
+                self._cand_keys = out
         self._candidates_cache = out
         return out
 
@@ -743,27 +1055,26 @@ class Executive:
                         seen.add(slot)
                         n, is_post = slot
                         if is_post:
-                            assert n.post is not None
-                            v = bool(n.post.evaluate(w))
-                            if v != n.done:
+                            assert n.postcondition is not None
+                            v = bool(n.postcondition.evaluate(w))
+                            if v != n.accomplished:
                                 self._set_done(n, v, newly)
                         else:
                             v = bool(n.releaser.evaluate(w))
-                            if v != n.rel:
-                                n.rel = v
+                            if v != n.released:
+                                n.released = v
                                 self._update_enabled(n)
             if self._fire_check:
                 check = sorted(self._fire_check, key=_seq)  # effects in allocation order
                 self._fire_check = set()
                 for n in check:
-                    if n.done and not n.fired and n.enabled and not n.anc_done:
+                    if n.accomplished and not n.fired and n.enabled and not n.ancestor_accomplished:
                         n.fired = True
                         completions.append(n)
                         assert n.spec is not None
                         for eff in n.spec.effects:
                             if w[eff.key] != eff.value or type(w[eff.key]) is not type(eff.value):
-                                w[eff.key] = eff.value
-                                self._dirty.add(eff.key)
+                                self._write_variable(eff.key, eff.value)
             if not self._dirty:
                 return
             guard -= 1
@@ -792,13 +1103,13 @@ class Executive:
                     todo.add(rank[dk])
 
     def _update_enabled(self, node: _Node) -> None:
-        new = node.rel and (node.parent is None or node.parent.enabled)
+        new = node.released and (node.parent is None or node.parent.enabled)
         if new == node.enabled:
             return
         stack = [node]
         while stack:
             n = stack.pop()
-            en = n.rel and (n.parent is None or n.parent.enabled)
+            en = n.released and (n.parent is None or n.parent.enabled)
             if en == n.enabled:
                 continue
             n.enabled = en
@@ -808,7 +1119,7 @@ class Executive:
             stack.extend(n.children)
 
     def _set_done(self, node: _Node, value: bool, newly: list[str]) -> None:
-        node.done = value
+        node.accomplished = value
         if value:
             newly.append(node.id)
         if node.bidx >= 0:
@@ -820,26 +1131,26 @@ class Executive:
                 c = stack.pop()
                 p = c.parent
                 assert p is not None
-                ad = p.done or p.anc_done
-                if ad == c.anc_done:
+                ad = p.accomplished or p.ancestor_accomplished
+                if ad == c.ancestor_accomplished:
                     continue
-                c.anc_done = ad
+                c.ancestor_accomplished = ad
                 if c.bidx >= 0:
                     self._fire_check.add(c)
                     self._live_check.add(c)
                 stack.extend(c.children)
         p = node.parent
-        if p is not None and p.post is None and not p.is_behavior:
+        if p is not None and p.postcondition is None and not p.is_behavior:
             p.pending += -1 if value else 1
             pv = p.pending == 0
-            if pv != p.done:
+            if pv != p.accomplished:
                 self._set_done(p, pv, newly)
 
     def _refresh_live(self) -> None:
         lo = self._live_open
         changed = False
         for n in self._live_check:
-            v = n.enabled and not n.done and not n.anc_done
+            v = n.enabled and not n.accomplished and not n.ancestor_accomplished
             if lo[n.bidx] != v:
                 lo[n.bidx] = v
                 changed = True
@@ -853,38 +1164,15 @@ class Executive:
     # ------------------------------------------------------------------
 
     def _contend(self, mu: _F64) -> dict[str, int]:
-        comp = self._comp
-        mu_c = np.where(comp, mu, -np.inf)
-        leaders: dict[str, int] = {}
-        if self._single and not self._hyst:
-            r = self._resources[0]
-            if mu_c.size:
-                j = int(mu_c.argmax())
-                if mu_c[j] != -np.inf:
-                    leaders[r] = j
-        else:
-            for r in self._resources:
-                cand = self._members[r]
-                if not cand.size:
-                    continue
-                vals = mu_c[cand]
-                j = int(vals.argmax())
-                best = vals[j]
-                if best == -np.inf:
-                    continue
-                lead = int(cand[j])
-                if self._hyst:
-                    inc = self._prev_winners.get(r, -1)
-                    if inc >= 0 and inc != lead and comp[inc] and mu[inc] + self._hyst >= best:
-                        lead = inc
-                leaders[r] = lead
-            if self._multi:
-                # a behavior wins only the resources of which it leads every one it needs;
-                # a resource whose leader lost another resource has no winner this tick
-                needs = self._needs
-                leaders = {
-                    r: b for r, b in leaders.items() if all(leaders.get(q) == b for q in needs[b])
-                }
+        leaders = contend(
+            self._layout,
+            mu,
+            self._comp,
+            previous=self._prev_winners,
+            hysteresis=self._hyst,
+            single=self._single,
+            multi=self._multi,
+        )
         if leaders != self._winner_idx:
             self._winner_idx = leaders
             self._winners = MappingProxyType(
@@ -902,47 +1190,22 @@ class Executive:
         mode = self._mode
         if mode == Mode.GUIDED:
             for n in completions:
-                if n.spec is not None and n.spec.primitive in MOVING_PRIMITIVES:
-                    self._guided = False
-                    self._force_since = None
-        if not winners:
-            self._drive = None
-            return None
-        best = -1
-        if len(winners) == 1:
-            (b,) = winners.values()
-            spec = self._behaviors[b].spec
-            assert spec is not None
-            if spec.primitive in MOVING_PRIMITIVES:
-                best = b
-        else:
-            best_mu = -np.inf
-            for r in self._resources:  # ties: resource declaration order
-                b = winners.get(r, -1)
-                if b < 0:
-                    continue
-                spec = self._behaviors[b].spec
-                assert spec is not None
-                if spec.primitive in MOVING_PRIMITIVES and self._mu[b] > best_mu:
-                    best, best_mu = b, float(self._mu[b])
+                if n.spec is not None and n.spec.primitive.moves:
+                    self._guidance.reset()
+        best = drive_candidate(winners, self._resources, self._prims, self._mu) if winners else -1
         if best < 0:
             self._drive = None
             return None
         node = self._behaviors[best]
-        spec = node.spec
-        assert spec is not None
-        prim = spec.primitive
+        prim = self._prims[best]
         tj = int(self._btidx[best])
         has_target = tj < len(self._tkeys)
-        allow = True
-        if mode == Mode.PASSIVE:
-            # the operator brings the end effector into the target's area; then the
-            # robot adjusts and executes the operation there
-            allow = prim == Primitive.FOLLOW or (has_target and bool(self._inside[tj]))
-        elif mode == Mode.GUIDED and prim == Primitive.REACH:
-            if not self._guided:
-                self._guided = self._guidance(obs, tj)
-            allow = self._guided
+        allow = mode_allows(
+            mode,
+            prim,
+            inside=has_target and bool(self._inside[tj]),
+            guided=lambda: self._guidance.update(obs.time, obs.human_force, float(self._h_t[tj])),
+        )
         if not allow:
             self._drive = None
             return None
@@ -957,23 +1220,6 @@ class Executive:
             self._drive_cache[best] = drv
         self._drive = drv
         return drv
-
-    def _guidance(self, obs: Observation, tj: int) -> bool:
-        """Guided mode: whether the operator guided the robot since the last accomplishment."""
-        if tj < len(self._tkeys) and self._h_t[tj] > 0.0:
-            return True
-        f = obs.human_force
-        fn = math.sqrt(float(f[0]) ** 2 + float(f[1]) ** 2 + float(f[2]) ** 2)
-        if not math.isfinite(fn):
-            raise ObservationError(
-                f"human_force must be a finite (3,) vector in newtons, got {np.asarray(f).tolist()}"
-            )
-        if fn >= self._g_force:
-            if self._force_since is None:
-                self._force_since = float(obs.time)
-            return float(obs.time) - self._force_since >= self._g_time
-        self._force_since = None
-        return False
 
     # ------------------------------------------------------------------
     # introspection: views, explanations, trace
@@ -1005,13 +1251,13 @@ class Executive:
             parent=None if n.parent is None else n.parent.id,
             children=tuple(c.id for c in n.children),
             releaser=n.releaser,
-            postcondition=n.post,
+            postcondition=n.postcondition,
             spec=n.spec,
             weight=n.weight,
-            released=n.rel,
-            enabled=n.enabled,
-            accomplished=n.done,
-            ancestor_accomplished=n.anc_done,
+            released=bool(n.released),
+            enabled=bool(n.enabled),
+            accomplished=bool(n.accomplished),
+            ancestor_accomplished=bool(n.ancestor_accomplished),
             competing=competing,
             mu=mu,
             t=n.t,
@@ -1044,10 +1290,13 @@ class Executive:
         """
         from hrcdsl.executive.explain import explain_node
 
-        return explain_node(self, self._node(node_id))
+        self._node(node_id)  # an unknown id raises UnknownNodeError
+        return explain_node(self, node_id)
 
     def record(self) -> dict[str, object]:
         """The JSON-able trace record of the last tick (format: ``docs/trace.md``)."""
+        if self._world_stale:
+            self._sync_world()
         world: dict[str, object] = {}
         for key in self._program.variables:
             world[key] = self._world[key]
@@ -1094,14 +1343,45 @@ class Executive:
             "nodes": nodes,
             "winners": dict(self._winners),
             "drive": drive,
-            "accomplished": self._root.done,
+            "accomplished": bool(self._root.accomplished),
             "newly_accomplished": list(self._newly),
         }
 
-    # internal accessors for explain/graph (same package)
+    # ------------------------------------------------------------------
+    # read-only state of the last tick (for explanations, graphs, tools)
+    # ------------------------------------------------------------------
+
     @property
-    def _lambda(self) -> float:
+    def winners(self) -> Mapping[str, str | None]:
+        """The winner's node id per declared resource at the last tick (``None``: nobody)."""
+        return self._winners
+
+    @property
+    def drive(self) -> Drive | None:
+        """The drive decided at the last tick (``None``: fully compliant)."""
+        return self._drive
+
+    @property
+    def lam(self) -> float:
+        """λ of Eq. 5: the intention score below which the human influence is 0."""
         return self._lam
+
+    @property
+    def d_max(self) -> float:
+        """``d_MAX`` of Eq. 4 in metres."""
+        return self._d_max
+
+    @property
+    def hysteresis(self) -> float:
+        """The contention hysteresis margin δ ≥ 0 (0: the paper's plain argmax)."""
+        return self._hyst
+
+    def path_length(self, target: str) -> float:
+        """``d(i)`` of Eq. 4 (metres) for ``target`` at the last tick (inf before any)."""
+        j = self._tindex.get(target)
+        if j is None:
+            raise ExecutiveError(f"unknown target {target!r}")
+        return float(self._d[j])
 
 
 def _seq(n: _Node) -> int:
@@ -1120,4 +1400,3 @@ def _check_type(key: str, vtype: str, value: Value) -> None:
         raise ExecutiveError(f"variable {key!r} is a {vtype}; {value!r} is not")
     if vtype == "number" and not math.isfinite(float(value)):
         raise ExecutiveError(f"variable {key!r} must be finite, got {value!r}")
-
