@@ -1,13 +1,20 @@
-"""Running the study: every person in every mode, spread over worker processes.
+"""Running the study: every person in every mode, on a local pool or on Ray.
 
 A run is a pure function of ``(task file, person, mode, study settings)``:
 the person's parameters, target order and run seed come from the study seed
-and the person's index (:mod:`hrcdsl.study.population`), nothing depends on
-which worker runs it or when, and the records are sorted by ``(person,
-mode)`` at the end — so the results are identical whatever ``workers`` is.
-Workers are fresh ``spawn``-ed processes (pybullet and torch keep per-process
-state; nothing is inherited from the caller) limited to one BLAS/torch thread
-each, so ``workers`` processes use ``workers`` cores.
+and the person's index (:mod:`hrcdsl.study.population`), the task carries the
+text of the task file and its includes, nothing depends on which worker runs
+it or when, and the records are put in study order (person, then mode) at
+the end — so the results are identical whatever the engine
+(:mod:`hrcdsl.study.engines`: ``local`` spawn-ed processes or ``ray``) and
+however many workers.
+
+Nothing is lost: with a results folder, every run is appended to its
+``runs.csv`` (and flushed) as it finishes; Ctrl-C or SIGTERM stops the
+workers and raises :class:`StudyInterrupted` carrying what finished; a
+study started again with ``resume=True`` on the same folder skips the runs
+already there, and ends with the same ``runs.csv``, byte for byte, as a
+study that was never interrupted.
 
 A run that raises is recorded with its ``error`` (metrics NaN) and the study
 goes on; if *every* run failed on bad input (an :class:`HrcError`, e.g. a
@@ -16,23 +23,22 @@ target out of reach or an unknown robot), :func:`run_study` raises it.
 
 from __future__ import annotations
 
-import contextlib
+import functools
+import json
 import math
 import os
+import sys
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures import wait as _wait
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 from hrcdsl.errors import HrcError, UsageError
 from hrcdsl.ltm import MODES
+from hrcdsl.study import engines
 from hrcdsl.study.population import Person, sample_population
-from hrcdsl.study.records import RunRecord, failed_record
+from hrcdsl.study.records import Journal, RunRecord, failed_record
 from hrcdsl.study.stats import ModeSummary, PairedTest, paired_tests, summarize
 
 if TYPE_CHECKING:
@@ -86,7 +92,11 @@ class StudyConfig:
     default); ``robot`` overrides the file's robot; ``order`` one target
     order for everyone (``"1,3,5,2,4"`` or keys; ``None``: each person draws
     their own); ``trace_person`` whose runs write a per-tick trace
-    (``None``: nobody).
+    (``None``: nobody); ``executor`` ``local`` (a process pool) or ``ray``;
+    ``address`` the Ray cluster to join (``None``: start a local Ray runtime
+    with ``workers`` CPUs); ``runtime_env`` Ray's runtime environment for the
+    workers (e.g. ``{"pip": ["hrcdsl[cluster]"]}``). The last three and
+    ``workers`` do not change the results.
     """
 
     people: int = 40
@@ -99,6 +109,9 @@ class StudyConfig:
     robot: str | None = None
     order: str | None = None
     trace_person: int | None = 0
+    executor: str = "local"
+    address: str | None = None
+    runtime_env: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.people, int) and self.people >= 1):
@@ -116,11 +129,26 @@ class StudyConfig:
             raise UsageError(f"--intention must be lstm, geometric or none, got {self.intention!r}")
         if self.trace_person is not None and not 0 <= self.trace_person < self.people:
             raise UsageError(f"trace_person must be in 0..{self.people - 1}")
+        if self.executor not in engines.EXECUTORS:
+            raise UsageError(f"--executor must be one of {', '.join(engines.EXECUTORS)}, "
+                             f"got {self.executor!r}")
+        if self.address is not None and self.executor != "ray":
+            raise UsageError("--address joins a Ray cluster: it needs --executor ray")
+
+    def identity(self) -> dict[str, Any]:
+        """The settings that decide the results (``study.json``; checked by ``--resume``)."""
+        return {"people": self.people, "seed": self.seed, "balance": self.balance,
+                "modes": list(self.modes), "duration": self.duration,
+                "intention": self.intention, "robot": self.robot, "order": self.order}
 
 
 @dataclass(frozen=True)
 class RunTask:
-    """Everything a worker needs for one run (picklable)."""
+    """Everything a worker needs for one run (picklable; no file needs to exist there).
+
+    ``sources`` the task file's and its includes' ``(path, text)`` (empty:
+    read ``file`` from disk).
+    """
 
     file: str
     person: Person
@@ -130,6 +158,7 @@ class RunTask:
     intention: str | None
     robot: str | None
     trace: str | None = None
+    sources: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -138,7 +167,11 @@ class StudyResult:
 
     ``records`` one per (person, mode), sorted by person then mode;
     ``summaries`` one per mode; ``tests`` the paired tests; ``traces`` mode →
-    trace file of :attr:`StudyConfig.trace_person`; ``wall_time`` s.
+    trace file of :attr:`StudyConfig.trace_person`; ``wall_time`` s of this
+    call; ``workers`` the worker processes (local) or CPUs (Ray) used;
+    ``resumed`` runs taken from the results folder instead of run; ``total``
+    the runs of the whole study (more than ``len(records)`` when it was
+    interrupted).
     """
 
     file: str
@@ -150,6 +183,13 @@ class StudyResult:
     traces: dict[str, Path] = field(default_factory=dict)
     wall_time: float = 0.0
     workers: int = 1
+    resumed: int = 0
+    total: int = 0
+
+    @property
+    def complete(self) -> bool:
+        """Every run of the study finished."""
+        return len(self.records) >= self.total
 
     @property
     def failures(self) -> tuple[RunRecord, ...]:
@@ -169,7 +209,7 @@ def execute_run(task: RunTask) -> RunRecord:
         from hrcdsl.lang import load
         from hrcdsl.runner import RunConfig, run
 
-        program = load(task.file)
+        program = _program(task.file, task.sources) if task.sources else load(task.file)
         cfg = RunConfig(
             mode=cast("Mode", task.mode), balance=task.balance, robot=task.robot,
             operator=p.order, operator_params=p.params, seed=p.seed, duration=task.duration,
@@ -198,34 +238,40 @@ def execute_run(task: RunTask) -> RunRecord:
     )
 
 
-def _init_worker() -> None:
-    """One compute thread per worker (set before torch or BLAS start); no pybullet banner.
+@functools.lru_cache(maxsize=4)
+def _program(file: str, sources: tuple[tuple[str, str], ...]) -> Program:
+    """The program of task file ``file`` from its shipped sources (parsed once per worker)."""
+    from hrcdsl.errors import ProgramError
+    from hrcdsl.lang import check_source
 
-    pybullet prints its build banner on stderr when imported; a worker imports
-    it here with fd 2 briefly pointed at the null device (it keeps stderr
-    for anything else) and has fd 1 on the null device (a worker has nothing to
-    say on stdout: results and errors come back in the records).
-    """
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[var] = "1"
-    try:
-        null = os.open(os.devnull, os.O_WRONLY)
-        saved = os.dup(2)
-    except OSError:  # pragma: no cover - keep the banner rather than fail
-        return
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        with contextlib.suppress(ImportError):  # the run will report it
-            import pybullet  # noqa: F401
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(null)
+    texts = dict(sources)
+
+    def read(path: str) -> str:
+        try:
+            return texts[path]
+        except KeyError:
+            raise OSError(f"{path} was not shipped with the run") from None
+
+    result = check_source(texts[file], file, read=read)
+    if result.program is None:
+        raise ProgramError(f"{file} has errors; run 'hrcdsl check {file}'", result.diagnostics)
+    return result.program
+
+
+def task_sources(program: Program, file: str) -> tuple[tuple[str, str], ...]:
+    """``(path, text)`` of the task file and every file it includes, for the runs."""
+    out: list[tuple[str, str]] = []
+    for path in dict.fromkeys((file, *program.files)):
+        try:
+            out.append((path, Path(path).read_text(encoding="utf-8")))
+        except OSError as exc:
+            raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
+    return tuple(out)
 
 
 def study_tasks(file: str, config: StudyConfig, people: Sequence[Person],
-                trace_dir: Path | None = None) -> list[RunTask]:
+                trace_dir: Path | None = None,
+                sources: tuple[tuple[str, str], ...] = ()) -> list[RunTask]:
     """The runs of the study, person-major (person 0 in every mode, then person 1, …)."""
     tasks: list[RunTask] = []
     for person in people:
@@ -235,7 +281,7 @@ def study_tasks(file: str, config: StudyConfig, people: Sequence[Person],
                 trace = str(trace_dir / f"trace-person{person.index}-{mode}.jsonl")
             tasks.append(RunTask(file=file, person=person, mode=mode, balance=config.balance,
                                  duration=config.duration, intention=config.intention,
-                                 robot=config.robot, trace=trace))
+                                 robot=config.robot, trace=trace, sources=sources))
     return tasks
 
 
@@ -285,18 +331,185 @@ def followable(program: Program, people: Sequence[Person]) -> tuple[Person, ...]
     return tuple(out)
 
 
+class StudyInterrupted(KeyboardInterrupt):
+    """The study was stopped by Ctrl-C or SIGTERM; ``result`` holds the runs that finished.
+
+    ``signum`` the signal (``SIGINT`` for a plain ``KeyboardInterrupt``): a
+    command exits ``128 + signum`` (130, 143).
+    """
+
+    def __init__(self, signum: int, result: StudyResult) -> None:
+        super().__init__(f"study interrupted after {len(result.records)} of "
+                         f"{result.total} runs")
+        self.signum = signum
+        self.result = result
+
+
+def check_spawn_safe() -> None:
+    """Refuse a local study started at the top level of a script that has no main guard.
+
+    The local engine's workers are ``spawn``-ed: each re-imports the main
+    script, which would start the study again in every worker. Raises
+    :class:`UsageError` saying what to add when the call comes from a
+    top-level statement of ``__main__`` outside ``if __name__ == "__main__":``.
+    """
+    main = sys.modules.get("__main__")
+    file = getattr(main, "__file__", None)
+    if main is None or file is None:
+        return  # interactive, python -c, stdin: nothing is re-imported
+    frame = sys._getframe(1)
+    while frame is not None:
+        if (frame.f_code.co_name == "<module>" and frame.f_globals.get("__file__") == file
+                and not _under_main_guard(file, frame.f_lineno)):
+            raise UsageError(
+                f"{file}:{frame.f_lineno}: the study is started at the top level of a script "
+                "without a main guard; its worker processes are spawned and re-import the "
+                "script, so put the study under\n\n    if __name__ == \"__main__\":\n\n"
+                "(or pass StudyConfig(executor=\"ray\"))")
+        frame = frame.f_back  # type: ignore[assignment]
+
+
+def _under_main_guard(file: str, line: int) -> bool:
+    """Line ``line`` of script ``file`` lies in a top-level ``if __name__ == "__main__":``."""
+    import ast
+
+    try:
+        tree = ast.parse(Path(file).read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, UnicodeDecodeError, ValueError):
+        return True  # cannot tell: let it run
+    for node in tree.body:
+        if not (node.lineno <= line <= (node.end_lineno or node.lineno)):
+            continue
+        test = node.test if isinstance(node, ast.If) else None
+        return (isinstance(test, ast.Compare) and isinstance(test.left, ast.Name)
+                and test.left.id == "__name__" and len(test.comparators) == 1
+                and isinstance(test.comparators[0], ast.Constant)
+                and test.comparators[0].value == "__main__")
+    return True
+
+
+Lead = Callable[[RunTask], tuple[str, ...]]
+"""The leading ``runs.csv`` cells of a task (the sweep's parameters; none for a study)."""
+
+
+def _no_lead(task: RunTask) -> tuple[str, ...]:
+    return ()
+
+
+@dataclass
+class Progressing:
+    """What :func:`run_tasks` has so far (it fills this in as the runs finish).
+
+    ``records`` aligned with the tasks (``None``: not finished), ``workers``
+    used, ``resumed`` records taken from the journal.
+    """
+
+    records: list[RunRecord | None] = field(default_factory=list)
+    workers: int = 0
+    resumed: int = 0
+
+    def finished(self) -> list[RunRecord]:
+        """The finished records, in task order."""
+        return [r for r in self.records if r is not None]
+
+
+def run_tasks(tasks: Sequence[RunTask], state: Progressing, *, executor: str, workers: int,
+              address: str | None = None, runtime_env: Mapping[str, Any] | None = None,
+              journal: Journal | None = None, resume: bool = False, lead: Lead = _no_lead,
+              progress: Progress | None = None) -> None:
+    """Run ``tasks`` (in order of preference), appending each to ``journal`` as it finishes.
+
+    With ``resume`` the runs already in ``journal`` (matched by their lead
+    cells, person and mode) are taken instead of run. ``state`` receives the
+    records aligned with ``tasks``, the workers used and how many were
+    resumed — also when interrupted. At the end, or when interrupted,
+    ``journal`` is rewritten in task order. Ctrl-C / SIGTERM raise
+    :class:`engines.Stop` (or ``KeyboardInterrupt``) after the workers stopped.
+    """
+    records: list[RunRecord | None] = [None] * len(tasks)
+    state.records = records
+    index = {(lead(t), t.person.index, t.mode): i for i, t in enumerate(tasks)}
+    resumed = 0
+    if journal is not None:
+        if resume:
+            for cells, rec in journal.load():
+                i = index.get((cells, rec.person, rec.mode))
+                if i is None or rec.seed != tasks[i].person.seed:
+                    raise UsageError(
+                        f"{journal.path} has a run ({', '.join(cells) + ', ' if cells else ''}"
+                        f"person {rec.person}, {rec.mode}) that is not one of this study's: "
+                        "resume with the options that started it")
+                records[i] = rec
+            resumed = state.resumed = sum(r is not None for r in records)
+        journal.open((lead(t), r) for t, r in zip(tasks, records, strict=True) if r is not None)
+    todo = [i for i, r in enumerate(records) if r is None]
+    done = resumed
+
+    def on_done(k: int, rec: RunRecord) -> None:
+        nonlocal done
+        i = todo[k]
+        records[i] = rec
+        done += 1
+        if journal is not None:
+            journal.append(lead(tasks[i]), rec)
+        if progress is not None:
+            progress(done, len(tasks), rec)
+
+    try:
+        if todo:
+            state.workers = max(1, min(workers, len(todo)))
+            state.workers = engines.run([tasks[i] for i in todo], on_done, executor=executor,
+                               workers=max(1, min(workers, len(todo))), address=address,
+                               runtime_env=runtime_env)
+    finally:
+        if journal is not None:
+            journal.rewrite((lead(t), r) for t, r in zip(tasks, records, strict=True)
+                            if r is not None)
+
+
+def write_identity(out: Path, name: str, identity: Mapping[str, Any], resume: bool) -> None:
+    """Write ``out/name`` (the settings), or with ``resume`` check it against the one there."""
+    path = out / name
+    text = json.dumps(identity, indent=2, sort_keys=True) + "\n"
+    if resume and path.is_file():
+        try:
+            before = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"--resume: cannot read {path}: {exc}") from None
+        diff = [k for k in sorted(set(before) | set(identity))
+                if before.get(k) != identity.get(k)]
+        if diff:
+            was = ", ".join(f"{k} = {before.get(k)!r}" for k in diff)
+            now = ", ".join(f"{k} = {identity.get(k)!r}" for k in diff)
+            raise UsageError(f"--resume {out}: that study ran with {was}, not {now}; "
+                             "resume with the options that started it")
+        return
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write {path}: {exc}") from None
+
+
 def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *,
               trace_dir: str | os.PathLike[str] | None = None,
-              progress: Progress | None = None) -> StudyResult:
+              progress: Progress | None = None, out: str | os.PathLike[str] | None = None,
+              resume: bool = False) -> StudyResult:
     """Run the study of task file ``file``; see the module docstring.
 
-    ``trace_dir`` (optional) receives ``trace-person<i>-<mode>.jsonl`` of
+    ``out`` (optional) is the results folder: ``runs.csv`` there is written
+    as the runs finish and ``study.json`` holds the settings; with
+    ``resume`` the runs already in ``out/runs.csv`` are kept, not rerun
+    (the settings must be the same). ``trace_dir`` (default ``out``)
+    receives ``trace-person<i>-<mode>.jsonl`` of
     :attr:`StudyConfig.trace_person`. Raises :class:`ProgramError` when the
-    file has errors, :class:`HrcError` for other bad input.
+    file has errors, :class:`HrcError` for other bad input,
+    :class:`StudyInterrupted` on Ctrl-C / SIGTERM (with what finished).
     """
     from hrcdsl.lang import load
 
     cfg = config or StudyConfig()
+    if cfg.executor == "local":
+        check_spawn_safe()
     path = str(Path(file))
     program = load(path)  # ProgramError with diagnostics on a bad file
     keys = list(program.targets)
@@ -309,52 +522,40 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     fixed = fixed_order(program, cfg.order, wm) if cfg.order is not None else None
     people = followable(program, sample_population(cfg.people, cfg.seed, keys, fixed,
                                                    visit_groups(wm.views())))
+    odir = Path(out) if out is not None else None
+    if odir is not None:
+        odir.mkdir(parents=True, exist_ok=True)
+        write_identity(odir, "study.json", {"file": path, **cfg.identity()}, resume)
     tdir = None
+    if trace_dir is None:
+        trace_dir = odir
     if trace_dir is not None and cfg.trace_person is not None:
         tdir = Path(trace_dir)
         tdir.mkdir(parents=True, exist_ok=True)
-    tasks = study_tasks(path, cfg, people, tdir)
-    workers = min(cfg.workers or default_workers(), len(tasks))
+    tasks = study_tasks(path, cfg, people, tdir, task_sources(program, path))
+    journal = Journal(odir / "runs.csv") if odir is not None else None
     t0 = time.perf_counter()
-    records = _execute(tasks, workers, progress)
-    wall = time.perf_counter() - t0
-    order = {m: i for i, m in enumerate(cfg.modes)}
-    records.sort(key=lambda r: (r.person, order[r.mode]))
-    bad = [r for r in records if r.error.startswith(BAD_INPUT)]
-    if bad and len(bad) == len(records):
-        raise HrcError(bad[0].error[len(BAD_INPUT):])
-    traces = {t.mode: Path(t.trace) for t in tasks
-              if t.trace is not None and Path(t.trace).is_file()}
-    return StudyResult(
-        file=path, config=cfg, people=people, records=tuple(records),
-        summaries=summarize(records, cfg.modes), tests=paired_tests(records, cfg.modes),
-        traces=traces, wall_time=wall, workers=workers,
-    )
+    state = Progressing()
 
+    def result() -> StudyResult:
+        records = state.finished()
+        traces = {t.mode: Path(t.trace) for t, r in zip(tasks, state.records, strict=True)
+                  if t.trace is not None and r is not None and Path(t.trace).is_file()}
+        return StudyResult(
+            file=path, config=cfg, people=people, records=tuple(records),
+            summaries=summarize(records, cfg.modes), tests=paired_tests(records, cfg.modes),
+            traces=traces, wall_time=time.perf_counter() - t0, workers=state.workers,
+            resumed=state.resumed, total=len(tasks))
 
-def _execute(tasks: Sequence[RunTask], workers: int,
-             progress: Progress | None) -> list[RunRecord]:
-    records: list[RunRecord] = []
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                               initializer=_init_worker)
     try:
-        futures: list[Future[RunRecord]] = [pool.submit(execute_run, t) for t in tasks]
-        pending = set(futures)
-        while pending:
-            done, pending = _wait(pending, return_when="FIRST_COMPLETED")
-            for fut in sorted(done, key=futures.index):
-                try:
-                    rec = fut.result()
-                except BrokenProcessPool as exc:
-                    raise HrcError(
-                        f"a study worker process died ({exc}); rerun with --workers 1 to see "
-                        "which run kills it"
-                    ) from None
-                records.append(rec)
-                if progress is not None:
-                    progress(len(records), len(tasks), rec)
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-    return records
+        run_tasks(tasks, state, executor=cfg.executor, workers=cfg.workers or default_workers(),
+                  address=cfg.address, runtime_env=cfg.runtime_env, journal=journal,
+                  resume=resume, progress=progress)
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", 2)
+        raise StudyInterrupted(signum, result()) from None
+    res = result()
+    bad = [r for r in res.records if r.error.startswith(BAD_INPUT)]
+    if bad and len(bad) == len(res.records) and not res.resumed:
+        raise HrcError(bad[0].error[len(BAD_INPUT):])
+    return res

@@ -41,7 +41,7 @@ def prepare_out_dir(out: str | os.PathLike[str] | None) -> Path:
 
 
 def report_header(result: StudyResult) -> str:
-    """The paragraph above the table: what was run."""
+    """The paragraph above the table: what was run (no timings: the same study, the same text)."""
     c = result.config
     intention = sorted({r.intention for r in result.records if r.intention}) or ["?"]
     order = f"order {c.order} for everyone" if c.order else "each person's own target order"
@@ -49,9 +49,21 @@ def report_header(result: StudyResult) -> str:
         f"Simulated study of `{result.file}`: {plural(c.people, 'person', 'people')} × "
         f"{plural(len(c.modes), 'mode')}, "
         f"seed {c.seed}, m_h = {c.balance:g}, {order}, intention {', '.join(intention)}, "
-        f"duration limit {c.duration:g} s; {plural(len(result.records), 'run')} on "
-        f"{plural(result.workers, 'worker')} in {result.wall_time:.1f} s."
+        f"duration limit {c.duration:g} s; "
+        + (f"{len(result.records)} of {plural(result.total, 'run')}."
+           if len(result.records) < result.total else f"{plural(len(result.records), 'run')}.")
     )
+
+
+def timing_line(result: StudyResult) -> str:
+    """How long this call took, on what: printed, kept out of ``table.md``."""
+    c = result.config
+    ran = len(result.records) - result.resumed
+    where = (f"Ray at {c.address}" if c.address else
+             "a local Ray runtime" if c.executor == "ray" else "a local pool")
+    kept = f" ({result.resumed} resumed from runs.csv)" if result.resumed else ""
+    return (f"ran {ran} runs{kept} in {result.wall_time:.1f} s on {result.workers} "
+            f"{'CPUs of ' if c.executor == 'ray' else 'workers of '}{where}")
 
 
 def write_outputs(result: StudyResult, out: Path, keep_traces: bool = False) -> dict[str, Path]:

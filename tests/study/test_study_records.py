@@ -1,5 +1,6 @@
 """runs.csv round trip, bad CSV files, the Markdown report, the plots."""
 
+import dataclasses
 import json
 import math
 
@@ -47,8 +48,11 @@ def test_csv_round_trip_is_exact(tmp_path_factory, records):
     write_csv(records, path)
     back = read_csv(path)
     assert back == tuple(records)
-    assert [(r.wall_time, r.cpu_time) for r in back] == [
-        (r.wall_time, r.cpu_time) for r in records]
+    # wall and CPU time differ between repetitions: kept out, so a rerun writes the same bytes
+    assert all((r.wall_time, r.cpu_time) == (0.0, 0.0) for r in back)
+    again = tmp_path_factory.mktemp("csv") / "runs.csv"
+    write_csv([dataclasses.replace(r, wall_time=1.5, cpu_time=2.5) for r in records], again)
+    assert again.read_bytes() == path.read_bytes()
 
 
 def test_a_crashed_run_round_trips_with_nan_metrics(tmp_path):
