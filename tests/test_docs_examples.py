@@ -6,6 +6,8 @@ docs/architecture.md shows signatures, not a program.)
 
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -47,7 +49,13 @@ def test_run_example_runs(capsys):
 
 
 @pytest.mark.slow
-def test_study_example_runs(capsys):
-    out = run_block("study.md", 0, capsys)
-    assert "| Passive |" in out and "| Proactive |" in out
-    assert "[(0, 'passive', " in out
+def test_study_example_runs_saved_as_a_script(tmp_path):
+    # as a user would: the block in a file of its own, run by a fresh interpreter
+    script = tmp_path / "study_example.py"
+    script.write_text(blocks("study.md")[0], encoding="utf-8")
+    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    res = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "| Passive |" in res.stdout and "| Proactive |" in res.stdout
+    assert "[(0, 'passive', " in res.stdout

@@ -123,3 +123,18 @@ def test_resume_refuses_other_settings(tmp_path):
     assert res.returncode == 2
     assert "people = 9" in res.stderr and "the options that started it" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_a_script_without_a_main_guard_is_told_what_to_add(tmp_path):
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from hrcdsl.study import StudyConfig, run_study\n"
+        f"run_study({TAPPING!r}, StudyConfig(people=1, modes=('passive',), duration=1.0,\n"
+        "                                   trace_person=None))\n", encoding="utf-8")
+    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    res = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode != 0
+    assert f"{script}:2:" in res.stderr
+    assert 'if __name__ == "__main__":' in res.stderr
+    assert "freeze_support" not in res.stderr and "worker process died" not in res.stderr
