@@ -1,15 +1,21 @@
-"""Benchmark of the simulated user study (issue 6, item 7).
+"""Benchmark of the simulated user study (issues 6 and 17).
 
 Runs the default study of examples/tapping.hrc (40 people x 3 modes, seed 0,
-m_h = 0.5, all cores) and prints its wall time (goal: < 5 min on the 2-core
+m_h = 0.5, all cores) and prints its wall time (goal: < 150 s on the 2-core
 machines), the median wall time of one run and of one simulated second per
 mode, the extrapolation to the 40-person study when fewer people were run,
 and the Table-3-style table.
 
     .venv/bin/python bench/study.py [--people N] [--workers K] [--seed S] [--out DIR]
+    .venv/bin/python bench/study.py --compare --people 2 [--workers K]
 
 --out also writes the results folder (runs.csv, table.md, plots), as
-`hrcdsl study` would.
+`hrcdsl study` would. --compare runs the same study on the local pool and
+on a local Ray runtime with the same number of CPUs (goal: Ray <= 1.1x the
+local wall time per run), checks that the records are identical, and prints
+Ray's start-up time, its overhead per run, and the extrapolation of a
+10 000-run sweep to 1, 8 and 64 nodes (docs/study.md, "Running on a
+cluster").
 """
 
 from __future__ import annotations
@@ -31,7 +37,11 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=150.0)
     ap.add_argument("--intention", choices=("lstm", "geometric", "none"))
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--compare", action="store_true",
+                    help="local pool vs a local Ray runtime on the same CPUs")
     args = ap.parse_args()
+    if args.compare:
+        return compare(args)
 
     from hrcdsl.study import StudyConfig, default_workers, markdown_report, run_study
     from hrcdsl.study.output import prepare_out_dir, report_header, write_outputs
@@ -74,6 +84,53 @@ def main() -> int:
     if out is not None:
         files = write_outputs(res, out)
         print("written: " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    import ray
+
+    from hrcdsl.study import StudyConfig, default_workers, run_study
+
+    workers = args.workers or default_workers()
+    base = dict(people=args.people, seed=args.seed, duration=args.duration,
+                intention=args.intention, trace_person=None, workers=workers)
+    file = ROOT / "examples" / "tapping.hrc"
+    t0 = time.perf_counter()
+    local = run_study(file, StudyConfig(**base))
+    t_local = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+                                       "OPENBLAS_NUM_THREADS": "1"}})
+    t_init = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    on_ray = run_study(file, StudyConfig(**base, executor="ray"))
+    t_ray = time.perf_counter() - t0
+    ray.shutdown()
+    n = len(local.records)
+    assert on_ray.records == local.records, "Ray gave other records than the local pool"
+    cpu = statistics.median(r.cpu_time for r in local.records)
+    cpu_ray = statistics.median(r.cpu_time for r in on_ray.records)
+    per_local, per_ray = t_local * workers / n, t_ray * workers / n
+    print(f"{n} runs on {workers} CPUs ({default_workers()} cores), records identical")
+    print(f"  local pool : {t_local:6.1f} s wall, {n / t_local:.3f} runs/s, "
+          f"{per_local:.2f} s per run per CPU (median CPU per run {cpu:.2f} s)")
+    print(f"  Ray        : {t_ray:6.1f} s wall, {n / t_ray:.3f} runs/s, "
+          f"{per_ray:.2f} s per run per CPU (median CPU per run {cpu_ray:.2f} s), "
+          f"ratio {per_ray / per_local:.2f} (goal <= 1.1); ray.init {t_init:.1f} s")
+    overhead = max(0.0, per_ray - per_local)
+    print(f"  Ray overhead per run ≈ {overhead:.2f} s per CPU; start-up {t_init:.1f} s")
+    print()
+    print("10 000-run sweep, from the median CPU time per run and Ray's overhead:")
+    print("| nodes | cores per node | runs per core | estimated wall |")
+    print("|---|---|---|---|")
+    for nodes in (1, 8, 64):
+        for cores in (2, 32):
+            slots = nodes * cores
+            est = t_init + 10_000 / slots * (cpu + overhead)
+            print(f"| {nodes} | {cores} | {10_000 / slots:.0f} | {est / 3600:.2f} h "
+                  f"({est:.0f} s) |")
     return 0
 
 

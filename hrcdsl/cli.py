@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "dataset": "generate labelled interaction sequences for the intention networks",
     "train": "train the intention classifiers (Algorithm 1)",
     "study": "run the simulated user study (passive vs guided vs proactive)",
+    "sweep": "sweep the study over m_h, intention model, robot and operator order",
     "lsp": "start the language server on stdio",
     "audit": "check a run's trace against the robot's declared limits",
     "import": "import another system's program as .hrc (seed: SEED's long-term memory)",

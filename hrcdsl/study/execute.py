@@ -147,7 +147,8 @@ class RunTask:
     """Everything a worker needs for one run (picklable; no file needs to exist there).
 
     ``sources`` the task file's and its includes' ``(path, text)`` (empty:
-    read ``file`` from disk).
+    read ``file`` from disk); ``cell`` the sweep cell it belongs to (0 in a
+    study).
     """
 
     file: str
@@ -159,6 +160,7 @@ class RunTask:
     robot: str | None
     trace: str | None = None
     sources: tuple[tuple[str, str], ...] = ()
+    cell: int = 0
 
 
 @dataclass(frozen=True)
@@ -434,7 +436,8 @@ def run_tasks(tasks: Sequence[RunTask], state: Progressing, *, executor: str, wo
         if resume:
             for cells, rec in journal.load():
                 i = index.get((cells, rec.person, rec.mode))
-                if i is None or rec.seed != tasks[i].person.seed:
+                if i is None or (rec.seed, rec.balance) != (tasks[i].person.seed,
+                                                             tasks[i].balance):
                     raise UsageError(
                         f"{journal.path} has a run ({', '.join(cells) + ', ' if cells else ''}"
                         f"person {rec.person}, {rec.mode}) that is not one of this study's: "

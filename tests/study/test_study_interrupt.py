@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[2]
 TAPPING = str(ROOT / "examples" / "tapping.hrc")
 STUDY = ["study", TAPPING, "--people", "3", "--modes", "passive,proactive", "--duration", "2",
          "--workers", "2", "--quiet"]
-CLI = [sys.executable, "-c", "import sys; from hrcdsl.cli import main; sys.exit(main(sys.argv[1:]))"]
+CLI = [sys.executable, "-c",
+       "import sys; from hrcdsl.cli import main; sys.exit(main(sys.argv[1:]))"]
 
 pytestmark = [
     pytest.mark.slow,
