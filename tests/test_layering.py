@@ -7,7 +7,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "hrcdsl"
 
-HEAVY = {"pybullet", "pybullet_data", "torch", "pinocchio", "pygls", "lsprotocol"}
+HEAVY = {"pybullet", "pybullet_data", "torch", "pinocchio", "pygls", "lsprotocol", "ray"}
 # package -> hrcdsl subpackages/modules (and heavy libraries) it must never import
 FORBIDDEN: dict[str, set[str]] = {
     "lang": {"executive", "control", "sim", "intention", "lsp", "runner", "study", "api",

@@ -257,24 +257,29 @@ def ray_run(task: RunTask) -> RunRecord:
     return execute_run(task)
 
 
+def _ray_init(ray: Any, workers: int, address: str | None,
+              runtime_env: Mapping[str, Any] | None) -> None:
+    kwargs: dict[str, Any] = dict(
+        runtime_env=_ray_runtime_env(runtime_env), log_to_driver=False,
+        logging_level=logging.ERROR, include_dashboard=False)
+    try:
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=workers, **kwargs)
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        raise UsageError(f"cannot start or join Ray{f' at {address}' if address else ''}: "
+                         f"{exc}") from None
+
+
 def _run_ray(tasks: Sequence[RunTask], on_done: OnDone, workers: int, address: str | None,
              runtime_env: Mapping[str, Any] | None) -> int:
     ray = ray_module()
     started = not ray.is_initialized()
-    if started:
-        kwargs: dict[str, Any] = dict(
-            runtime_env=_ray_runtime_env(runtime_env), log_to_driver=False,
-            logging_level=logging.ERROR, include_dashboard=False)
-        try:
-            if address:
-                ray.init(address=address, **kwargs)
-            else:
-                ray.init(num_cpus=workers, **kwargs)
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise UsageError(f"cannot start or join Ray{f' at {address}' if address else ''}: "
-                             f"{exc}") from None
     pending: list[Any] = []
     try:
+        if started:
+            _ray_init(ray, workers, address, runtime_env)
         slots = max(1, int(ray.cluster_resources().get("CPU", workers)))
         remote = ray.remote(num_cpus=1, max_retries=0)(ray_run)
         refs = {remote.remote(t): i for i, t in enumerate(tasks)}
