@@ -21,6 +21,7 @@ cluster").
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -99,6 +100,7 @@ def compare(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     local = run_study(file, StudyConfig(**base))
     t_local = time.perf_counter() - t0
+    os.environ.setdefault("RAY_worker_niceness", "0")  # as the study's own local runtime
     t0 = time.perf_counter()
     ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",

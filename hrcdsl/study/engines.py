@@ -266,6 +266,9 @@ def _ray_init(ray: Any, workers: int, address: str | None,
         if address:
             ray.init(address=address, **kwargs)
         else:
+            # Ray starts its workers at nice 15 by default; a local runtime that stands in
+            # for the local pool runs them at the study's own priority, as the pool does
+            os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(num_cpus=workers, **kwargs)
     except (ConnectionError, ValueError, RuntimeError) as exc:
         raise UsageError(f"cannot start or join Ray{f' at {address}' if address else ''}: "

@@ -21,6 +21,7 @@ pytestmark = pytest.mark.slow
 def ray_runtime():
     """One local Ray runtime for the module (its start-up is the slow part)."""
     os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
+    os.environ.setdefault("RAY_worker_niceness", "0")  # as the study's own local runtime
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                                        "OPENBLAS_NUM_THREADS": "1",
