@@ -26,6 +26,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any, cast
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,6 +41,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--compare", action="store_true",
                     help="local pool vs a local Ray runtime on the same CPUs")
+    ap.add_argument("--ray-first", action="store_true", help="with --compare: Ray, then local")
     args = ap.parse_args()
     if args.compare:
         return compare(args)
@@ -97,23 +99,35 @@ def compare(args: argparse.Namespace) -> int:
     base = dict(people=args.people, seed=args.seed, duration=args.duration,
                 intention=args.intention, trace_person=None, workers=workers)
     file = ROOT / "examples" / "tapping.hrc"
-    t0 = time.perf_counter()
-    local = run_study(file, StudyConfig(**base))
-    t_local = time.perf_counter() - t0
-    os.environ.setdefault("RAY_worker_niceness", "0")  # as the study's own local runtime
-    t0 = time.perf_counter()
-    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                                       "OPENBLAS_NUM_THREADS": "1"}})
-    t_init = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    on_ray = run_study(file, StudyConfig(**base, executor="ray"))
-    t_ray = time.perf_counter() - t0
-    ray.shutdown()
+    def on_local() -> tuple[object, float]:
+        t0 = time.perf_counter()
+        res = run_study(file, StudyConfig(**base))
+        return res, time.perf_counter() - t0
+
+    def on_ray() -> tuple[object, float, float]:
+        os.environ.setdefault("RAY_worker_niceness", "0")  # as the study's own local runtime
+        t0 = time.perf_counter()
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+                                           "OPENBLAS_NUM_THREADS": "1"}})
+        t_init = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = run_study(file, StudyConfig(**base, executor="ray"))
+        t = time.perf_counter() - t0
+        ray.shutdown()
+        return res, t, t_init
+
+    if args.ray_first:  # the machine's load drifts: run the two in either order
+        on_ray_res, t_ray, t_init = on_ray()
+        local_res, t_local = on_local()
+    else:
+        local_res, t_local = on_local()
+        on_ray_res, t_ray, t_init = on_ray()
+    local, on_ray_ = cast(Any, local_res), cast(Any, on_ray_res)
     n = len(local.records)
-    assert on_ray.records == local.records, "Ray gave other records than the local pool"
+    assert on_ray_.records == local.records, "Ray gave other records than the local pool"
     cpu = statistics.median(r.cpu_time for r in local.records)
-    cpu_ray = statistics.median(r.cpu_time for r in on_ray.records)
+    cpu_ray = statistics.median(r.cpu_time for r in on_ray_.records)
     per_local, per_ray = t_local * workers / n, t_ray * workers / n
     print(f"{n} runs on {workers} CPUs ({default_workers()} cores), records identical")
     print(f"  local pool : {t_local:6.1f} s wall, {n / t_local:.3f} runs/s, "

@@ -528,7 +528,8 @@ def run_study(file: str | os.PathLike[str], config: StudyConfig | None = None, *
     odir = Path(out) if out is not None else None
     if odir is not None:
         odir.mkdir(parents=True, exist_ok=True)
-        write_identity(odir, "study.json", {"file": path, **cfg.identity()}, resume)
+        write_identity(odir, "study.json", {"file": str(Path(path).resolve()), **cfg.identity()},
+                       resume)
     tdir = None
     if trace_dir is None:
         trace_dir = odir

@@ -238,7 +238,8 @@ def run_sweep(file: str | os.PathLike[str], config: SweepConfig | None = None, *
     odir = Path(out) if out is not None else None
     if odir is not None:
         odir.mkdir(parents=True, exist_ok=True)
-        write_identity(odir, "sweep.json", {"file": path, **cfg.identity()}, resume)
+        write_identity(odir, "sweep.json", {"file": str(Path(path).resolve()), **cfg.identity()},
+                       resume)
     sources = task_sources(program, path)
     tasks = [RunTask(file=path, person=p, mode=m, balance=c.study.balance,
                      duration=cfg.duration, intention=c.study.intention, robot=c.study.robot,
@@ -349,7 +350,7 @@ def balance_plot(result: SweepResult, metric: str, path: str | os.PathLike[str])
         x, y, e = (np.array(v) for v in zip(*pts, strict=True))
         ax.errorbar(x, y, yerr=e, marker="o", capsize=3,
                     label=mode.capitalize() + (f" ({rest})" if rest else ""))
-    ax.set_xlabel("m_h (Eq. 3): 0 robot leads … 1 operator leads")
+    ax.set_xlabel("m_h (Eq. 3): 0 accessibility alone … 1 intention alone")
     ax.set_ylabel(labels[metric])
     ax.set_title(f"{labels[metric].split(' (')[0]} against m_h, mean ± std over "
                  f"{result.config.people} people")
