@@ -124,8 +124,10 @@ def _run(args: argparse.Namespace) -> int:
     print(sweep_report(result))
     ran = len(result.rows) - result.resumed
     kept = f" ({result.resumed} resumed from runs.csv)" if result.resumed else ""
-    where = "CPUs of Ray" if config.executor == "ray" else "workers of a local pool"
-    print(f"ran {ran} runs{kept} in {result.wall_time:.1f} s on {result.workers} {where}")
+    unit = "CPU" if config.executor == "ray" else "worker"
+    where = "Ray" if config.executor == "ray" else "a local pool"
+    print(f"ran {ran} run{'' if ran == 1 else 's'}{kept} in {result.wall_time:.1f} s on "
+          f"{result.workers} {unit}{'' if result.workers == 1 else 's'} of {where}")
     for r in result.crashed:
         print(f"person {r.person} {r.mode} m_h = {r.balance:g}: crashed: {r.error}")
     print("written: " + ", ".join(str(p) for p in files.values()))

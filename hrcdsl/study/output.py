@@ -62,8 +62,9 @@ def timing_line(result: StudyResult) -> str:
     where = (f"Ray at {c.address}" if c.address else
              "a local Ray runtime" if c.executor == "ray" else "a local pool")
     kept = f" ({result.resumed} resumed from runs.csv)" if result.resumed else ""
-    return (f"ran {ran} runs{kept} in {result.wall_time:.1f} s on {result.workers} "
-            f"{'CPUs of ' if c.executor == 'ray' else 'workers of '}{where}")
+    unit = "CPU" if c.executor == "ray" else "worker"
+    return (f"ran {ran} run{'' if ran == 1 else 's'}{kept} in {result.wall_time:.1f} s on "
+            f"{result.workers} {unit}{'' if result.workers == 1 else 's'} of {where}")
 
 
 def write_outputs(result: StudyResult, out: Path, keep_traces: bool = False) -> dict[str, Path]:
