@@ -40,6 +40,7 @@ from hrcdsl.study.execute import (
     check_spawn_safe,
     default_workers,
     fixed_order,
+    followable,
     run_tasks,
     task_sources,
     write_identity,
@@ -217,8 +218,8 @@ def run_sweep(file: str | os.PathLike[str], config: SweepConfig | None = None, *
     :class:`SweepInterrupted` on Ctrl-C / SIGTERM.
     """
     from hrcdsl.executive import Executive
+    from hrcdsl.executive.structure import visit_groups
     from hrcdsl.lang import load
-    from hrcdsl.runner import visit_groups
 
     cfg = config or SweepConfig()
     if cfg.executor == "local":
@@ -229,11 +230,12 @@ def run_sweep(file: str | os.PathLike[str], config: SweepConfig | None = None, *
     if not keys:
         raise HrcError(f"{path} declares no targets: there is nothing to sweep")
     wm = Executive(program)
-    groups = visit_groups(wm)
+    groups = visit_groups(wm.views())
     people: dict[str | None, tuple[Person, ...]] = {}
     for order in cfg.operators:
         fixed = fixed_order(program, order, wm) if order is not None else None
-        people[order] = sample_population(cfg.people, cfg.seed, keys, fixed, groups)
+        people[order] = followable(program,
+                                   sample_population(cfg.people, cfg.seed, keys, fixed, groups))
     cells = cfg.cells()
     odir = Path(out) if out is not None else None
     if odir is not None:
