@@ -32,6 +32,7 @@ import signal
 import sys
 
 from hrcdsl.commands.check import print_diagnostics
+from hrcdsl.commands.common import require_extra
 from hrcdsl.commands.study import (
     add_engine_options,
     engine_settings,
@@ -69,6 +70,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep, print the table, write the results folder."""
+    require_extra("sweep", "study", "scipy", "matplotlib", "pybullet", "pinocchio")
+    if args.intention is None or "lstm" in args.intention.split(","):
+        require_extra("sweep --intention lstm", "learn", "torch")
     from hrcdsl.study.engines import Stop, stop_on_signals
 
     try:
