@@ -37,9 +37,12 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+
+from hrcdsl.files import ROBOT_FILE_LIMIT, FileReadError, read_text_bounded
 
 Vec3 = tuple[float, float, float]
 
@@ -271,19 +274,45 @@ def parse_workspace(table: Mapping[str, object]) -> Workspace:
     return ws
 
 
-def robot_info(name: str) -> RobotInfo | None:
-    """The config of shipped robot ``name``; ``None`` when no such config is shipped."""
-    if name not in known_robots():
-        return None
-    path = importlib.resources.files("hrcdsl") / "robots" / f"{name}.toml"
+def _info_from_text(name: str, text: str, where: str) -> RobotInfo:
     try:
-        data = tomllib.loads(path.read_text("utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        return RobotInfo(name, None, f"cannot read robots/{name}.toml: {exc}")
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        return RobotInfo(name, None, f"cannot read {where}: {exc}")
     table = data.get("workspace")
     if not isinstance(table, dict):
         return RobotInfo(name, None)
     try:
         return RobotInfo(name, parse_workspace(table))
     except WorkspaceError as exc:
-        return RobotInfo(name, None, f"robots/{name}.toml: {exc}")
+        return RobotInfo(name, None, f"{where}: {exc}")
+
+
+def robot_info(name: str) -> RobotInfo | None:
+    """The config of shipped robot ``name``; ``None`` when no such config is shipped."""
+    if name not in known_robots():
+        return None
+    path = importlib.resources.files("hrcdsl") / "robots" / f"{name}.toml"
+    try:
+        text = path.read_text("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        return RobotInfo(name, None, f"cannot read robots/{name}.toml: {exc}")
+    return _info_from_text(name, text, f"robots/{name}.toml")
+
+
+def robot_file_path(written: str, declaring_file: str) -> str:
+    """The absolute path of ``robot "written"``, relative to the declaring task file."""
+    base = os.path.dirname(declaring_file) if declaring_file.endswith(".hrc") else "."
+    return os.path.abspath(os.path.join(base, os.path.expanduser(written)))
+
+
+def robot_file_info(path: str) -> RobotInfo:
+    """The config of the robot TOML file at ``path`` (read bounded; see :mod:`hrcdsl.files`)."""
+    if not path.endswith(".toml"):
+        return RobotInfo(path, None, "a robot file must be a robot config ending in .toml "
+                                     "(docs/control.md, 'Robot files')")
+    try:
+        text = read_text_bounded(path, ROBOT_FILE_LIMIT, "robot file")
+    except FileReadError as exc:
+        return RobotInfo(path, None, exc.reason)
+    return _info_from_text(path, text, path)

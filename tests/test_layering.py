@@ -66,10 +66,12 @@ def test_the_robot_model_is_stdlib_only_and_the_only_workspace():
     # import nothing but the standard library, and no other module defines a Workspace.
     import sys
 
-    path = PKG / "robotmodel.py"
-    outside = {n for n in _imports(path) if n.split(".")[0] not in sys.stdlib_module_names
-               and n != "__future__"}
-    assert outside == set()
+    # (hrcdsl.files, the bounded reader of robot files, is stdlib-only itself; see below)
+    for name in ("robotmodel.py", "files.py", "errors.py"):
+        outside = {n for n in _imports(PKG / name)
+                   if n.split(".")[0] not in sys.stdlib_module_names
+                   and n not in ("__future__", "hrcdsl.files", "hrcdsl.errors")}
+        assert outside == set(), name
     owners = [
         str(p.relative_to(PKG.parent)) for p in PKG.rglob("*.py")
         if any(isinstance(n, ast.ClassDef) and n.name == "Workspace"

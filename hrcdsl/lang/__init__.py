@@ -37,6 +37,7 @@ from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
 from hrcdsl.lang.tables import match
 from hrcdsl.ltm import Program, Term
+from hrcdsl.robotmodel import robot_file_path
 
 __all__ = [
     "CheckResult",
@@ -152,7 +153,7 @@ def _check(
                 params=checker.final_params(),
                 balance=t.balance_value,
                 mode=t.mode_value,
-                robot=t.robot.name.name if t.robot is not None else None,
+                robot=_robot_ref(t.robot),
                 files=tuple(loaded.modules),
             )
     modules = dict(loaded.modules)
@@ -221,3 +222,12 @@ def load(path: str | os.PathLike[str]) -> Program:
             result.diagnostics,
         )
     return result.program
+
+
+def _robot_ref(decl: ast.RobotDecl | None) -> str | None:
+    """What :attr:`Program.robot` holds: a shipped name, or a robot file's absolute path."""
+    if decl is None:
+        return None
+    if decl.file:
+        return robot_file_path(decl.name.name, decl.span.file)
+    return decl.name.name

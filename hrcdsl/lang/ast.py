@@ -147,9 +147,14 @@ class Ident:
 
 @dataclass(frozen=True, slots=True)
 class RobotDecl:
-    """``robot iiwa``."""
+    """``robot iiwa`` (a shipped config) or ``robot "arms/my_arm.toml"`` (a robot file).
+
+    For a robot file, ``name`` holds the path as written (relative to the
+    declaring file) and ``file`` is true.
+    """
 
     name: Ident
+    file: bool = False
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 

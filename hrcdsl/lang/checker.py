@@ -66,7 +66,13 @@ from hrcdsl.ltm import (
     VariableDef,
     VarType,
 )
-from hrcdsl.robotmodel import known_robots, robot_info
+from hrcdsl.robotmodel import (
+    RobotInfo,
+    known_robots,
+    robot_file_info,
+    robot_file_path,
+    robot_info,
+)
 
 MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
@@ -1293,7 +1299,10 @@ class Checker(NodeVisitor):
         if t.robot is None:
             return
         name = t.robot.name.name
-        info = robot_info(name)
+        if t.robot.file:
+            info: RobotInfo | None = robot_file_info(robot_file_path(name, t.robot.span.file))
+        else:
+            info = robot_info(name)
         if info is None:
             known = known_robots()
             listing = (
@@ -1313,7 +1322,8 @@ class Checker(NodeVisitor):
         if info.workspace is None:
             self.warn(
                 "W605",
-                f"robot '{name}' has no [workspace] table in robots/{name}.toml, so target "
+                f"robot '{name}' has no [workspace] table in "
+                f"{name if t.robot.file else f'robots/{name}.toml'}, so target "
                 "reachability is not checked",
                 t.robot.name.span,
             )

@@ -280,7 +280,11 @@ class _Builder(Transformer[Token, Any]):
         return cast(Token, c[0])
 
     def robot_decl(self, c: list[Any]) -> ast.RobotDecl:
-        return ast.RobotDecl(self._ident(c[1]), _span_of(self.file, c))
+        tok = c[1]
+        if tok.type == "STRING":
+            ident = ast.Ident(str(tok)[1:-1], _tok_span(self.file, tok))
+            return ast.RobotDecl(ident, True, _span_of(self.file, c))
+        return ast.RobotDecl(self._ident(tok), False, _span_of(self.file, c))
 
     def balance_decl(self, c: list[Any]) -> ast.BalanceDecl:
         return ast.BalanceDecl(c[1], _span_of(self.file, c))

@@ -121,7 +121,7 @@ def _entry(en: ast.Entry) -> str:
 def print_decl(d: ast.Decl) -> str:
     """One declaration as canonical source (one line, schemas over several)."""
     if isinstance(d, ast.RobotDecl):
-        return f"robot {d.name.name}"
+        return f'robot "{d.name.name}"' if d.file else f"robot {d.name.name}"
     if isinstance(d, ast.BalanceDecl):
         return f"balance {print_expr(d.value)}"
     if isinstance(d, ast.ModeDecl):
