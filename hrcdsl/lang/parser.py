@@ -47,6 +47,39 @@ MAX_SYNTAX_ERRORS = 20
 MAX_FILE_CHARS = 20_000_000
 """Largest accepted file (characters)."""
 
+KEYWORDS: tuple[str, ...] = (
+    "robot",
+    "balance",
+    "mode",
+    "param",
+    "target",
+    "at",
+    "radius",
+    "area",
+    "resource",
+    "var",
+    "define",
+    "include",
+    "root",
+    "schema",
+    "behavior",
+    "for",
+    "in",
+    "on",
+    "until",
+    "then",
+    "all",
+    "any",
+    "or",
+    "and",
+    "not",
+    "true",
+    "false",
+)
+"""The reserved words of ``grammar/hrc.lark`` besides the primitives (tests/lsp keep
+them in sync with the grammar); the language server, the SEED importer and the
+parser's recovery read this one list."""
+
 DECL_KEYWORDS = (
     "robot",
     "balance",

@@ -27,6 +27,7 @@ from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import CheckResult, ParseCache, Reference, Symbol, ast
 from hrcdsl.lang.loader import read_disk as _lang_read_disk
 from hrcdsl.lang.loader import resolve
+from hrcdsl.lang.parser import KEYWORDS as _lang_keywords
 from hrcdsl.lang.printer import print_expr
 from hrcdsl.lsp.documents import path_key
 from hrcdsl.lsp.positions import Encoding, LineIndex
@@ -34,36 +35,8 @@ from hrcdsl.lsp.positions import Encoding, LineIndex
 SOURCE = "hrcdsl"
 """The ``source`` of every published diagnostic."""
 
-KEYWORDS: tuple[str, ...] = (
-    "robot",
-    "balance",
-    "mode",
-    "param",
-    "target",
-    "at",
-    "radius",
-    "area",
-    "resource",
-    "var",
-    "define",
-    "include",
-    "root",
-    "schema",
-    "behavior",
-    "for",
-    "in",
-    "on",
-    "until",
-    "then",
-    "all",
-    "any",
-    "or",
-    "and",
-    "not",
-    "true",
-    "false",
-)
-"""The reserved words of ``grammar/hrc.lark`` (a test keeps them in sync)."""
+KEYWORDS: tuple[str, ...] = _lang_keywords
+
 
 PRIMITIVES: tuple[str, ...] = tuple(p.value for p in ltm.PRIMITIVES)
 """Motion primitives of a behavior (:class:`hrcdsl.ltm.Primitive`)."""

@@ -32,6 +32,7 @@ from typing import Any
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import HrcError
+from hrcdsl.lang.parser import KEYWORDS
 from hrcdsl.lang.seed.reader import (
     CONS,
     NIL,
@@ -47,6 +48,7 @@ from hrcdsl.lang.seed.reader import (
     read_clauses,
     show,
 )
+from hrcdsl.ltm import MOVING_PRIMITIVES, PRIMITIVES
 
 # SEED's own behaviours that act on the WM or LTM at run time
 _DYNAMIC_BUILTINS = {
@@ -62,46 +64,9 @@ _DYNAMIC_BUILTINS = {
 
 _WHOLE_CLAUSE = {"S201", "S202", "S203", "S204", "S207", "S214", "S215"}
 
-_KEYWORDS = set(
-    [
-        "robot",
-        "balance",
-        "mode",
-        "param",
-        "target",
-        "at",
-        "radius",
-        "area",
-        "resource",
-        "var",
-        "define",
-        "schema",
-        "behavior",
-        "include",
-        "root",
-        "for",
-        "in",
-        "on",
-        "until",
-        "then",
-        "reach",
-        "tap",
-        "hold",
-        "follow",
-        "monitor",
-        "all",
-        "any",
-        "and",
-        "or",
-        "not",
-        "true",
-        "false",
-    ]
-)
+_KEYWORDS = frozenset(KEYWORDS) | {p.value for p in PRIMITIVES}
 _NAME_RE = re.compile(r"[a-z][A-Za-z0-9_]*")
 _VAR_RE = re.compile(r"[A-Z_][A-Za-z0-9_]*")
-_PRIMITIVES = ("reach", "tap", "hold", "follow", "monitor")
-MOVING = {"reach", "tap", "hold", "follow"}
 
 
 class SeedImportError(HrcError):
@@ -235,9 +200,9 @@ def parse_behavior_map(text: str, file: str = "<map>") -> BehaviorMap:
         if bad:
             raise _map_error(file, f"behavior {name!r}: unknown key(s) {', '.join(bad)}")
         prim = b.get("primitive", "monitor")
-        if prim not in _PRIMITIVES:
+        if prim not in PRIMITIVES:
             raise _map_error(
-                file, f"behavior {name!r}: primitive must be one of {', '.join(_PRIMITIVES)}"
+                file, f"behavior {name!r}: primitive must be one of {', '.join(PRIMITIVES)}"
             )
         target = b.get("target")
         if target is not None and not isinstance(target, str):
@@ -1270,7 +1235,7 @@ def _behavior(
         if spec.target is not None:
             tt = _parse_map_term(imp, spec.target, f"behavior '{s.name}' target")
             parts.append(_map_target(imp, tt, aenv, shown))
-        res = spec.resources or (("arm",) if spec.primitive in MOVING else ())
+        res = spec.resources or (("arm",) if spec.primitive in MOVING_PRIMITIVES else ())
         if res:
             parts.append("on " + ", ".join(res))
             resources.update(res)
