@@ -815,6 +815,7 @@ def run(
     from hrcdsl.control.kinematics import Kinematics
     from hrcdsl.control.robot import load_robot
     from hrcdsl.executive import Executive
+    from hrcdsl.tracefile import header_line
 
     cfg = config or RunConfig()
     rcfg = load_robot(cfg.robot or program.robot or "iiwa", cfg.ee_frame)
@@ -846,6 +847,7 @@ def run(
         if cfg.trace:
             try:
                 trace_fh = open(cfg.trace, "w", encoding="utf-8")  # noqa: SIM115
+                trace_fh.write(header_line(program, rcfg.name))
             except OSError as exc:
                 raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
         parts = _loop_parts(program, cfg, rcfg, kin, executive, backend, operator, targets, dt)

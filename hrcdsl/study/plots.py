@@ -143,6 +143,8 @@ def read_trace(path: str | os.PathLike[str],
             continue
         try:
             rec = json.loads(line)
+            if isinstance(rec, dict) and "format" in rec:  # the header line (docs/trace.md)
+                continue
             times.append(float(rec["time"]))
             f = rec.get("human_force") or [math.nan] * 3
             forces.append(float(np.linalg.norm(np.asarray(f, dtype=float))))

@@ -89,6 +89,8 @@ def pinned(tmp_path_factory):
     res = run(load(TAPPING), RunConfig(mode="proactive", seed=0, intention="geometric",
                                        duration=3.0, trace=str(path)))
     recs = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+    assert recs[0]["format"] == "hrcdsl-trace"  # the header line (docs/trace.md)
+    recs = recs[1:]
     return res, recs
 
 
