@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "lsp": "start the language server on stdio",
     "audit": "check a run's trace against the robot's declared limits",
     "import": "import another system's program as .hrc (seed: SEED's long-term memory)",
+    "view": "replay a run (trace or recording) in the Rerun viewer",
 }
 
 

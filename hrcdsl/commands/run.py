@@ -60,6 +60,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="open pybullet's window (needs a display) and run in real time")
     parser.add_argument("--trace", metavar="FILE.jsonl",
                         help="write one JSON record per executive tick")
+    parser.add_argument("--record", metavar="RUN.rrd",
+                        help="save a Rerun recording of the run (needs hrcdsl[view]; docs/view.md)")
+    parser.add_argument("--view", nargs="?", const="native", choices=("native", "web"),
+                        help="show the run live in the Rerun viewer; 'web' serves the web "
+                             "viewer on localhost and prints its URL (needs hrcdsl[view])")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
 
 
@@ -87,11 +92,13 @@ def run(args: argparse.Namespace) -> int:
     from hrcdsl.lang import load
     from hrcdsl.runner import RunConfig, summary_lines
     from hrcdsl.runner import run as run_program
+    from hrcdsl.view.live import LiveView
 
+    live = LiveView.start(args.trace, args.record, args.view) if args.record or args.view else None
     config = RunConfig(
         mode=args.mode, balance=args.balance, robot=args.robot, ee_frame=args.ee_frame,
         operator=args.operator, seed=args.seed, duration=args.duration,
-        intention=args.intention, gui=args.gui, trace=args.trace,
+        intention=args.intention, gui=args.gui, trace=live.trace if live else args.trace,
     )
     try:
         program = load(args.file)
@@ -118,8 +125,12 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if live is not None:
+            live.finish()
     for line in summary_lines(result):
         print(line)
     if args.trace:
         print(f"trace written to {args.trace} ({result.ticks} records)")
+    if live is not None:
+        live.report()
     return 0 if result.accomplished else 1

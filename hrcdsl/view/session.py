@@ -1,0 +1,125 @@
+"""Where a recording goes: a spawned viewer, the web viewer on localhost, or a ``.rrd`` file.
+
+:func:`open_stream` makes a Rerun recording stream with the sinks asked for
+and the default :func:`~hrcdsl.view.recording.blueprint`; :func:`convert`
+turns a trace file into a recording; :class:`TraceFollower` tails a trace
+file while ``hrcdsl run`` writes it, so the viewer shows the run live.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from hrcdsl.errors import UsageError
+from hrcdsl.tracefile import is_header, read_trace
+from hrcdsl.view import require_rerun
+from hrcdsl.view.recording import TraceRecorder, blueprint
+
+APP_ID = "hrcdsl"
+
+
+def open_stream(*, viewer: str | None = None, save: str | None = None,
+                name: str = "run", web_port: int | None = None) -> tuple[Any, str | None]:
+    """A recording stream and the web viewer's URL (``None`` unless ``viewer == "web"``).
+
+    ``viewer``: ``None`` (no viewer), ``"native"`` (spawn the Rerun viewer) or
+    ``"web"`` (serve the web viewer on localhost); ``save`` a ``.rrd`` path.
+    """
+    rr = require_rerun()
+    stream = rr.RecordingStream(APP_ID, recording_id=None)
+    stream.send_recording_name(name)
+    sinks: list[Any] = []
+    url = None
+    bp = blueprint()
+    if save:
+        try:
+            Path(save).parent.mkdir(parents=True, exist_ok=True)
+            with open(save, "wb"):
+                pass
+        except OSError as exc:
+            raise UsageError(f"cannot write the recording {save}: {exc.strerror}") from None
+        sinks.append(rr.FileSink(save))
+    if viewer == "native":
+        try:
+            rr.spawn(connect=False, recording=stream)
+        except Exception as exc:  # the viewer binary failed to start
+            raise UsageError(f"cannot start the Rerun viewer: {exc}") from None
+        sinks.append(rr.GrpcSink())
+    elif viewer == "web":
+        grpc = stream.serve_grpc(default_blueprint=bp)
+        port = web_port or 9090
+        rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=grpc)
+        url = f"http://localhost:{port}/?url={grpc}"
+    if sinks:
+        stream.set_sinks(*sinks, default_blueprint=bp)
+    return stream, url
+
+
+def convert(trace: str, *, viewer: str | None = None, save: str | None = None) -> tuple[Any, int,
+                                                                                       str | None]:
+    """Log a trace file to a new stream; ``(stream, ticks, web URL)``."""
+    head, records = read_trace(trace)
+    if not records:
+        raise UsageError(f"trace {trace!r} has no tick records")
+    stream, url = open_stream(viewer=viewer, save=save, name=Path(trace).stem)
+    rec = TraceRecorder(stream)
+    rec.header(head)
+    for r in records:
+        rec.log(r)
+    stream.flush()
+    return stream, rec.ticks, url
+
+
+class TraceFollower(threading.Thread):
+    """Tails a trace file being written and logs each complete line (a live view).
+
+    Call :meth:`finish` after the run: it logs what is left and joins.
+    """
+
+    def __init__(self, path: str, stream: Any, poll: float = 0.05) -> None:
+        super().__init__(daemon=True, name="hrcdsl-view")
+        self.path = path
+        self.recorder = TraceRecorder(stream)
+        self.poll = poll
+        self._done = threading.Event()
+        self.error: str | None = None
+
+    def run(self) -> None:
+        """Follow the file until :meth:`finish` is called and its end is reached."""
+        while not Path(self.path).exists() and not self._done.is_set():
+            time.sleep(self.poll)
+        try:
+            with open(self.path, encoding="utf-8") as fh:
+                buf = ""
+                while True:
+                    chunk = fh.read()
+                    if chunk:
+                        buf += chunk
+                        *lines, buf = buf.split("\n")
+                        for line in lines:
+                            self._line(line)
+                    elif self._done.is_set():
+                        break
+                    else:
+                        time.sleep(self.poll)
+        except (OSError, ValueError) as exc:
+            self.error = str(exc)
+
+    def _line(self, line: str) -> None:
+        if not line.strip():
+            return
+        obj = json.loads(line)
+        if is_header(obj):
+            self.recorder.header(obj)
+        else:
+            self.recorder.log(obj)
+
+    def finish(self) -> None:
+        """Stop after the file's last complete line; flush the stream."""
+        self._done.set()
+        self.join()
+        self.recorder.stream.flush()
