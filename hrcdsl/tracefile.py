@@ -73,21 +73,18 @@ def is_header(obj: object) -> bool:
 
 
 def read_trace(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``(header or {}, tick records)``; raises :class:`UsageError` naming the bad line."""
-    try:
-        text = Path(path).read_text("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        why = getattr(exc, "strerror", None) or exc
-        raise UsageError(f"cannot read trace {str(path)!r}: {why}") from None
+    """``(header or {}, tick records)``; raises :class:`HrcError` naming the bad line."""
+    from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
+
     head: dict[str, Any] = {}
     records: list[dict[str, Any]] = []
-    for n, line in enumerate(text.splitlines(), 1):
+    for n, line in enumerate(iter_lines_bounded(path, TRACE_FILE_LIMIT, "trace"), 1):
         if not line.strip():
             continue
         try:
             obj = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise UsageError(f"{path}:{n}: not a JSON trace record ({exc.msg})") from None
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise UsageError(f"{path}:{n}: not a JSON trace record ({exc})") from None
         if not isinstance(obj, dict):
             raise UsageError(f"{path}:{n}: not a JSON trace record (not an object)")
         if is_header(obj) and not records:

@@ -2,9 +2,10 @@
 
 Abstract tasks are dashed ovals, behaviors solid ones; enabled nodes are
 green, disabled red; each edge is labelled with its releaser, green when it
-holds. Without --at the colours are those of the initial world state; with
---at TRACE.jsonl:N they come from the N-th record (0-based) of a trace
-written by `hrcdsl run --trace`.
+holds. Without --at the colours are those of the initial world state (no
+μ: nothing has ticked yet); with --at TRACE.jsonl:N they come from tick N of
+a trace written by `hrcdsl run --trace` (the title shows the tick and time).
+A trace written by another program is refused.
 
 Examples:
   hrcdsl graph examples/tapping.hrc --format svg -o tapping.svg
@@ -17,8 +18,8 @@ works without it.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from typing import Any
 
 from hrcdsl.errors import UsageError
 
@@ -28,12 +29,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="task file (.hrc)")
     parser.add_argument("--format", choices=("dot", "svg"), default="dot", help="output format")
     parser.add_argument(
-        "--at", metavar="TRACE:TICK", help="colour from record TICK (0-based) of a JSONL trace"
+        "--at", metavar="TRACE:TICK", help="colour from tick TICK of a JSONL trace of this program"
     )
     parser.add_argument("-o", "--output", metavar="OUT", help="write here instead of stdout")
 
 
-def _read_record(spec: str) -> dict[str, object]:
+def _read_record(spec: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(header, record)`` of ``TRACE.jsonl:N``: the record whose ``tick`` is N."""
+    from hrcdsl.tracefile import read_trace
+
     path, sep, tick_s = spec.rpartition(":")
     if not sep or not path:
         raise UsageError(f"--at expects TRACE.jsonl:TICK, got {spec!r}")
@@ -43,21 +47,32 @@ def _read_record(spec: str) -> dict[str, object]:
         raise UsageError(f"--at: tick must be an integer, got {tick_s!r}") from None
     if tick < 0:
         raise UsageError(f"--at: tick must be >= 0, got {tick}")
-    from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
+    head, records = read_trace(path)
+    for rec in records:
+        if rec.get("tick") == tick:
+            return head, rec
+    ticks = [int(r["tick"]) for r in records if isinstance(r.get("tick"), int)]
+    have = f"ticks {min(ticks)}..{max(ticks)}" if ticks else "no tick records"
+    raise UsageError(f"trace {path!r} has no tick {tick} (it has {have})")
 
-    count = 0
-    for i, line in enumerate(iter_lines_bounded(path, TRACE_FILE_LIMIT, "trace")):
-        count = i + 1
-        if i == tick:
-            try:
-                rec = json.loads(line)
-            except (json.JSONDecodeError, RecursionError) as exc:
-                msg = f"{path}:{i + 1}: not a JSON trace record ({exc})"
-                raise UsageError(msg) from None
-            if not isinstance(rec, dict):
-                raise UsageError(f"{path}:{i + 1}: not a JSON trace record")
-            return rec
-    raise UsageError(f"trace {path!r} has no record {tick} (it has {count})")
+
+def _check_same_program(path: str, head: dict[str, Any], record: dict[str, Any],
+                        program: Any, ex: Any) -> None:
+    """Refuse a trace written by another program (hash in the header, else node ids)."""
+    from hrcdsl.tracefile import program_sha256
+
+    want = head.get("program_sha256")
+    have = program_sha256(program)
+    if want and have and want != have:
+        came = f" (it came from {head['program']})" if head.get("program") else ""
+        raise UsageError(f"trace {path!r} was written by another program{came}: "
+                         f"program_sha256 {want[:12]}… ≠ {have[:12]}… of this file")
+    nodes = record.get("nodes")
+    ours = {v.id for v in ex.views()}
+    unknown = sorted(set(nodes) - ours) if isinstance(nodes, dict) else []
+    if unknown:
+        raise UsageError(f"trace {path!r} is not a trace of this program: it has WM nodes "
+                         f"this program lacks ({', '.join(unknown[:3])}…)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -66,9 +81,12 @@ def run(args: argparse.Namespace) -> int:
     from hrcdsl.executive.graph import to_dot, to_svg
     from hrcdsl.lang import load
 
-    record = _read_record(args.at) if args.at else None
+    head, record = _read_record(args.at) if args.at else ({}, None)
     program = load(args.file)
-    dot = to_dot(Executive(program), record)
+    ex = Executive(program)
+    if record is not None:
+        _check_same_program(args.at.rpartition(":")[0], head, record, program, ex)
+    dot = to_dot(ex, record)
     out = to_svg(dot) if args.format == "svg" else dot
     if args.output:
         try:

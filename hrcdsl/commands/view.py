@@ -18,8 +18,6 @@ Exit status: 0 shown/saved, 2 a file that is neither a trace nor a recording.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from pathlib import Path
 
 from hrcdsl.errors import UsageError
@@ -45,17 +43,6 @@ def _is_rrd(path: Path) -> bool:
         raise UsageError(f"cannot read {str(path)!r}: {exc.strerror}") from None
 
 
-def serve_until_interrupted(url: str) -> None:
-    """Print the web viewer's URL and keep serving until Ctrl-C."""
-    print(f"web viewer: {url}", flush=True)
-    print("serving; press Ctrl-C to stop", file=sys.stderr, flush=True)
-    try:
-        while True:
-            time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
-
-
 def run(args: argparse.Namespace) -> int:
     """Replay, serve or convert; 0 on success, 2 (UsageError) on a bad file."""
     from hrcdsl.view import require_rerun
@@ -67,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     if _is_rrd(path):
         if args.save:
             raise UsageError("--save converts a trace; the file is already a recording")
-        from hrcdsl.view.session import open_stream
+        from hrcdsl.view.session import open_stream, serve_until_interrupted
 
         stream, url = open_stream(viewer="web" if args.web else "native", name=path.stem,
                                   web_port=args.port)
@@ -76,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         if url:
             serve_until_interrupted(url)
         return 0
-    from hrcdsl.view.session import convert
+    from hrcdsl.view.session import convert, serve_until_interrupted
 
     viewer = None if args.save else "web" if args.web else "native"
     try:

@@ -37,6 +37,7 @@ def to_dot(ex: Executive, record: Mapping[str, object] | None = None) -> str:
         winners = w if isinstance(w, dict) else {}
     else:
         winners = ex.winners
+    ticked = record is not None or ex.record()["tick"] != 0  # no μ before the first tick
     wins: dict[str, list[str]] = {}
     for r, nid in winners.items():
         if isinstance(nid, str):
@@ -47,6 +48,11 @@ def to_dot(ex: Executive, record: Mapping[str, object] | None = None) -> str:
         '  node [shape=ellipse, fontname="Helvetica", fontsize=11];',
         '  edge [fontname="Helvetica", fontsize=9];',
     ]
+    if record is not None:
+        t = record.get("time")
+        when = f"tick {record.get('tick')}" + (
+            f", t = {t:.2f} s" if isinstance(t, int | float) else "")
+        lines += [f"  label={_q(when)};", '  labelloc="t";']
     views = {v.id: v for v in ex.views()}
     ids = list(views)
     for nid in rec_nodes:
@@ -66,7 +72,7 @@ def to_dot(ex: Executive, record: Mapping[str, object] | None = None) -> str:
         abstract = v is None or v.spec is None
         color = GREEN if enabled else RED
         parts = [nid.rsplit("/", 1)[-1]]
-        if isinstance(mu, int | float):
+        if ticked and isinstance(mu, int | float):
             parts.append(f"μ={mu:.3f}")
         if done:
             parts.append("[done]")

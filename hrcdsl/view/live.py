@@ -59,6 +59,6 @@ class LiveView:
         if self.record:
             print(f"recording written to {self.record} ({self.follower.recorder.ticks} ticks)")
         if self.url:
-            from hrcdsl.commands.view import serve_until_interrupted
+            from hrcdsl.view.session import serve_until_interrupted
 
             serve_until_interrupted(self.url)

@@ -9,6 +9,7 @@ file while ``hrcdsl run`` writes it, so the viewer shows the run live.
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 from pathlib import Path
@@ -123,3 +124,14 @@ class TraceFollower(threading.Thread):
         self._done.set()
         self.join()
         self.recorder.stream.flush()
+
+
+def serve_until_interrupted(url: str) -> None:
+    """Print the web viewer's URL and keep serving until Ctrl-C."""
+    print(f"web viewer: {url}", flush=True)
+    print("serving; press Ctrl-C to stop", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass

@@ -92,7 +92,7 @@ def test_graph_command_dot_and_at(tmp_path, capsys):
     assert main(["graph", str(TAPPING), "--at", f"{trace}:2", "-o", str(tmp_path / "g.dot")]) == 0
     assert "wins arm" in (tmp_path / "g.dot").read_text()
     assert main(["graph", str(TAPPING), "--at", f"{trace}:9"]) == 2
-    assert "has no record 9" in capsys.readouterr().err
+    assert "has no tick 9 (it has ticks 1..3)" in capsys.readouterr().err
     assert main(["graph", str(TAPPING), "--at", "nofile.jsonl:x"]) == 2
 
 
