@@ -1,5 +1,6 @@
 """hrcdsl view / run --record: the recording read back holds the trace's values (issue 18)."""
 
+import itertools
 import json
 import math
 import subprocess
@@ -11,8 +12,6 @@ import pytest
 from hrcdsl.cli import main
 
 rr = pytest.importorskip("rerun", reason="the view extra (rerun-sdk) is not installed")
-import itertools
-
 from rerun.chunk import RrdReader  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
