@@ -8,6 +8,7 @@ physics step at 1 kHz.
 
     .venv/bin/python bench/sim.py [--repeat N] [--intention geometric|lstm|none] [--seed S]
                                   [--seeds N] [--breakdown]
+    .venv/bin/python bench/sim.py --record [--duration S] [--repeat N]
 
 "x cpu" (simulated seconds per CPU second, time.process_time) is the steadier
 figure on a shared machine; "x real" is wall clock. --breakdown adds where the
@@ -177,6 +178,37 @@ def _seeds(program, n: int, intention: str | None) -> None:
               f"   in order {good}/{n}")
 
 
+def _record(duration: float, repeat: int, intention: str, seed: int) -> int:
+    """Wall time of ``hrcdsl run`` plain, with --trace and with --record (goal <= 1.2x)."""
+    import contextlib
+    import io
+    import tempfile
+
+    from hrcdsl.cli import main as cli
+
+    task = str(ROOT / "examples" / "tapping.hrc")
+    base = ["run", task, "--quiet", "--duration", str(duration), "--intention", intention,
+            "--operator", "1,3,5,2,4", "--seed", str(seed)]
+    with tempfile.TemporaryDirectory() as d:
+        variants = {"plain": [], "--trace": ["--trace", f"{d}/t.jsonl"],
+                    "--record": ["--record", f"{d}/r.rrd"]}
+        walls: dict[str, list[float]] = {k: [] for k in variants}
+        for _ in range(repeat):
+            for name, extra in variants.items():
+                t0 = time.perf_counter()
+                with contextlib.redirect_stdout(io.StringIO()):
+                    cli(base + extra)
+                walls[name].append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    print(f"hrcdsl run examples/tapping.hrc, {duration:g} s simulated, {intention}, "
+          f"median of {repeat}:")
+    for name, w in med.items():
+        print(f"  {name:<9} {w:7.2f} s wall  {w / med['plain']:5.2f}x plain")
+    ratio = med["--record"] / med["plain"]
+    print(f"recorded / unrecorded: {ratio:.2f}x (goal <= 1.2x: {'ok' if ratio <= 1.2 else 'MISSED'})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=1)
@@ -185,7 +217,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=0, help="also average over this many seeds")
     ap.add_argument("--breakdown", action="store_true",
                     help="also print the in-loop cost of each part (proactive run)")
+    ap.add_argument("--record", action="store_true",
+                    help="only compare a recorded run (run --record) with an unrecorded one")
+    ap.add_argument("--duration", type=float, default=30.0,
+                    help="simulated seconds of each --record run (default 30)")
     args = ap.parse_args(argv)
+    if args.record:
+        return _record(args.duration, args.repeat, args.intention or "geometric", args.seed)
     try:
         import torch
 

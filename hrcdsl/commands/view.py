@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
 
     viewer = None if args.save else "web" if args.web else "native"
     try:
-        stream, ticks, url = convert(str(path), viewer=viewer, save=args.save)
+        stream, ticks, url = convert(str(path), viewer=viewer, save=args.save,
+                                     web_port=args.port)
     except UsageError as exc:
         raise UsageError(f"{exc} (expected a trace from 'hrcdsl run --trace' "
                          "or a recording from 'hrcdsl run --record')") from None

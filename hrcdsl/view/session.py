@@ -13,6 +13,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from urllib.parse import quote
 from typing import Any
 
 from hrcdsl.errors import UsageError
@@ -54,19 +55,19 @@ def open_stream(*, viewer: str | None = None, save: str | None = None,
         grpc = stream.serve_grpc(default_blueprint=bp)
         port = web_port or 9090
         rr.serve_web_viewer(web_port=port, open_browser=False, connect_to=grpc)
-        url = f"http://localhost:{port}/?url={grpc}"
+        url = f"http://localhost:{port}/?url={quote(grpc, safe='')}"
     if sinks:
         stream.set_sinks(*sinks, default_blueprint=bp)
     return stream, url
 
 
-def convert(trace: str, *, viewer: str | None = None, save: str | None = None) -> tuple[Any, int,
-                                                                                       str | None]:
+def convert(trace: str, *, viewer: str | None = None, save: str | None = None,
+            web_port: int | None = None) -> tuple[Any, int, str | None]:
     """Log a trace file to a new stream; ``(stream, ticks, web URL)``."""
     head, records = read_trace(trace)
     if not records:
         raise UsageError(f"trace {trace!r} has no tick records")
-    stream, url = open_stream(viewer=viewer, save=save, name=Path(trace).stem)
+    stream, url = open_stream(viewer=viewer, save=save, name=Path(trace).stem, web_port=web_port)
     rec = TraceRecorder(stream)
     rec.header(head)
     for r in records:
