@@ -13,8 +13,8 @@ import sys
 import threading
 import time
 from pathlib import Path
-from urllib.parse import quote
 from typing import Any
+from urllib.parse import quote
 
 from hrcdsl.errors import UsageError
 from hrcdsl.tracefile import is_header, read_trace
