@@ -205,7 +205,8 @@ def _record(duration: float, repeat: int, intention: str, seed: int) -> int:
     for name, w in med.items():
         print(f"  {name:<9} {w:7.2f} s wall  {w / med['plain']:5.2f}x plain")
     ratio = med["--record"] / med["plain"]
-    print(f"recorded / unrecorded: {ratio:.2f}x (goal <= 1.2x: {'ok' if ratio <= 1.2 else 'MISSED'})")
+    verdict = "ok" if ratio <= 1.2 else "MISSED"
+    print(f"recorded / unrecorded: {ratio:.2f}x (goal <= 1.2x: {verdict})")
     return 0
 
 

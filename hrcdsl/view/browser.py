@@ -29,7 +29,7 @@ from typing import Any
 
 CHROMIUM_FLAGS = (
     "--headless=new", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-    "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1600,1000",
+    "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1280,800",
 )
 
 PANELS: dict[str, tuple[float, float, float, float]] = {
@@ -82,7 +82,7 @@ def panel_stats(png: bytes) -> dict[str, tuple[float, float]]:
     return out
 
 
-def screenshot(url: str, *, wait: float = 40.0, settle: float = 8.0) -> Shot:
+def screenshot(url: str, *, wait: float = 60.0, settle: float = 20.0) -> Shot:
     """Open ``url`` in headless Chromium, wait for the viewer's canvas, let it render, shoot."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
@@ -95,8 +95,11 @@ def screenshot(url: str, *, wait: float = 40.0, settle: float = 8.0) -> Shot:
     for flag in CHROMIUM_FLAGS:
         opts.add_argument(flag)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    opts.page_load_strategy = "eager"
     driver = webdriver.Chrome(options=opts, service=Service(paths[1]))
     try:
+        driver.set_page_load_timeout(wait)
+        driver.set_script_timeout(wait)
         driver.get(url)
         deadline = time.monotonic() + wait
         while time.monotonic() < deadline:
@@ -110,8 +113,24 @@ def screenshot(url: str, *, wait: float = 40.0, settle: float = 8.0) -> Shot:
         logs: list[dict[str, Any]] = driver.get_log("browser")
     finally:
         driver.quit()
-    errors = [str(e.get("message")) for e in logs if e.get("level") == "SEVERE"]
+    errors = [m for m in (str(e.get("message")) for e in logs if e.get("level") == "SEVERE")
+              if not offline_noise(m)]
     return Shot(png, panel_stats(png), errors)
+
+
+OFFLINE = ("fonts.googleapis.com", "app.rerun.io")
+
+
+def offline_noise(message: str) -> bool:
+    """True for the viewer's fetches of web fonts and the example list from the internet.
+
+    Without a network these fail (``ERR_NAME_NOT_RESOLVED``, and the example
+    list's ``TypeError: Failed to fetch`` in ``re_viewer.js``); nothing of the
+    recording depends on them. Every other error counts.
+    """
+    if any(host in message for host in OFFLINE) and "ERR_NAME_NOT_RESOLVED" in message:
+        return True
+    return "re_viewer.js" in message and "TypeError: Failed to fetch" in message
 
 
 def serve(trace: str, port: int) -> tuple[subprocess.Popen[str], str]:

@@ -10,8 +10,8 @@ sequence) and ``time`` (simulated seconds). Entities:
 ``world/hand_force``        the filtered human force as an arrow at the EE (1 cm per N)
 ``world/drive``             the position the controller pursues
 ``wm``                      the WM graph: nodes coloured by state, μ in the label
-``plots/mu/NODE``           μ (Eq. 1) of every behavior
-``plots/intention/NODE``    ``s_h``, the intention score of each candidate behavior's target
+``plots/mu``                μ (Eq. 1) of every behavior, one series each (named in ``SeriesLines``)
+``plots/intention``         ``s_h``, the intention score of each candidate behavior's target
 ``plots/force/norm``        ‖F_h‖ (N)
 ``plots/effort/cumulative`` ∫‖F_h‖dt over the ticks (N·s)
 ``log``                     winners, accomplishments, stops and faults as text entries
@@ -58,6 +58,13 @@ def _part(rr: Any, text: str) -> str:
     return str(rr.escape_entity_path_part(text))
 
 
+def behaviors_of(nodes: Iterable[str]) -> list[str]:
+    """The behaviors (leaves) among WM node ids, in their order."""
+    ids = list(nodes)
+    parents = {i.rpartition("/")[0] for i in ids}
+    return [i for i in ids if i not in parents]
+
+
 def series_name(node_id: str) -> str:
     """A node's name in the time-series panels: its id without the root task."""
     return node_id.partition("/")[2] or node_id
@@ -65,6 +72,34 @@ def series_name(node_id: str) -> str:
 
 def _finite(v: object) -> bool:
     return isinstance(v, int | float) and math.isfinite(float(v))
+
+
+def tree_layout(ids: Iterable[str], dx: float = 150.0, dy: float = 90.0
+                ) -> dict[str, tuple[float, float]]:
+    """Fixed 2D positions for the WM tree: leaves side by side, parents centred above."""
+    ids = list(ids)
+    children: dict[str, list[str]] = {i: [] for i in ids}
+    roots = []
+    for i in ids:
+        parent = i.rpartition("/")[0]
+        (children[parent] if parent in children else roots).append(i)
+    pos: dict[str, tuple[float, float]] = {}
+    next_x = [0.0]
+
+    def place(i: str, depth: int) -> float:
+        kids = children[i]
+        if kids:
+            xs = [place(k, depth + 1) for k in kids]
+            x = (xs[0] + xs[-1]) / 2
+        else:
+            x = next_x[0]
+            next_x[0] += dx
+        pos[i] = (x, depth * dy * (1.0 + 0.25 * (depth % 2 if not kids else 0)))
+        return x
+
+    for r in roots:
+        place(r, 0)
+    return pos
 
 
 class TraceRecorder:
@@ -78,6 +113,8 @@ class TraceRecorder:
         self._winners: dict[str, str | None] = {}
         self._edges_done = False
         self._behaviors: list[str] | None = None
+        self._positions: dict[str, tuple[float, float]] = {}
+        self._candidates: list[str] | None = None
         self.ticks = 0
 
     def header(self, head: Mapping[str, Any]) -> None:
@@ -105,8 +142,10 @@ class TraceRecorder:
         known = set(ids)
         edges = [(i.rpartition("/")[0], i) for i in ids if i.rpartition("/")[0] in known]
         self.stream.log("wm", rr.GraphEdges(edges, graph_type="directed"), static=True)
-        parents = {p for p, _ in edges}
-        self._behaviors = [i for i in ids if i not in parents]
+        self._behaviors = behaviors_of(ids)
+        self._positions = tree_layout(ids)
+        self.stream.log("plots/mu", rr.SeriesLines(
+            names=[series_name(b) for b in self._behaviors]), static=True)
         self._edges_done = True
 
     def log(self, rec: Mapping[str, Any]) -> None:
@@ -130,13 +169,20 @@ class TraceRecorder:
             labels.append(f"{name}\nμ={mu:.3f}" if _finite(mu) else name)
             colors.append(COLORS[node_state(n, nid in won)])
         if ids:
-            s.log("wm", rr.GraphNodes(ids, labels=labels, colors=colors))
-        for nid in self._behaviors or ():
-            n = nodes.get(nid) or {}
-            if _finite(n.get("mu")):
-                s.log(f"plots/mu/{_part(rr, series_name(nid))}", rr.Scalars(float(n["mu"])))
-            if _finite(n.get("s_h")):
-                s.log(f"plots/intention/{_part(rr, series_name(nid))}", rr.Scalars(float(n["s_h"])))
+            pos = [self._positions.get(i, (0.0, 0.0)) for i in ids]
+            s.log("wm", rr.GraphNodes(ids, labels=labels, colors=colors, positions=pos))
+        behaviors = self._behaviors or []
+        if behaviors:
+            mus = [(nodes.get(b) or {}).get("mu") for b in behaviors]
+            s.log("plots/mu", rr.Scalars([float(m) if _finite(m) else math.nan for m in mus]))
+        if self._candidates is None:
+            self._candidates = [b for b in behaviors if (nodes.get(b) or {}).get("a") is not None]
+            s.log("plots/intention", rr.SeriesLines(
+                names=[series_name(b) for b in self._candidates]), static=True)
+        if self._candidates:
+            shs = [(nodes.get(b) or {}).get("s_h") for b in self._candidates]
+            s.log("plots/intention",
+                  rr.Scalars([float(x) if _finite(x) else math.nan for x in shs]))
         ee = rec.get("ee_position")
         force = rec.get("human_force") or [0.0, 0.0, 0.0]
         fnorm = math.sqrt(sum(float(c) ** 2 for c in force)) if all(map(_finite, force)) else 0.0

@@ -89,6 +89,11 @@ def test_recording_holds_the_trace_values_at_sampled_ticks(recorded):
     behaviors = [n for n in recs[0]["nodes"]
                  if not any(m.startswith(n + "/") for m in recs[0]["nodes"])]
     assert len(behaviors) >= 5
+    candidates = [b for b in behaviors if recs[0]["nodes"][b]["a"] is not None]
+    assert len(candidates) >= 5
+    names = static["/plots/mu"]["names"]
+    assert names == [b.partition("/")[2] or b for b in behaviors]
+    assert static["/plots/intention"]["names"] == [b.partition("/")[2] for b in candidates]
     for rec in (recs[0], recs[len(recs) // 2], recs[-1]):
         tick = rec["tick"]
         assert cols["/world/ee"][tick]["positions"][0] == pytest.approx(rec["ee_position"],
@@ -98,13 +103,11 @@ def test_recording_holds_the_trace_values_at_sampled_ticks(recorded):
             math.sqrt(sum(c * c for c in f)), rel=1e-5)
         arrow = cols["/world/hand_force"][tick]["vectors"][0]
         assert arrow == pytest.approx([c * 0.01 for c in f], abs=1e-6)
-        for nid in behaviors:
-            name = _esc(nid.partition("/")[2])
-            assert cols[f"/plots/mu/{name}"][tick]["scalars"][0] == pytest.approx(
-                rec["nodes"][nid]["mu"], rel=1e-5)
-            if rec["nodes"][nid]["s_h"] is not None:
-                assert cols[f"/plots/intention/{name}"][tick]["scalars"][0] == pytest.approx(
-                    rec["nodes"][nid]["s_h"], rel=1e-5, abs=1e-6)
+        mus = cols["/plots/mu"][tick]["scalars"]
+        assert mus == pytest.approx([rec["nodes"][b]["mu"] for b in behaviors], rel=1e-5)
+        shs = cols["/plots/intention"][tick]["scalars"]
+        assert shs == pytest.approx([rec["nodes"][b]["s_h"] for b in candidates],
+                                    rel=1e-5, abs=1e-6)
         wm = cols["/wm"][tick]
         assert wm["node_ids"] == list(rec["nodes"])
         arm = rec["winners"]["arm"]
