@@ -165,6 +165,8 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             proc.terminate()
             proc.wait(10)
+            if proc.stdout is not None:
+                proc.stdout.close()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_bytes(shot.png)
     print(json.dumps({"out": args.out, "panels": shot.stats, "console_errors": shot.errors},

@@ -79,10 +79,9 @@ def tree_layout(ids: Iterable[str], dx: float = 150.0, dy: float = 90.0
     """Fixed 2D positions for the WM tree: leaves side by side, parents centred above."""
     ids = list(ids)
     children: dict[str, list[str]] = {i: [] for i in ids}
-    roots = []
+    roots: list[str] = []
     for i in ids:
-        parent = i.rpartition("/")[0]
-        (children[parent] if parent in children else roots).append(i)
+        children.get(i.rpartition("/")[0], roots).append(i)
     pos: dict[str, tuple[float, float]] = {}
     next_x = [0.0]
 
@@ -173,14 +172,14 @@ class TraceRecorder:
             s.log("wm", rr.GraphNodes(ids, labels=labels, colors=colors, positions=pos))
         behaviors = self._behaviors or []
         if behaviors:
-            mus = [(nodes.get(b) or {}).get("mu") for b in behaviors]
+            mus: list[Any] = [(nodes.get(b) or {}).get("mu") for b in behaviors]
             s.log("plots/mu", rr.Scalars([float(m) if _finite(m) else math.nan for m in mus]))
         if self._candidates is None:
             self._candidates = [b for b in behaviors if (nodes.get(b) or {}).get("a") is not None]
             s.log("plots/intention", rr.SeriesLines(
                 names=[series_name(b) for b in self._candidates]), static=True)
         if self._candidates:
-            shs = [(nodes.get(b) or {}).get("s_h") for b in self._candidates]
+            shs: list[Any] = [(nodes.get(b) or {}).get("s_h") for b in self._candidates]
             s.log("plots/intention",
                   rr.Scalars([float(x) if _finite(x) else math.nan for x in shs]))
         ee = rec.get("ee_position")
