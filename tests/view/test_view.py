@@ -228,3 +228,13 @@ def test_graph_at_means_the_tick_and_titles_it(recorded, tmp_path, capsys):
 def test_graph_without_at_shows_no_made_up_mu(capsys):
     assert main(["graph", str(TAPPING)]) == 0
     assert "μ=" not in capsys.readouterr().out
+
+
+def test_docs_python_example_prints_what_its_comment_says(capsys):
+    import re
+
+    block = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "view.md").read_text("utf-8"),
+                       re.S)[0]
+    exec(compile(block, "docs/view.md", "exec"), {"__name__": "__doc__"})
+    want = [ln[2:] for ln in block.splitlines() if ln.startswith("# ")]
+    assert capsys.readouterr().out.splitlines() == want
