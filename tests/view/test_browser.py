@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("rerun", reason="the view extra (rerun-sdk) is not installed")
 
-from hrcdsl.view import browser  # noqa: E402
+from hrcdsl.view import browser
 
 ROOT = Path(__file__).resolve().parents[2]
 
