@@ -63,8 +63,8 @@ def _check_same_program(path: str, head: dict[str, Any], record: dict[str, Any],
 
     want = head.get("program_sha256")
     have = program_sha256(program)
-    if want and have and want != have:
-        came = f" (it came from {head['program']})" if head.get("program") else ""
+    if isinstance(want, str) and have and want != have:
+        came = f" (it came from {head['program']})" if isinstance(head.get("program"), str) else ""
         raise UsageError(f"trace {path!r} was written by another program{came}: "
                          f"program_sha256 {want[:12]}… ≠ {have[:12]}… of this file")
     nodes = record.get("nodes")

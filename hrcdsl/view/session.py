@@ -69,9 +69,16 @@ def convert(trace: str, *, viewer: str | None = None, save: str | None = None,
         raise UsageError(f"trace {trace!r} has no tick records")
     stream, url = open_stream(viewer=viewer, save=save, name=Path(trace).stem, web_port=web_port)
     rec = TraceRecorder(stream)
-    rec.header(head)
+    try:
+        rec.header(head)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise UsageError(f"{trace}: the header line is not a trace header ({exc})") from None
     for r in records:
-        rec.log(r)
+        try:
+            rec.log(r)
+        except (AttributeError, TypeError, ValueError, KeyError) as exc:
+            raise UsageError(f"{trace}: tick {r.get('tick')!r} is not a trace record "
+                             f"({type(exc).__name__}: {exc})") from None
     stream.flush()
     return stream, rec.ticks, url
 

@@ -159,7 +159,10 @@ def test_view_save_converts_a_trace_like_run_record(recorded, tmp_path, capsys):
     assert a["/plots/force/norm"] == b["/plots/force/norm"]
 
 
-@pytest.mark.parametrize("content", [b"", b"not json\n", b'{"a": 1}\n', b"\x00\xff\x00"])
+@pytest.mark.parametrize("content", [b"", b"not json\n", b'{"a": 1}\n', b"\x00\xff\x00",
+                                     b'{"tick": 1, "nodes": {"x": 5}}\n',
+                                     b'{"format": "hrcdsl-trace", "targets": 3}\n'
+                                     b'{"tick": 1, "nodes": {}}\n'])
 def test_view_bad_file_exits_2(tmp_path, capsys, content):
     bad = tmp_path / "bad.jsonl"
     bad.write_bytes(content)
