@@ -7,7 +7,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "hrcdsl"
 
-HEAVY = {"pybullet", "pybullet_data", "torch", "pinocchio", "pygls", "lsprotocol", "ray"}
+HEAVY = {"pybullet", "pybullet_data", "torch", "pinocchio", "pygls", "lsprotocol", "ray", "rerun"}
 # package -> hrcdsl subpackages/modules (and heavy libraries) it must never import
 FORBIDDEN: dict[str, set[str]] = {
     "lang": {"executive", "control", "sim", "intention", "lsp", "runner", "study", "api",
@@ -21,7 +21,7 @@ FORBIDDEN: dict[str, set[str]] = {
     "intention": {"lang", "lsp", "runner", "study", "api", "commands", "cli", "pygls",
                   "lsprotocol"},
     "lsp": {"executive", "control", "sim", "intention", "runner", "study", "api", "cli",
-            "pybullet", "torch", "pinocchio"},
+            "pybullet", "torch", "pinocchio", "rerun", "view"},
 }
 
 
