@@ -104,7 +104,7 @@ from hrcdsl.ltm import MODES, Mode, Primitive, Program
 from hrcdsl.sim.operator import OperatorParams, SimulatedOperator, default_order, resolve_order
 
 if TYPE_CHECKING:
-    from hrcdsl.control.controller import CartesianController
+    from hrcdsl.control.controller import CartesianController, ControlOutput
     from hrcdsl.control.kinematics import Kinematics
     from hrcdsl.control.robot import RobotConfig
     from hrcdsl.control.safety import Event
@@ -599,28 +599,122 @@ class Tally:
         )
 
 
-class TraceWriter:
-    """Writes one JSON line per executive tick (``docs/trace.md``).
+TRACE_VERSION = 2
+"""The trace format version :class:`TraceWriter` writes (docs/trace.md)."""
 
-    Each line is the executive's record plus the robot side.
+
+class TraceWriter:
+    """Writes a trace (``docs/trace.md``): a header line, then one JSON line per executive tick.
+
+    Each tick line is the executive's record plus the robot side. ``header``
+    (see :func:`trace_header`) is written first when given. Events reported
+    through :meth:`event` go into the next tick line's ``events``.
     """
 
-    def __init__(self, fh: IO[str]) -> None:
+    def __init__(self, fh: IO[str], header: Mapping[str, object] | None = None) -> None:
         self._fh = fh
+        self.events: list[dict[str, object]] = []
+        if header is not None:
+            fh.write(json.dumps(dict(header), default=_json_default) + "\n")
+
+    def event(self, t: float, kind: str, cause: str) -> None:
+        """An event at ``t`` (s) of ``kind`` (stop, fault, limit, yield, accomplished, …)."""
+        self.events.append({"t": round(float(t), 4), "kind": kind, "cause": cause})
 
     def write(self, record: Mapping[str, object], ee_position: Vec, human_force: Vec,
-              yielding: str | None = None) -> None:
+              yielding: str | None = None, robot: Mapping[str, object] | None = None) -> None:
         """``record`` (``Executive.record()``), ``ee_position`` (m), the ``human_force`` (N).
 
         ``yielding`` (the behavior the robot yields from) is written only
-        while the robot yields.
+        while the robot yields; ``robot`` holds the v2 robot-side fields
+        (``t``, ``q``, ``qd``, …); the pending events are written and cleared.
         """
         rec = dict(record)
         rec["ee_position"] = [round(float(c), 6) for c in ee_position]
         rec["human_force"] = [round(float(c), 4) for c in human_force]
         if yielding is not None:
             rec["yielding"] = yielding
+        if robot is not None:
+            rec.update(robot)
+            rec["events"] = self.events
+            self.events = []
         self._fh.write(json.dumps(rec, default=_json_default) + "\n")
+
+
+def _finite_list(a: Vec, digits: int) -> list[float | None]:
+    """``a`` rounded to ``digits``; a non-finite entry (a failed sensor) is ``null``."""
+    return [round(float(c), digits) if math.isfinite(c) else None for c in a]
+
+
+def quaternion(R: Vec) -> tuple[float, float, float, float]:
+    """The unit quaternion ``(qx, qy, qz, qw)`` of the rotation matrix ``R`` (3×3)."""
+    m = np.asarray(R, dtype=float)
+    tr = float(m[0, 0] + m[1, 1] + m[2, 2])
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
+    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
+        s = 2.0 * math.sqrt(max(1.0 + m[0, 0] - m[1, 1] - m[2, 2], 1e-300))
+        q = (0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s)
+    elif m[1, 1] >= m[2, 2]:
+        s = 2.0 * math.sqrt(max(1.0 + m[1, 1] - m[0, 0] - m[2, 2], 1e-300))
+        q = ((m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s)
+    else:
+        s = 2.0 * math.sqrt(max(1.0 + m[2, 2] - m[0, 0] - m[1, 1], 1e-300))
+        q = ((m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s)
+    n = math.sqrt(sum(c * c for c in q))
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def trace_header(program: Program, rcfg: RobotConfig, robot_source: str, header: RunHeader,
+                 executive: Executive) -> dict[str, object]:
+    """The v2 header record: format, version, robot, its limits, the program's hash and structure.
+
+    ``structure`` maps every node id (preorder) to its ``parent``, its
+    releaser's and postcondition's source text and, for a behavior, its
+    ``target``, ``primitive``, ``resources`` and whether the primitive
+    finishes its target: what ``hrcdsl explain`` needs besides the tick
+    records.
+    """
+    from hrcdsl.tracefile import header as tracefile_header
+
+    ws = rcfg.workspace
+    structure: dict[str, object] = {}
+    for v in executive.views():
+        spec = v.spec
+        structure[v.id] = {
+            "parent": v.parent,
+            "releaser": v.releaser.text,
+            "postcondition": None if v.postcondition is None else v.postcondition.text,
+            "behavior": None if spec is None else {
+                "target": None if spec.target is None else str(spec.target),
+                "primitive": str(spec.primitive),
+                "resources": list(spec.resources),
+                "finishes_target": bool(spec.primitive.finishes_target),
+            },
+        }
+    return {
+        **tracefile_header(program, rcfg.name),
+        "version": TRACE_VERSION,
+        "robot_source": robot_source,
+        "joint_names": list(rcfg.joint_names),
+        "program_files": [str(f) for f in program.files],
+        "mode": header.mode, "balance": float(header.balance), "intention": header.intention,
+        "operator_order": list(header.operator_order),
+        "root": executive.root,
+        "resources": list(program.resources),
+        "limits": {
+            "q_min": rcfg.q_min.tolist(), "q_max": rcfg.q_max.tolist(),
+            "dq_max": rcfg.dq_max.tolist(),
+            "cartesian_speed_limit": float(rcfg.cartesian_speed_limit),
+            "force_limit": float(rcfg.force_limit),
+            "force_limit_time": float(rcfg.force_limit_time),
+            "box_min": list(ws.box_min), "box_max": list(ws.box_max),
+            "center": list(ws.center), "reach": float(ws.reach),
+            "base_radius": float(ws.base_radius), "shoulder_radius": float(ws.shoulder_radius),
+        },
+        "structure": structure,
+    }
 
 
 @dataclass
@@ -660,6 +754,9 @@ class ClosedLoop:
         self._zero = np.zeros(3)
         self._resources = tuple(parts.executive.program.resources)
         self._open: frozenset[str] = frozenset()  # behaviors competing at the last tick
+        self._wrench = np.zeros(6)  # the F/T reading of this period (N, N·m)
+        self._held = False  # the last control period held its command (stop or fault)
+        self._pending: tuple[dict[str, object], Vec, Vec, JointState] | None = None
 
     def run(self) -> RunResult:
         """Run to the root's accomplishment or ``n_steps``; the :class:`RunResult`."""
@@ -673,10 +770,14 @@ class ClosedLoop:
             js = read_joints()
             wrench = read_wrench()
             f_meas = nan3 if hand.sensor_bad else wrench[:3]
+            if self.p.trace is not None:
+                self._wrench = nan3 if hand.sensor_bad else wrench
             if k % self.every == 0 and self._tick(t, js):
                 finished_at = t
                 break
-            self._control(t, js, f_meas)
+            out = self._control(t, js, f_meas)
+            if self._pending is not None:
+                self._flush(out.q_cmd, out.dq_cmd)
             step_physics()
             if self.pace:
                 lag = (k + 1) * dt - (_time.perf_counter() - wall0)
@@ -737,8 +838,12 @@ class ClosedLoop:
         if not decision.accomplished:
             drive = self._guard(t, drive)
         if p.trace is not None:
-            p.trace.write(p.executive.record(), x_ee, self.f_h_filt, p.guard.node)
+            # raw force while a stop or fault holds the command (the filter reads 0 then)
+            f_obs = self._wrench[:3] if self._held else self.f_h_filt
+            self._pending = (p.executive.record(), x_ee, f_obs, js)
         if decision.accomplished:
+            if self._pending is not None:
+                self._flush(p.controller.q_cmd, np.zeros_like(p.controller.q_cmd))
             return True
         if p.drive.follow(drive, t, p.controller.admittance.x, p.operator.target):
             tally.wrong += 1
@@ -747,14 +852,39 @@ class ClosedLoop:
             self.progress(t, len(tally.order))
         return False
 
+    def _flush(self, q_cmd: Vec, dq_cmd: Vec) -> None:
+        """Write the pending tick record with the joint command sent at its tick (rad, rad/s)."""
+        p, trace = self.p, self.p.trace
+        assert self._pending is not None and trace is not None
+        record, x_ee, f_obs, js = self._pending
+        self._pending = None
+        _, R = p.kin.fk_pose(js.q)
+        tracker = p.drive
+        robot: dict[str, object] = {
+            "t": record.get("time"),
+            "q": _finite_list(js.q, 6), "qd": _finite_list(js.dq, 6),
+            "q_cmd": _finite_list(q_cmd, 6), "qd_cmd": _finite_list(dq_cmd, 6),
+            "ee_pose": [*_finite_list(x_ee, 6), *(round(c, 6) for c in quaternion(R))],
+            "wrench_raw": _finite_list(self._wrench, 4),
+            "wrench_filtered": _finite_list(self.f_h_filt, 4),
+            "x_cmd": _finite_list(self.x_cmd, 6),
+            "stopped": bool(p.controller.stopped),
+            "operator_target": p.operator.target,
+            "executing": tracker.target if tracker.key is not None else None,
+        }
+        trace.write(record, x_ee, f_obs, p.guard.node, robot)
+
     def _guard(self, t: float, drive: Drive | None) -> Drive | None:
         """The drive after the yield guard; its events go to the tally."""
         guard, tracker = self.p.guard, self.p.drive
         out = guard.filter(t, drive, self.f_h_filt, self.x_cmd,
                            tracker.goal() if tracker.key is not None else None)
         if guard.events:
+            trace = self.p.trace
             for ev in guard.events:
                 self.tally.event(ev)
+                if trace is not None:
+                    trace.event(ev.t, ev.kind, ev.message)
             guard.events.clear()
         return out
 
@@ -765,22 +895,31 @@ class ClosedLoop:
         views = index(self.p.executive.views())
         done = finished_targets(views, decision.newly_accomplished, self.tally.finished_nodes,
                                 self._open)
+        trace = self.p.trace
         for node, key in done:
             self.tally.finish(node, key)
             self.p.operator.notify_accomplished(key, t)
+            if trace is not None:
+                trace.event(t, "accomplished", f"{node} finished {key}")
+        if trace is not None and decision.accomplished:
+            trace.event(t, "accomplished", f"the root task {self.p.executive.root}")
         if done:
             self.p.paths.clear()
 
-    def _control(self, t: float, js: JointState, f_meas: Vec) -> None:
+    def _control(self, t: float, js: JointState, f_meas: Vec) -> ControlOutput:
         """One control period at ``t`` (s): Eq. 7 + admittance, command, stop latch, hand force."""
         p, drive = self.p, self.p.drive
         controller = p.controller
         ref = drive.reference(t)
         out = controller.step(t, js.q, js.dq, f_meas, ref)
+        trace = p.trace
         for ev in out.events:
             self.tally.event(ev)
+            if trace is not None:
+                trace.event(ev.t, ev.kind, ev.message)
             if ev.kind == "protective_stop":
                 drive.halt()
+        self._held = out.held
         if not out.held:
             self.x_cmd, self.v_cmd = out.x_cmd, out.v_cmd
             self.f_h_filt = out.f_h
@@ -788,12 +927,16 @@ class ClosedLoop:
             self.f_h_filt = self._zero
         p.backend.command(out.q_cmd, out.dq_cmd)
         if controller.safety.stopped and p.latch.should_clear(t, f_meas):
-            self.tally.events.append(str(controller.reset_stop(t, p.backend.joint_state().q)))
+            ev = controller.reset_stop(t, p.backend.joint_state().q)
+            self.tally.events.append(str(ev))
+            if trace is not None:
+                trace.event(ev.t, ev.kind, ev.message)
             drive.invalidate()
         driving = ref is not None and not out.held
         f_h = p.operator.force(t, self.x_cmd, self.v_cmd, driving and drive.taps(p.operator.target),
                                drive.goal() if driving else None)
         p.hand.apply(f_h)
+        return out
 
 
 def run(
@@ -815,10 +958,10 @@ def run(
     from hrcdsl.control.kinematics import Kinematics
     from hrcdsl.control.robot import load_robot
     from hrcdsl.executive import Executive
-    from hrcdsl.tracefile import header_line
 
     cfg = config or RunConfig()
-    rcfg = load_robot(cfg.robot or program.robot or "iiwa", cfg.ee_frame)
+    robot_source = cfg.robot or program.robot or "iiwa"
+    rcfg = load_robot(robot_source, cfg.ee_frame)
     kin = Kinematics(rcfg)
     targets = _reachable_targets(program, kin, rcfg)
     source: IntentionSource | None = intention
@@ -847,12 +990,12 @@ def run(
         if cfg.trace:
             try:
                 trace_fh = open(cfg.trace, "w", encoding="utf-8")  # noqa: SIM115
-                trace_fh.write(header_line(program, rcfg.name))
             except OSError as exc:
                 raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
         parts = _loop_parts(program, cfg, rcfg, kin, executive, backend, operator, targets, dt)
         if trace_fh is not None:
-            parts.trace = TraceWriter(trace_fh)
+            parts.trace = TraceWriter(trace_fh, trace_header(program, rcfg, robot_source, header,
+                                                             executive))
         loop = ClosedLoop(parts, header, dt=dt, every=round(cfg.control_rate / cfg.executive_rate),
                           n_steps=round(cfg.duration / dt), pace=cfg.gui, progress=progress)
         return loop.run()

@@ -125,7 +125,8 @@ def test_same_seed_same_trace(program, tmp_path):
     assert t1 == t2 and r1.effort == r2.effort
     assert t1 != t3  # other seed: other sensor and hand noise
     lines = t1.splitlines()
-    assert len(lines) == r1.ticks + 1  # the header line, then one per tick
+    assert len(lines) == r1.ticks + 1  # trace v2: the header line, then one line per tick
+    assert json.loads(lines[0])["version"] == 2
     rec = json.loads(lines[-1])
     assert len(rec["ee_position"]) == 3 and len(rec["human_force"]) == 3
     assert all(math.isfinite(v) for v in rec["ee_position"])

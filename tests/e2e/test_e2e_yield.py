@@ -99,3 +99,5 @@ def test_yields_are_in_the_summary_and_the_trace(tmp_path):
     assert sum(e.split(" ", 3)[2] == "yield:" for e in r.events) == r.yields
     recs = [json.loads(line) for line in trace.read_text(encoding="utf-8").splitlines()]
     assert any("yielding" in rec for rec in recs)
+    kinds = [e["kind"] for rec in recs[1:] for e in rec["events"]]  # trace v2's events
+    assert kinds.count("yield") == r.yields and "yield_end" in kinds
