@@ -308,6 +308,8 @@ class RunHeader:
     intention: str
     robot: str
     operator_order: tuple[str, ...]
+    robot_source: str = ""
+    """What named the robot (a packaged name or a robot file path; ``""``: ``robot``)."""
 
 
 class DriveTracker:
@@ -629,6 +631,13 @@ class TraceWriter:
         while the robot yields; ``robot`` holds the v2 robot-side fields
         (``t``, ``q``, ``qd``, …); the pending events are written and cleared.
         """
+        self._fh.write(json.dumps(self.build(record, ee_position, human_force, yielding, robot),
+                                  default=_json_default) + "\n")
+
+    def build(self, record: Mapping[str, object], ee_position: Vec, human_force: Vec,
+              yielding: str | None = None,
+              robot: Mapping[str, object] | None = None) -> dict[str, object]:
+        """The tick line :meth:`write` writes, as a dict (drains the pending events)."""
         rec = dict(record)
         rec["ee_position"] = [round(float(c), 6) for c in ee_position]
         rec["human_force"] = [round(float(c), 4) for c in human_force]
@@ -638,7 +647,7 @@ class TraceWriter:
             rec.update(robot)
             rec["events"] = self.events
             self.events = []
-        self._fh.write(json.dumps(rec, default=_json_default) + "\n")
+        return rec
 
 
 def _finite_list(a: Vec, digits: int) -> list[float | None]:
@@ -666,7 +675,7 @@ def quaternion(R: Vec) -> tuple[float, float, float, float]:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-def trace_header(program: Program, rcfg: RobotConfig, robot_source: str, header: RunHeader,
+def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
                  executive: Executive) -> dict[str, object]:
     """The v2 header record: format, version, robot, its limits, the program's hash and structure.
 
@@ -696,7 +705,7 @@ def trace_header(program: Program, rcfg: RobotConfig, robot_source: str, header:
     return {
         **tracefile_header(program, rcfg.name),
         "version": TRACE_VERSION,
-        "robot_source": robot_source,
+        "robot_source": header.robot_source or rcfg.name,
         "joint_names": list(rcfg.joint_names),
         "program_files": [str(f) for f in program.files],
         "mode": header.mode, "balance": float(header.balance), "intention": header.intention,
@@ -978,7 +987,8 @@ def run(
             radii={k: t.radius for k, t in program.targets.items()},
         )
     header = RunHeader(mode=cfg.mode or program.mode, balance=balance,
-                       intention=intention_name, robot=rcfg.name, operator_order=order)
+                       intention=intention_name, robot=rcfg.name, operator_order=order,
+                       robot_source=robot_source)
     dt = 1.0 / cfg.control_rate
     own_backend = backend is None
     if backend is None:
@@ -994,8 +1004,7 @@ def run(
                 raise UsageError(f"cannot write the trace {cfg.trace}: {exc}") from None
         parts = _loop_parts(program, cfg, rcfg, kin, executive, backend, operator, targets, dt)
         if trace_fh is not None:
-            parts.trace = TraceWriter(trace_fh, trace_header(program, rcfg, robot_source, header,
-                                                             executive))
+            parts.trace = TraceWriter(trace_fh, trace_header(program, rcfg, header, executive))
         loop = ClosedLoop(parts, header, dt=dt, every=round(cfg.control_rate / cfg.executive_rate),
                           n_steps=round(cfg.duration / dt), pace=cfg.gui, progress=progress)
         return loop.run()

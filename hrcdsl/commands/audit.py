@@ -1,7 +1,7 @@
 """Audit a run's trace against the robot's declared limits.
 
-Reads TRACE.jsonl (one JSON object per tick; fields in docs/trace.md, "Trace v2
-(planned fields)") and checks every tick, with its own arithmetic and the limits
+Reads TRACE.jsonl (a header line, then one JSON object per tick; fields in
+docs/trace.md, "Trace v2") and checks every tick, with its own arithmetic and the limits
 read from the robot file, for: joint positions (measured ``q`` and commanded
 ``q_cmd``), joint speeds (``qd``, and the change of ``q_cmd``), end-effector speed
 and workspace (``ee_pose``: box, reach sphere, keep-outs) and force / stop timing
@@ -23,7 +23,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add ``hrcdsl audit``'s arguments."""
     parser.add_argument("trace", metavar="TRACE.jsonl", help="the trace to audit")
     parser.add_argument("--robot", metavar="NAME|TOML", default=None,
-                        help="robot whose limits apply (default: the trace header's, else iiwa)")
+                        help="robot whose limits apply (default: the trace header's robot_source, "
+                             "else its robot, else iiwa)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from hrcdsl.audit import audit, read_limits, read_trace
 
     header, records = read_trace(args.trace)
-    robot = args.robot or str(header.get("robot") or "iiwa")
+    robot = args.robot or str(header.get("robot_source") or header.get("robot") or "iiwa")
     found = audit(records, read_limits(robot))
     for v in found:
         print(v)

@@ -1,0 +1,165 @@
+"""Trace v2 as `hrcdsl run --trace` writes it: what it records, and `hrcdsl audit` on it.
+
+Real pybullet runs of the tapping example; the violations are injected into
+the recorded records afterwards.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrcdsl.audit import audit, read_limits, read_trace
+from hrcdsl.cli import main
+from hrcdsl.lang import load
+from hrcdsl.runner import RunConfig, quaternion, run
+from hrcdsl.sim.operator import SimulatedOperator
+
+ROOT = Path(__file__).resolve().parents[2]
+TAPPING = ROOT / "examples" / "tapping.hrc"
+LIM = read_limits("iiwa")
+
+
+class PushOperator(SimulatedOperator):
+    """A person who pushes 80 N sideways from 0.5 s on and never lets go."""
+
+    def force(self, t, x, v, robot_tapping=False, robot_goal=None):
+        return np.array([0.0, 80.0, 0.0]) if t >= 0.5 else np.zeros(3)
+
+
+@pytest.fixture(scope="module")
+def normal(tmp_path_factory):
+    path = tmp_path_factory.mktemp("v2") / "run.jsonl"
+    res = run(load(TAPPING), RunConfig(mode="proactive", seed=0, intention="geometric",
+                                       duration=4.0, trace=str(path)))
+    return res, path
+
+
+@pytest.fixture(scope="module")
+def pushed(tmp_path_factory):
+    program = load(TAPPING)
+    path = tmp_path_factory.mktemp("v2") / "push.jsonl"
+    op = PushOperator({k: t.position for k, t in program.targets.items()}, ["hole(2)"], seed=0)
+    res = run(program, RunConfig(mode="proactive", operator="2,1,3,4,5", seed=0,
+                                 intention="geometric", duration=1.5, trace=str(path)),
+              operator=op)
+    return res, path
+
+
+def test_the_header_names_the_format_robot_limits_and_program(normal):
+    res, path = normal
+    header, recs = read_trace(path)
+    assert header["format"] == "hrcdsl-trace" and header["version"] == 2
+    assert header["robot"] == "iiwa" and len(recs) == res.ticks
+    files = [Path(f) for f in header["program_files"]]
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
+    assert header["program_sha256"] == digest
+    assert header["limits"]["cartesian_speed_limit"] == LIM.speed
+    assert header["limits"]["dq_max"] == pytest.approx(list(LIM.dq_max))
+    root = header["root"]
+    assert header["structure"][root]["parent"] is None
+    beh = [s["behavior"] for s in header["structure"].values() if s["behavior"]]
+    assert {b["target"] for b in beh} >= {f"hole({i})" for i in range(1, 6)}
+
+
+def test_every_tick_has_the_joint_state_command_pose_wrench_and_events(normal):
+    _, path = normal
+    _, recs = read_trace(path)
+    nq = len(LIM.q_min)
+    for rec in recs:
+        assert len(rec["q"]) == len(rec["qd"]) == len(rec["q_cmd"]) == len(rec["qd_cmd"]) == nq
+        assert len(rec["ee_pose"]) == 7 and len(rec["wrench_raw"]) == 6
+        assert rec["t"] == rec["time"] and isinstance(rec["events"], list)
+        assert np.linalg.norm(rec["ee_pose"][3:]) == pytest.approx(1.0, abs=1e-5)
+        assert rec["ee_pose"][:3] == rec["ee_position"]
+    kinds = [e["kind"] for rec in recs for e in rec["events"]]
+    assert "accomplished" in kinds  # hole(3) is tapped within 4 s
+    acc = next(e for rec in recs for e in rec["events"] if e["kind"] == "accomplished")
+    assert "hole(3)" in acc["cause"]
+
+
+def test_quaternion_of_known_rotations():
+    assert quaternion(np.eye(3)) == pytest.approx((0, 0, 0, 1))
+    flip = np.diag([1.0, -1.0, -1.0])  # 180° about x: the iiwa's tool-down orientation
+    assert np.abs(quaternion(flip)) == pytest.approx((1, 0, 0, 0))
+    c, s = np.cos(0.3), np.sin(0.3)
+    rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    assert quaternion(rz) == pytest.approx((0, 0, np.sin(0.15), np.cos(0.15)))
+
+
+def test_a_latched_stop_records_the_raw_force_not_zero(pushed):
+    res, path = pushed
+    assert res.protective_stops == 1
+    _, recs = read_trace(path)
+    stop = next(i for i, r in enumerate(recs)
+                if any(e["kind"] == "protective_stop" for e in r["events"]))
+    cause = next(e["cause"] for e in recs[stop]["events"] if e["kind"] == "protective_stop")
+    assert "N" in cause
+    later = recs[stop + 5:]
+    assert later and all(r["stopped"] for r in later)
+    for r in later:  # 80 N applied, the stop latched: the record says 80 N, not 0
+        assert np.linalg.norm(r["human_force"]) == pytest.approx(80.0, abs=2.0)
+        assert np.linalg.norm(r["wrench_raw"][:3]) == pytest.approx(80.0, abs=2.0)
+
+
+def test_recorded_runs_audit_clean_and_injected_violations_are_found(normal, pushed):
+    _, path = normal
+    assert main(["audit", str(path)]) == 0
+    _, recs = read_trace(path)
+    bad = copy.deepcopy(recs)
+    bad[50]["q"][1] = LIM.q_max[1] + 0.05
+    bad[90]["ee_pose"][2] = LIM.box_min[2] - 0.03
+    bad[130]["qd_cmd"][0] = 0.0  # not audited: the command's speed is audited from q_cmd
+    bad[131]["q_cmd"][0] = bad[130]["q_cmd"][0] + 0.5  # 50 rad/s in one tick
+    found = audit(bad, LIM)
+    assert {(v.tick, v.quantity.split(" (")[0]) for v in found} >= {
+        (50, "q[1]"), (90, "ee z"), (131, "q_cmd[0] speed")}
+    # the 80 N push with its protective stop removed from the record
+    _, precs = read_trace(pushed[1])
+    assert audit(precs, LIM) == []
+    for r in precs:
+        r["events"] = [e for e in r["events"] if e["kind"] != "protective_stop"]
+    found = audit(precs, LIM)
+    assert [v.quantity for v in found] == ["mean force without a protective stop (N)"]
+
+
+def test_the_audit_cli_reads_the_header_robot_and_exits_1_on_a_violation(normal, tmp_path,
+                                                                          capsys):
+    _, path = normal
+    lines = path.read_text(encoding="utf-8").splitlines()
+    rec = json.loads(lines[20])
+    rec["ee_pose"][0] += 0.5  # a 0.5 m jump in 10 ms
+    lines[20] = json.dumps(rec)
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    assert main(["audit", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "tick 19: ee speed (m/s) = " in out and "(iiwa)" in out
+
+
+def test_graph_at_reads_a_v2_trace_record_zero_is_the_first_tick(normal, tmp_path, capsys):
+    _, path = normal
+    out = tmp_path / "g.dot"
+    assert main(["graph", str(TAPPING), "--at", f"{path}:0", "-o", str(out)]) == 0
+    assert "wins arm" in out.read_text(encoding="utf-8")
+    _, recs = read_trace(path)
+    assert main(["graph", str(TAPPING), "--at", f"{path}:{len(recs)}"]) == 2
+    assert f"has no record {len(recs)} (it has {len(recs)})" in capsys.readouterr().err
+
+
+def test_every_run_of_this_folder_is_audited(audited_runs):
+    """The shared fixture (tests/conftest.py) taps this run too and finds its records."""
+    run(load(TAPPING), RunConfig(seed=1, intention="none", duration=0.5))
+    assert len(audited_runs) == 1
+    tap, robot = audited_runs[0]
+    assert robot == "iiwa" and len(tap.records) == 50
+    assert audit(tap.records, LIM) == []
+    keep = tap.records[10]["q_cmd"][2]
+    tap.records[10]["q_cmd"][2] = LIM.q_min[2] - 0.1
+    assert audit(tap.records, LIM)  # what the fixture would report at teardown
+    tap.records[10]["q_cmd"][2] = keep
