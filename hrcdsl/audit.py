@@ -59,7 +59,10 @@ class Tolerances:
     """Slack for measured quantities (the servo tracks the command, it is not the command)."""
 
     position: float = 1e-6
-    """m and rad: exact quantities (commanded joints, measured joint limits)."""
+    """m and rad: exact quantities (the commanded joints against their limits)."""
+    joint_tracking: float = 0.002
+    """rad: the measured joints against their limits (the servo lags and overshoots its
+    command by micro-radians; a command at the limit may read a little beyond it)."""
     speed_factor: float = 1.25
     """× the limit: measured end-effector and joint speeds (docs/control.md)."""
     workspace: float = 0.005
@@ -220,7 +223,7 @@ def audit(records: Iterable[Mapping[str, Any]], lim: Limits,
             stopped = False
             force_hist.clear()
         if q is not None:
-            _joints(k, "q", q, lim, tol.position, out)
+            _joints(k, "q", q, lim, tol.joint_tracking, out)
         if q_cmd is not None:
             _joints(k, "q_cmd", q_cmd, lim, tol.position, out)
         if qd is not None:

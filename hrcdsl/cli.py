@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "audit": "check a run's trace against the robot's declared limits",
     "import": "import another system's program as .hrc (seed: SEED's long-term memory)",
     "view": "replay a run (trace or recording) in the Rerun viewer",
+    "explain": "explain any tick of a recorded run: why not accomplished, why a node won/lost",
 }
 
 

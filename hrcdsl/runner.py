@@ -98,6 +98,7 @@ from hrcdsl.executive.structure import (
     finished_targets,
     index,
     visit_groups,
+    why_robot,
     why_unfinished,
 )
 from hrcdsl.ltm import MODES, Mode, Primitive, Program
@@ -682,8 +683,8 @@ def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
     ``structure`` maps every node id (preorder) to its ``parent``, its
     releaser's and postcondition's source text and, for a behavior, its
     ``target``, ``primitive``, ``resources`` and whether the primitive
-    finishes its target: what ``hrcdsl explain`` needs besides the tick
-    records.
+    finishes its target, and ``targets`` the target positions (m): what
+    ``hrcdsl explain`` needs besides the tick records.
     """
     from hrcdsl.tracefile import header as tracefile_header
 
@@ -712,6 +713,7 @@ def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
         "operator_order": list(header.operator_order),
         "root": executive.root,
         "resources": list(program.resources),
+        "targets": {k: [float(c) for c in t.position] for k, t in program.targets.items()},
         "limits": {
             "q_min": rcfg.q_min.tolist(), "q_max": rcfg.q_max.tolist(),
             "dq_max": rcfg.dq_max.tolist(),
@@ -809,19 +811,11 @@ class ClosedLoop:
         """Why the run ended unaccomplished: the robot's side, then the executive's state."""
         p = self.p
         ex, guard, tracker, target = p.executive, p.guard, p.drive, p.operator.target
-        lines: list[str] = []
-        if guard.yielding:
-            lines.append(f"the robot was still yielding to the person's push (from "
-                         f"{guard.node}); it never let go and the executive never changed its "
-                         "drive")
-        if p.controller.stopped:
-            lines.append("a protective stop was still latched: the force never stayed low "
-                         "long enough to clear it")
+        drove_to, gap = None, None
         if target is not None and tracker.key is not None and tracker.target == target:
             goal = p.paths.goals[p.paths.keys.index(target)]
-            gap = float(np.linalg.norm(goal - self.x_cmd))
-            lines.append(f"the robot drove to {target} but never reached it ({gap:.3f} m away "
-                         "at the end)")
+            drove_to, gap = target, float(np.linalg.norm(goal - self.x_cmd))
+        lines = list(why_robot(guard.node, p.controller.stopped, drove_to, gap))
         winners = {r: ex.winner_of(r) for r in self._resources}
         lines.extend(why_unfinished(index(ex.views()), ex.root, winners, target))
         return tuple(lines)

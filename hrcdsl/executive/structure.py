@@ -18,10 +18,60 @@ drop.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence, Set
+from typing import Protocol, TypeVar
 
 from hrcdsl.errors import UsageError
 from hrcdsl.executive.executive import NodeView
 from hrcdsl.ltm import Primitive
+
+
+class _Text(Protocol):
+    @property
+    def text(self) -> str: ...
+
+
+class _Finishes(Protocol):
+    @property
+    def finishes_target(self) -> bool: ...
+
+
+class SpecLike(Protocol):
+    """What the explanations read of a behavior's spec (``BehaviorSpec`` has it)."""
+
+    @property
+    def target(self) -> object: ...  # noqa: D102
+    @property
+    def primitive(self) -> _Finishes: ...  # noqa: D102
+    @property
+    def resources(self) -> tuple[str, ...]: ...  # noqa: D102
+
+
+class NodeLike(Protocol):
+    """What the explanations read of a node: a live :class:`NodeView` or a recorded one."""
+
+    @property
+    def id(self) -> str: ...  # noqa: D102
+    @property
+    def parent(self) -> str | None: ...  # noqa: D102
+    @property
+    def releaser(self) -> _Text: ...  # noqa: D102
+    @property
+    def postcondition(self) -> _Text | None: ...  # noqa: D102
+    @property
+    def spec(self) -> SpecLike | None: ...  # noqa: D102
+    @property
+    def released(self) -> bool: ...  # noqa: D102
+    @property
+    def enabled(self) -> bool: ...  # noqa: D102
+    @property
+    def accomplished(self) -> bool: ...  # noqa: D102
+    @property
+    def ancestor_accomplished(self) -> bool: ...  # noqa: D102
+    @property
+    def mu(self) -> float: ...  # noqa: D102
+
+
+N = TypeVar("N", bound=NodeLike)
 
 
 def index(views: Iterable[NodeView]) -> dict[str, NodeView]:
@@ -159,7 +209,30 @@ def _open_sibling_on(views: Mapping[str, NodeView], view: NodeView, key: str) ->
     return False
 
 
-def why_unfinished(views: Mapping[str, NodeView], root: str, winners: Mapping[str, str | None],
+def why_robot(yielding_from: str | None, stopped: bool, drove_to: str | None,
+              gap: float | None, when: str = "at the end") -> tuple[str, ...]:
+    """The robot's side of why a run is unfinished (the run summary's and ``hrcdsl explain``'s).
+
+    ``yielding_from`` the behavior the robot yields from (``None``: it does
+    not yield), ``stopped`` a protective stop is latched, ``drove_to`` the
+    person's next target when the robot executes a drive to it, ``gap`` (m)
+    how far the commanded end effector is from it, ``when`` the moment.
+    """
+    lines: list[str] = []
+    if yielding_from is not None:
+        lines.append(f"the robot was still yielding to the person's push (from "
+                     f"{yielding_from}); it never let go and the executive never changed its "
+                     "drive")
+    if stopped:
+        lines.append("a protective stop was still latched: the force never stayed low "
+                     "long enough to clear it")
+    if drove_to is not None and gap is not None:
+        lines.append(f"the robot drove to {drove_to} but never reached it ({gap:.3f} m away "
+                     f"{when})")
+    return tuple(lines)
+
+
+def why_unfinished(views: Mapping[str, NodeLike], root: str, winners: Mapping[str, str | None],
                    target: str | None) -> tuple[str, ...]:
     """Why the task is not accomplished, from the executive's node views after a tick.
 
@@ -193,7 +266,7 @@ def why_unfinished(views: Mapping[str, NodeView], root: str, winners: Mapping[st
     return tuple(lines)
 
 
-def _why_behavior(views: Mapping[str, NodeView], v: NodeView,
+def _why_behavior(views: Mapping[str, NodeLike], v: NodeLike,
                   winners: Mapping[str, str | None]) -> str:
     assert v.spec is not None
     name, key = short_name(v.id), str(v.spec.target)
@@ -211,10 +284,10 @@ def _why_behavior(views: Mapping[str, NodeView], v: NodeView,
     return f"{name} on {key} holds its resources but is not accomplished yet"
 
 
-def blocking_node(views: Mapping[str, NodeView], v: NodeView) -> NodeView | None:
+def blocking_node(views: Mapping[str, N], v: N) -> N | None:
     """The topmost node from the root down to ``v`` whose releaser is false, if any."""
-    chain: list[NodeView] = []
-    cur: NodeView | None = v
+    chain: list[N] = []
+    cur: N | None = v
     while cur is not None:
         chain.append(cur)
         cur = views[cur.parent] if cur.parent is not None else None

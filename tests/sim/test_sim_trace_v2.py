@@ -163,3 +163,75 @@ def test_every_run_of_this_folder_is_audited(audited_runs):
     tap.records[10]["q_cmd"][2] = LIM.q_min[2] - 0.1
     assert audit(tap.records, LIM)  # what the fixture would report at teardown
     tap.records[10]["q_cmd"][2] = keep
+
+
+def _explained(capsys, *argv):
+    rc = main(["explain", *argv])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def _gapless(lines):
+    import re
+
+    out = []
+    for ln in lines:
+        m = re.search(r"\((\d+\.\d+) m away", ln)
+        out.append((re.sub(r"\(\d+\.\d+ m away", "(… m away", ln), float(m[1]) if m else 0.0))
+    return out
+
+
+def _why_lines(out):
+    return [ln[4:] for ln in out.splitlines() if ln.startswith("  - ")]
+
+
+def test_explain_the_last_tick_gives_the_run_summarys_reasons(normal, pushed, capsys):
+    for res, path in (normal, pushed):
+        assert not res.accomplished and res.why
+        rc, out, _ = _explained(capsys, str(path))
+        assert rc == 0 and "task NOT accomplished (the last tick)" in out
+        # the summary's first reason is the duration; the rest come from the state. The
+        # summary measures the gap after the last tick's 9 control periods, the trace at it.
+        got, want = _gapless(_why_lines(out)), _gapless(res.why[1:])
+        assert [g for g, _ in got] == [w for w, _ in want]
+        for (_, g), (_, w) in zip(got, want, strict=True):
+            assert g == pytest.approx(w, abs=0.003)  # m: ≤ 9 ms at 0.25 m/s
+    assert "a protective stop was still latched" in "\n".join(pushed[0].why)
+
+
+def test_explain_a_tick_and_a_node_why_it_won_or_lost(normal, capsys):
+    _, path = normal
+    _, recs = read_trace(path)
+    k = next(i for i, r in enumerate(recs) if r["winners"]["arm"] is not None)
+    winner = recs[k]["winners"]["arm"]
+    rc, out, _ = _explained(capsys, f"{path}:{k}", winner.rsplit("/", 1)[-1])
+    assert rc == 0 and f"tick {k} of {len(recs)}" in out
+    assert f"{winner}:" in out and "  wins arm" in out and "(Eq. 2)" in out
+    loser = next(n for n, v in recs[k]["nodes"].items() if v["competing"] and n != winner)
+    rc, out, _ = _explained(capsys, f"{path}:{k}", loser)
+    assert rc == 0 and f"  loses arm to {winner.rsplit('/', 1)[-1]} (μ " in out
+    # a tick where hole(3) is finished: the task is open, its tap is accomplished
+    done = next(i for i, r in enumerate(recs)
+                if any(e["kind"] == "accomplished" for e in r["events"]))
+    rc, out, _ = _explained(capsys, f"{path}:{done}", "executeTapping(3)")
+    assert rc == 0 and "\n  accomplished\n" in out
+    assert "does not compete for arm: accomplished" in out
+
+
+def test_explain_bad_input_exits_2_with_a_message(normal, tmp_path, capsys):
+    _, path = normal
+    _, recs = read_trace(path)
+    for argv, msg in (
+        ([f"{path}:{len(recs)}"], f"has no tick {len(recs)}"),
+        ([f"{path}:-1"], "has no tick -1"),
+        ([str(path), "nosuch(9)"], "no node 'nosuch(9)'"),
+        ([f"{path}:3", "approach"], "no node 'approach'"),
+        ([str(tmp_path / "absent.jsonl")], "cannot read trace"),
+    ):
+        rc, _, err = _explained(capsys, *argv)
+        assert rc == 2 and msg in err, (argv, err)
+    v1 = tmp_path / "v1.jsonl"  # a v1 trace: tick records without a header
+    v1.write_text("\n".join(path.read_text(encoding="utf-8").splitlines()[1:4]) + "\n",
+                  encoding="utf-8")
+    rc, _, err = _explained(capsys, str(v1))
+    assert rc == 2 and "not a trace v2" in err
