@@ -1,9 +1,9 @@
 """An independent check of a run's record against the robot file's declared limits.
 
 ``audit(records, limits)`` reads a trace (JSON Lines, one object per tick; the
-fields are those of "Trace v2 (planned fields)" in docs/trace.md) and returns
-every :class:`Violation` it finds: joint position and velocity (measured and
-commanded), end-effector speed, workspace (box, reach sphere, keep-outs) and
+fields are those of trace v2, docs/trace.md, which ``hrcdsl run --trace``
+writes) and returns every :class:`Violation` it finds: joint position and
+velocity (measured and commanded), end-effector speed, workspace (box, reach sphere, keep-outs) and
 force / stop timing. It shares no limit-enforcement code with the controller:
 :func:`read_limits` reads the robot's TOML itself (joint limits the file
 leaves out come from its URDF through :func:`hrcdsl.control.robot.load_robot`,

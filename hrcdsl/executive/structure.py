@@ -216,7 +216,8 @@ def why_robot(yielding_from: str | None, stopped: bool, drove_to: str | None,
     ``yielding_from`` the behavior the robot yields from (``None``: it does
     not yield), ``stopped`` a protective stop is latched, ``drove_to`` the
     person's next target when the robot executes a drive to it, ``gap`` (m)
-    how far the commanded end effector is from it, ``when`` the moment.
+    how far the commanded end effector is from it, ``when`` the moment
+    (``"at the end"``: the run summary's words; else a tick's).
     """
     lines: list[str] = []
     if yielding_from is not None:
@@ -227,8 +228,12 @@ def why_robot(yielding_from: str | None, stopped: bool, drove_to: str | None,
         lines.append("a protective stop was still latched: the force never stayed low "
                      "long enough to clear it")
     if drove_to is not None and gap is not None:
-        lines.append(f"the robot drove to {drove_to} but never reached it ({gap:.3f} m away "
-                     f"{when})")
+        if when == "at the end":
+            lines.append(f"the robot drove to {drove_to} but never reached it ({gap:.3f} m away "
+                         "at the end)")
+        else:
+            lines.append(f"the robot drives to {drove_to} and has not reached it yet "
+                         f"({gap:.3f} m away {when})")
     return tuple(lines)
 
 

@@ -235,3 +235,27 @@ def test_explain_bad_input_exits_2_with_a_message(normal, tmp_path, capsys):
                   encoding="utf-8")
     rc, _, err = _explained(capsys, str(v1))
     assert rc == 2 and "not a trace v2" in err
+
+
+def test_the_docs_explain_example_prints_what_it_shows(tmp_path, capsys, monkeypatch):
+    import re
+    import shlex
+
+    text = (ROOT / "docs" / "trace.md").read_text("utf-8")
+    block = re.search(r"```console\n(.*?)```", text[text.index("## Explaining a tick"):], re.S)
+    assert block is not None
+    lines = block[1].splitlines()
+    cmds = [i for i, ln in enumerate(lines) if ln.startswith("$ ")]
+    assert len(cmds) == 2
+    monkeypatch.chdir(ROOT)  # the example's paths are relative to the repository
+    trace = tmp_path / "run.jsonl"
+
+    def argv(line):
+        return [str(trace) + a[len("run.jsonl"):] if a.startswith("run.jsonl") else a
+                for a in shlex.split(line[2:].replace("approach(3)", "'approach(3)'"))[1:]]
+
+    assert main(argv(lines[cmds[0]])) == 1  # not accomplished in 3 s: exit 1
+    capsys.readouterr()
+    assert main(argv(lines[cmds[1]])) == 0
+    out = capsys.readouterr().out.replace(str(trace), "run.jsonl")
+    assert out.splitlines() == lines[cmds[1] + 1:]
