@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     for line in summary_lines(result):
         print(line)
     if args.trace:
-        print(f"trace written to {args.trace} ({result.ticks} records)")
+        print(f"trace written to {args.trace} (a header and {result.ticks} tick records)")
     if live is not None:
         live.report()
     return 0 if result.accomplished else 1
