@@ -683,8 +683,8 @@ def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
     ``structure`` maps every node id (preorder) to its ``parent``, its
     releaser's and postcondition's source text and, for a behavior, its
     ``target``, ``primitive``, ``resources`` and whether the primitive
-    finishes its target, and ``targets`` the target positions (m): what
-    ``hrcdsl explain`` needs besides the tick records.
+    finishes its target: with the base header's ``targets`` (positions, m),
+    what ``hrcdsl explain`` needs besides the tick records.
     """
     from hrcdsl.tracefile import header as tracefile_header
 
@@ -713,7 +713,6 @@ def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
         "operator_order": list(header.operator_order),
         "root": executive.root,
         "resources": list(program.resources),
-        "targets": {k: [float(c) for c in t.position] for k, t in program.targets.items()},
         "limits": {
             "q_min": rcfg.q_min.tolist(), "q_max": rcfg.q_max.tolist(),
             "dq_max": rcfg.dq_max.tolist(),

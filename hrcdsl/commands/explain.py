@@ -1,8 +1,8 @@
 """Explain a tick of a recorded run.
 
 Reads a trace v2 written by `hrcdsl run --trace` (docs/trace.md) and prints,
-for tick TICK (0-based, as for `graph --at`; default: the last), whether the
-task is accomplished and, when it is not, why: the same reasons, in the same
+for the record whose tick is TICK (as for `graph --at`; default: the last),
+whether the task is accomplished and, when it is not, why: the same reasons, in the same
 words, as the run summary's "why not accomplished" (the yield that never
 ended, the latched stop, the target never reached, the unmet postcondition,
 the releaser that blocks, the contention lost). With NODE (a full node id or
@@ -15,7 +15,7 @@ not hold.
 
 Example:
     hrcdsl run examples/tapping.hrc --duration 3 --trace run.jsonl
-    hrcdsl explain run.jsonl:120 approach(3)
+    hrcdsl explain run.jsonl:120 'approach(3)'
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import argparse
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add ``hrcdsl explain``'s arguments."""
     parser.add_argument("trace", metavar="TRACE.jsonl[:TICK]",
-                        help="a trace v2 and the tick to explain (0-based; default the last)")
+                        help="a trace v2 and the tick to explain (default the last)")
     parser.add_argument("node", metavar="NODE", nargs="?", default=None,
                         help="a node id or its unique last segment: why it won or lost")
 
@@ -50,20 +50,23 @@ def run(args: argparse.Namespace) -> int:
                           "structure; record one with `hrcdsl run --trace` of this version)")
     if not records:
         raise RecordError(f"{path} holds no tick records")
+    ticks = [r.get("tick") for r in records]
     if tick_s is None:
-        tick = len(records) - 1
+        at = len(records) - 1
     else:
         try:
             tick = int(tick_s)
         except ValueError:
             raise RecordError(f"tick must be an integer, got {tick_s!r}") from None
-        if not 0 <= tick < len(records):
-            raise RecordError(f"{path} has no tick {tick} (it has {len(records)}: 0 to "
-                              f"{len(records) - 1})")
-    rec = records[tick]
+        if tick not in ticks:
+            raise RecordError(f"{path} has no tick {tick} (it has ticks {ticks[0]} to "
+                              f"{ticks[-1]})")
+        at = ticks.index(tick)
+    rec = records[at]
+    tick = rec.get("tick", at)
     views = nodes_at(header, rec)
     node = find_node(views, args.node) if args.node is not None else None
-    last = tick == len(records) - 1
+    last = at == len(records) - 1
     why = why_at(header, rec, "at the end" if last else f"at tick {tick}")
     t = rec.get("t", rec.get("time"))
     when = f"t = {t:g} s" if isinstance(t, int | float) else "t unknown"

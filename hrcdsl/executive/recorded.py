@@ -143,9 +143,12 @@ def why_at(header: Mapping[str, Any], record: Mapping[str, Any],
     drove_to, gap = None, None
     goals = header.get("targets") or {}
     x_cmd = record.get("x_cmd")
-    if (target is not None and executing == target and target in goals
+    goal = goals.get(target) if target is not None else None
+    if isinstance(goal, dict):  # {"position", "radius", "area"} (hrcdsl.tracefile.header)
+        goal = goal.get("position")
+    if (target is not None and executing == target and isinstance(goal, list)
             and isinstance(x_cmd, list) and len(x_cmd) == 3):
-        drove_to, gap = target, math.dist(goals[target], x_cmd)
+        drove_to, gap = target, math.dist(goal, x_cmd)
     winners_raw = record.get("winners") or {}
     winners = {str(r): (None if w is None else str(w)) for r, w in winners_raw.items()}
     yielding = record.get("yielding")

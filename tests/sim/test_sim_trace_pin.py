@@ -88,17 +88,10 @@ def pinned(tmp_path_factory):
     path = tmp_path_factory.mktemp("pin") / "trace.jsonl"
     res = run(load(TAPPING), RunConfig(mode="proactive", seed=0, intention="geometric",
                                        duration=3.0, trace=str(path)))
-<<<<<<< HEAD
-    recs = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
-    assert recs[0]["format"] == "hrcdsl-trace"  # the header line (docs/trace.md)
-    recs = recs[1:]
-    return res, recs
-=======
     lines = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
     # trace v2: a header line first, then one record per tick (the pinned fields unchanged)
     assert lines[0]["format"] == "hrcdsl-trace" and lines[0]["version"] == 2
     return res, lines[1:]
->>>>>>> 5cfd498 (Trace v2 written by the runner's TraceWriter (issue 15 item 4): header line (format, version, robot, limits, program hash, node structure), per tick q/qd/q_cmd/qd_cmd, ee_pose, wrench_raw/wrench_filtered, events with cause, stopped, operator_target, executing; human_force records the raw force while a stop/fault holds; graph --at reads v1 and v2. Pinned trace values unchanged (fields added; the pin test skips the header line))
 
 
 def test_short_seeded_run_matches_the_recorded_summary(pinned) -> None:

@@ -57,7 +57,7 @@ def test_the_header_names_the_format_robot_limits_and_program(normal):
     assert header["format"] == "hrcdsl-trace" and header["version"] == 2
     assert header["robot"] == "iiwa" and len(recs) == res.ticks
     files = [Path(f) for f in header["program_files"]]
-    digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
+    digest = hashlib.sha256(b"".join(f.read_bytes() + b"\0" for f in files)).hexdigest()
     assert header["program_sha256"] == digest
     assert header["limits"]["cartesian_speed_limit"] == LIM.speed
     assert header["limits"]["dq_max"] == pytest.approx(list(LIM.dq_max))
@@ -142,14 +142,14 @@ def test_the_audit_cli_reads_the_header_robot_and_exits_1_on_a_violation(normal,
     assert "tick 19: ee speed (m/s) = " in out and "(iiwa)" in out
 
 
-def test_graph_at_reads_a_v2_trace_record_zero_is_the_first_tick(normal, tmp_path, capsys):
+def test_graph_at_reads_a_v2_trace_by_tick(normal, tmp_path, capsys):
     _, path = normal
     out = tmp_path / "g.dot"
-    assert main(["graph", str(TAPPING), "--at", f"{path}:0", "-o", str(out)]) == 0
+    assert main(["graph", str(TAPPING), "--at", f"{path}:1", "-o", str(out)]) == 0
     assert "wins arm" in out.read_text(encoding="utf-8")
     _, recs = read_trace(path)
-    assert main(["graph", str(TAPPING), "--at", f"{path}:{len(recs)}"]) == 2
-    assert f"has no record {len(recs)} (it has {len(recs)})" in capsys.readouterr().err
+    assert main(["graph", str(TAPPING), "--at", f"{path}:{len(recs) + 1}"]) == 2
+    assert f"has no tick {len(recs) + 1}" in capsys.readouterr().err
 
 
 def test_every_run_of_this_folder_is_audited(audited_runs):
@@ -204,16 +204,16 @@ def test_explain_a_tick_and_a_node_why_it_won_or_lost(normal, capsys):
     _, recs = read_trace(path)
     k = next(i for i, r in enumerate(recs) if r["winners"]["arm"] is not None)
     winner = recs[k]["winners"]["arm"]
-    rc, out, _ = _explained(capsys, f"{path}:{k}", winner.rsplit("/", 1)[-1])
-    assert rc == 0 and f"tick {k} of {len(recs)}" in out
+    rc, out, _ = _explained(capsys, f"{path}:{recs[k]['tick']}", winner.rsplit("/", 1)[-1])
+    assert rc == 0 and f"tick {recs[k]['tick']} of {len(recs)}" in out
     assert f"{winner}:" in out and "  wins arm" in out and "(Eq. 2)" in out
     loser = next(n for n, v in recs[k]["nodes"].items() if v["competing"] and n != winner)
-    rc, out, _ = _explained(capsys, f"{path}:{k}", loser)
+    rc, out, _ = _explained(capsys, f"{path}:{recs[k]['tick']}", loser)
     assert rc == 0 and f"  loses arm to {winner.rsplit('/', 1)[-1]} (μ " in out
     # a tick where hole(3) is finished: the task is open, its tap is accomplished
     done = next(i for i, r in enumerate(recs)
                 if any(e["kind"] == "accomplished" for e in r["events"]))
-    rc, out, _ = _explained(capsys, f"{path}:{done}", "executeTapping(3)")
+    rc, out, _ = _explained(capsys, f"{path}:{recs[done]['tick']}", "executeTapping(3)")
     assert rc == 0 and "\n  accomplished\n" in out
     assert "does not compete for arm: accomplished" in out
 
@@ -222,7 +222,7 @@ def test_explain_bad_input_exits_2_with_a_message(normal, tmp_path, capsys):
     _, path = normal
     _, recs = read_trace(path)
     for argv, msg in (
-        ([f"{path}:{len(recs)}"], f"has no tick {len(recs)}"),
+        ([f"{path}:{len(recs) + 1}"], f"has no tick {len(recs) + 1} (it has ticks 1 to "),
         ([f"{path}:-1"], "has no tick -1"),
         ([str(path), "nosuch(9)"], "no node 'nosuch(9)'"),
         ([f"{path}:3", "approach"], "no node 'approach'"),
