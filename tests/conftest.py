@@ -1,4 +1,11 @@
-"""Every closed-loop run of the e2e and sim tests is audited (issue 15, item 5).
+"""Suite-wide test setup: CI's hypothesis profile, and the audit of every closed-loop run.
+
+Under ``CI`` (set by CI for ``.ci/run``) hypothesis runs derandomized, without
+its example database: the same commit draws the same examples, so a landing
+never hinges on a lucky draw, while local runs keep exploring new examples
+(``HRCDSL_HYPOTHESIS=random`` explores under CI too).
+
+Every closed-loop run of the e2e and sim tests is audited (issue 15, item 5).
 
 An autouse fixture taps :class:`hrcdsl.runner.ClosedLoop` for the tests
 under ``tests/e2e`` and ``tests/sim``: each run's trace v2 tick records are
@@ -12,11 +19,17 @@ tick), and the audit is one pass over the records.
 from __future__ import annotations
 
 import io
+import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+if os.environ.get("CI") and os.environ.get("HRCDSL_HYPOTHESIS") != "random":
+    settings.load_profile("ci")
 
 AUDITED = ("e2e", "sim")
 """The test folders whose runs are audited."""

@@ -13,6 +13,7 @@ effects, latches or allocation) equal the independent recomputation of
 from __future__ import annotations
 
 import contextlib
+import os
 
 import numpy as np
 import pytest
@@ -25,7 +26,11 @@ from hrcdsl.executive.arrays import Codes, ExprProgram, NotVectorisable
 from hrcdsl.executive.programs import ProgramBuilder, T, cond, generated_program, var
 from hrcdsl.ltm import And, Arith, Compare, Condition, Const, Expr, Not, Or, Program
 
-SETTINGS = settings(max_examples=int(__import__("os").environ.get("HRCDSL_ARRAYS_EXAMPLES", "40")), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=int(os.environ.get("HRCDSL_ARRAYS_EXAMPLES", "40")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 N_T = 3
 ATOMS = ("a", "b", "c")
 
