@@ -12,9 +12,7 @@ import numpy as np
 import pytest
 
 from hrcdsl.audit import AuditError, audit, read_limits, read_trace
-
-sys.path.insert(0, str(Path(__file__).resolve().parent / "control"))
-from limits_support import closed_loop, trace_v2
+from tests.control.limits_support import closed_loop, trace_v2
 
 LIM = read_limits("iiwa")
 

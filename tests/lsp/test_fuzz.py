@@ -33,9 +33,9 @@ from typing import Any
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-from raw_client import RawLspServer
 
 from hrcdsl.cli import main as cli_main
+from tests.lsp.raw_client import RawLspServer
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = int(os.environ.get("HRCDSL_FUZZ_EXAMPLES", "12"))

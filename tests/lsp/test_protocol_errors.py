@@ -10,7 +10,8 @@ import signal
 import time
 
 import pytest
-from raw_client import RawLspServer
+
+from tests.lsp.raw_client import RawLspServer
 
 URI = "file:///tmp/hostile-protocol.hrc"
 TEXT = "target t at (0.5, 0, 0.3)\n"

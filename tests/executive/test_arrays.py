@@ -17,7 +17,6 @@ import os
 
 import numpy as np
 import pytest
-from exec_support import obs, reference
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -25,6 +24,7 @@ from hrcdsl.executive import Executive, ExecutiveError, ScriptedIntention
 from hrcdsl.executive.arrays import Codes, ExprProgram, NotVectorisable
 from hrcdsl.executive.programs import ProgramBuilder, T, cond, generated_program, var
 from hrcdsl.ltm import And, Arith, Compare, Condition, Const, Expr, Not, Or, Program
+from tests.executive.exec_support import obs, reference
 
 SETTINGS = settings(
     max_examples=int(os.environ.get("HRCDSL_ARRAYS_EXAMPLES", "40")),

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from exec_support import node, obs
 
 from hrcdsl.errors import HrcError
 from hrcdsl.executive import (
@@ -19,6 +18,7 @@ from hrcdsl.executive import (
     UnknownNodeError,
 )
 from hrcdsl.executive.programs import HOLES, ProgramBuilder, T, cond, tapping_program, var
+from tests.executive.exec_support import node, obs
 
 ABOVE1 = (0.50, -0.25, 0.35)  # above hole 1, outside every area
 FAR = (0.2, 0.6, 0.6)

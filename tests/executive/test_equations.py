@@ -12,13 +12,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from exec_support import obs
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hrcdsl.executive import Executive, ScriptedIntention
 from hrcdsl.executive.programs import ProgramBuilder, T, cond
 from hrcdsl.ltm import Program
+from tests.executive.exec_support import obs
 
 D_MAX = 1.2
 LAM = 0.3

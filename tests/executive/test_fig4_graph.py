@@ -9,13 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from exec_support import obs
 
 from hrcdsl.cli import main
 from hrcdsl.executive import BALANCED, HUMAN_GUIDED, TARGET_GUIDED, Executive
 from hrcdsl.executive.fig4 import simulate
 from hrcdsl.executive.graph import to_dot
 from hrcdsl.executive.programs import HOLES, tapping_program
+from tests.executive.exec_support import obs
 
 ROOT = Path(__file__).resolve().parents[2]
 TAPPING = ROOT / "examples" / "tapping.hrc"

@@ -10,16 +10,13 @@ held to the tracking tolerances documented in docs/control.md.
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from limits_support import DT, closed_loop, robot, violations
+from tests.control.limits_support import DT, closed_loop, robot, violations
 
 TRACK_POS = 0.005  # m: ‖FK(q_measured) − FK(q_cmd)‖ (docs/control.md)
 TRACK_SPEED = 1.25  # × cartesian_speed_limit: the measured end-effector speed

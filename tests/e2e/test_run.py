@@ -88,7 +88,7 @@ def test_assistance_lowers_the_operators_effort_with_the_lstm(lstm_seeds):
     seed 0 has proactive above guided (26.7 > 25.6), and so has seed 3 (25.7 >
     20.5) of seeds 3-4 measured beside them; the full order proactive < guided <
     passive holds for the mean over the three operators (by 5.4 N·s) and in the
-    6-person studies (tests/study/test_study_reproduction.py, docs/study.md).
+    6-person studies (tests/study/test_reproduction.py, docs/study.md).
     """
     for seed, e in lstm_seeds.items():
         assert e["guided"] <= 0.85 * e["passive"], (seed, e)

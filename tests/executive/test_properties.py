@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from exec_support import obs, params_of, reference
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hrcdsl.executive import Executive, ScriptedIntention
 from hrcdsl.executive.programs import ProgramBuilder, T, cond, var
 from hrcdsl.ltm import And, Expr, Not, Or, Program
+from tests.executive.exec_support import obs, params_of, reference
 
 SETTINGS = settings(
     max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow]
