@@ -7,7 +7,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.hrcdsl-installed
 
-.PHONY: demo test lint bench clean mutation browser
+.PHONY: demo test lint bench clean mutation browser sysdeps
 
 # mutation testing (docs/testing.md): a seeded sample of each module's mutants in
 # `make test`, every mutant in `make mutation`
@@ -24,7 +24,7 @@ demo: $(STAMP)
 	$(VENV)/bin/hrcdsl check examples/tapping.hrc
 	$(VENV)/bin/hrcdsl run examples/tapping.hrc
 
-test: $(STAMP) browser
+test: $(STAMP) sysdeps
 	$(PY) -m ruff check hrcdsl tests bench
 	$(PY) -m mypy
 	$(PY) -m pytest
@@ -40,10 +40,15 @@ lint: $(STAMP)
 clean:
 	rm -rf $(VENV) build *.egg-info
 
-# The web-viewer test (tests/view/test_browser.py) needs Chromium and its driver:
-# installed here when missing and we are root with apt; otherwise that test skips loudly.
-browser:
-	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
+# Debian packages the tests use, installed when missing and we are root with apt
+# (otherwise their tests skip loudly): Chromium and its driver for the web-viewer
+# test (tests/view/test_browser.py), Graphviz's dot for `hrcdsl graph --format svg`.
+APT_PKGS = $(shell command -v chromium >/dev/null && command -v chromedriver >/dev/null || echo chromium chromium-driver) \
+           $(shell command -v dot >/dev/null || echo graphviz)
+sysdeps:
+	@[ -z "$(strip $(APT_PKGS))" ] || \
 	{ [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver; } || \
-	echo "!!! chromium/chromium-driver missing and not installable here: the browser test will be SKIPPED"
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(APT_PKGS); } || \
+	echo "!!! $(APT_PKGS) missing and not installable here: the browser / SVG tests will be SKIPPED"
+
+browser: sysdeps
