@@ -302,3 +302,38 @@ def test_expressions_without_a_numeric_value_stay_incremental() -> None:
         Executive(program, regime="arrays")
     with pytest.raises(ExecutiveError, match="unknown regime"):
         Executive(program, regime="fast")
+
+
+def test_incremental_tick_after_an_array_tick_sees_derived_changes() -> None:
+    """Regression: ``auto`` ran the array program (world dict left stale), then a
+    single changed variable made the next tick incremental. The stale derived
+    predicates were brought up to date from the *new* variables before the
+    incremental evaluator compared them, so ``near`` looked unchanged and the
+    behavior it releases stayed disabled."""
+    b = ProgramBuilder(T("root"))
+    b.resource("r0")
+    b.target(T("p0"), [0.4, 0.4, 0.4], 0.1, 0.3)
+    for i in range(3):
+        b.variable(f"x{i}", "bool", False)
+    b.define("near", cond(Or((var("reached(p0)"), var("x0")))))
+    b.behavior(T("act"), "reach", T("p0"), ["r0"], None)
+    b.schema(T("root"), [(T("act"), cond(var("near")))], None)
+    program = b.build()
+    auto = Executive(program, crossover=3)
+    inc = Executive(program, regime="incremental")
+    ee = [0.0, 0.0, 0.0]
+    seq = [
+        {"x0": True, "x1": True, "x2": True},  # three changes: array program
+        {"x0": False, "x1": True, "x2": True},  # one change: incremental
+        {"x0": True, "x1": False, "x2": False},  # three changes: array program
+        {"x0": False, "x1": False, "x2": False},  # one change: incremental
+    ]
+    for k, world in enumerate(seq):
+        for ex in (auto, inc):
+            for key, v in world.items():
+                ex.set_variable(key, v)
+            ex.tick(obs(k, ee))
+        assert auto.last_tick_bulk == (k % 2 == 0)
+        # (reading ``world`` here would bring it up to date and hide the bug)
+        assert auto.view("root/act").enabled == inc.view("root/act").enabled == world["x0"], k
+    assert auto.world["near"] is inc.world["near"] is False
