@@ -783,6 +783,12 @@ class Executive:
             declared = ", ".join(self._program.variables) or "none"
             raise ExecutiveError(f"unknown variable {key!r}; declared: {declared}")
         _check_type(key, vd.type, value)
+        if self._world_stale and self._regime != "arrays":
+            # after an array tick the dict's derived predicates are stale; bring them up
+            # to date from the world *as evaluated* (before this write): were they synced
+            # at the next tick from the new variables, an incremental tick would find
+            # them unchanged and skip the conditions reading them
+            self._sync_world()
         if self._world[key] != value or type(self._world[key]) is not type(value):
             if self._ap is not None and len(self._dirty) >= self._crossover:
                 # the next tick runs the array program, which needs no list of keys
