@@ -31,6 +31,19 @@ settings.register_profile("ci", derandomize=True, database=None, print_blob=True
 if os.environ.get("CI") and os.environ.get("HRCDSL_HYPOTHESIS") != "random":
     settings.load_profile("ci")
 
+@pytest.fixture(params=["fifo", "dev-zero", "directory"])
+def hostile(request: pytest.FixtureRequest, tmp_path: Path) -> tuple[str, str]:
+    """A path no reader may open (a FIFO, ``/dev/zero``, a directory) and the word
+    its refusal must name."""
+    if request.param == "fifo":
+        p = tmp_path / "pipe"
+        os.mkfifo(p)
+        return str(p), "FIFO"
+    if request.param == "dev-zero":
+        return "/dev/zero", "character device"
+    return str(tmp_path), "directory"
+
+
 AUDITED = ("e2e", "sim")
 """The test folders whose runs are audited."""
 

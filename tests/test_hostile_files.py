@@ -19,15 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 TAPPING = str(ROOT / "examples" / "tapping.hrc")
 
 
-@pytest.fixture(params=["fifo", "dev-zero", "directory"])
-def hostile(request, tmp_path):
-    if request.param == "fifo":
-        p = tmp_path / "pipe"
-        os.mkfifo(p)
-        return str(p), "FIFO"
-    if request.param == "dev-zero":
-        return "/dev/zero", "character device"
-    return str(tmp_path), "directory"
 
 
 def _cli(argv: list[str]) -> subprocess.CompletedProcess[str]:

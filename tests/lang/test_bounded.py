@@ -1,6 +1,5 @@
 """Task files and includes are read bounded; huge numbers give clean diagnostics (issue 12)."""
 
-import os
 
 import pytest
 
@@ -11,15 +10,6 @@ from hrcdsl.lang.loader import MAX_FILE_BYTES, FileTooLarge, NotRegularFile, rea
 TAIL = "var done = false\nschema(s, [(b, reached(t))], done).\nbehavior b monitor until done\n"
 
 
-@pytest.fixture(params=["fifo", "dev-zero", "directory"])
-def hostile(request, tmp_path):
-    if request.param == "fifo":
-        p = tmp_path / "pipe"
-        os.mkfifo(p)
-        return str(p), "FIFO"
-    if request.param == "dev-zero":
-        return "/dev/zero", "character device"
-    return str(tmp_path), "directory"
 
 
 def test_a_root_file_that_is_no_regular_file_is_a_usage_error(hostile):

@@ -6,32 +6,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hrcdsl.lang import ast, check_file, check_source
-from hrcdsl.lang.parser import DECL_KEYWORDS, parse
+from hrcdsl.lang.parser import KEYWORDS as PARSER_KEYWORDS
+from hrcdsl.lang.parser import parse
 from hrcdsl.lang.printer import print_module
+from hrcdsl.ltm import PRIMITIVES
 
 ROOT = Path(__file__).resolve().parents[2]
-KEYWORDS = set(DECL_KEYWORDS) | {
-    "at",
-    "radius",
-    "area",
-    "for",
-    "in",
-    "on",
-    "until",
-    "then",
-    "reach",
-    "tap",
-    "hold",
-    "follow",
-    "monitor",
-    "all",
-    "any",
-    "or",
-    "and",
-    "not",
-    "true",
-    "false",
-}
+KEYWORDS = set(PARSER_KEYWORDS) | {p.value for p in PRIMITIVES}
+"""Every reserved word: no generated name may be one."""
 
 names = st.from_regex(r"[a-z][a-zA-Z0-9_]{0,6}", fullmatch=True).filter(lambda s: s not in KEYWORDS)
 varnames = st.from_regex(r"[A-Z][A-Z0-9_]{0,3}", fullmatch=True)
