@@ -20,7 +20,6 @@ N, N·m), ``events`` (list of ``{"kind": ..., "cause": ...}``).
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
@@ -132,27 +131,15 @@ def read_limits(robot: str) -> Limits:
 
 
 def read_trace(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``(header, tick records)`` of a JSON Lines trace; the header is the line with "format"."""
+    """``(header, tick records)`` of a JSON Lines trace, read bounded by
+    :func:`hrcdsl.tracefile.read_trace`; any failure is an :class:`AuditError`.
+    """
+    from hrcdsl.tracefile import read_trace as _read
+
     try:
-        lines = Path(path).read_text("utf-8").splitlines()
-    except OSError as exc:
-        raise AuditError(f"cannot read trace {path}: {exc.strerror or exc}") from None
-    header: dict[str, Any] = {}
-    records: list[dict[str, Any]] = []
-    for n, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            obj = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise AuditError(f"{path}:{n}: not JSON ({exc.msg})") from None
-        if not isinstance(obj, dict):
-            raise AuditError(f"{path}:{n}: a trace line must be a JSON object")
-        if "format" in obj and not records:
-            header = obj
-        else:
-            records.append(obj)
-    return header, records
+        return _read(path, require=())
+    except HrcError as exc:
+        raise AuditError(str(exc)) from None
 
 
 def _floats(v: object, n: int | None = None) -> list[float] | None:

@@ -602,10 +602,6 @@ class Tally:
         )
 
 
-TRACE_VERSION = 2
-"""The trace format version :class:`TraceWriter` writes (docs/trace.md)."""
-
-
 class TraceWriter:
     """Writes a trace (``docs/trace.md``): a header line, then one JSON line per executive tick.
 
@@ -705,7 +701,6 @@ def trace_header(program: Program, rcfg: RobotConfig, header: RunHeader,
         }
     return {
         **tracefile_header(program, rcfg.name),
-        "version": TRACE_VERSION,
         "robot_source": header.robot_source or rcfg.name,
         "joint_names": list(rcfg.joint_names),
         "program_files": [str(f) for f in program.files],

@@ -18,7 +18,8 @@ from typing import Any
 from hrcdsl.errors import UsageError
 
 FORMAT = "hrcdsl-trace"
-VERSION = 1
+VERSION = 2
+"""The trace format version the runner writes (docs/trace.md; ``graph --at`` also reads 1)."""
 
 
 def program_sha256(program: Any) -> str | None:
@@ -72,8 +73,14 @@ def is_header(obj: object) -> bool:
     return isinstance(obj, dict) and "format" in obj
 
 
-def read_trace(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``(header or {}, tick records)``; raises :class:`HrcError` naming the bad line."""
+def read_trace(
+    path: str | Path, require: tuple[str, ...] = ("tick", "nodes")
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``(header or {}, tick records)``; raises :class:`HrcError` naming the bad line.
+
+    Every record must hold the keys in ``require`` (the audit, which reads only
+    the kinematic fields, asks for none).
+    """
     from hrcdsl.files import TRACE_FILE_LIMIT, iter_lines_bounded
 
     head: dict[str, Any] = {}
@@ -84,13 +91,13 @@ def read_trace(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         try:
             obj = json.loads(line)
         except (json.JSONDecodeError, RecursionError) as exc:
-            raise UsageError(f"{path}:{n}: not a JSON trace record ({exc})") from None
+            raise UsageError(f"{path}:{n}: not JSON ({exc})") from None
         if not isinstance(obj, dict):
-            raise UsageError(f"{path}:{n}: not a JSON trace record (not an object)")
+            raise UsageError(f"{path}:{n}: a trace line must be a JSON object")
         if is_header(obj) and not records:
             head = obj
-        elif "tick" not in obj or "nodes" not in obj:
-            raise UsageError(f"{path}:{n}: not a trace record (no 'tick'/'nodes')")
+        elif any(k not in obj for k in require):
+            raise UsageError(f"{path}:{n}: not a trace record (no {'/'.join(map(repr, require))})")
         else:
             records.append(obj)
     return head, records

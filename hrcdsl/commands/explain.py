@@ -40,12 +40,12 @@ def _split(spec: str) -> tuple[str, str | None]:
 
 def run(args: argparse.Namespace) -> int:
     """Print the explanation of the tick (and the node)."""
-    from hrcdsl.audit import read_trace
     from hrcdsl.executive.recorded import RecordError, explain_node, find_node, nodes_at, why_at
+    from hrcdsl.tracefile import VERSION, read_trace
 
     path, tick_s = _split(args.trace)
     header, records = read_trace(path)
-    if header.get("version") != 2 or "structure" not in header:
+    if header.get("version") != VERSION or "structure" not in header:
         raise RecordError(f"{path} is not a trace v2 with a header (v1 traces hold no node "
                           "structure; record one with `hrcdsl run --trace` of this version)")
     if not records:
