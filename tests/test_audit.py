@@ -103,3 +103,9 @@ def test_the_docs_example_prints_what_its_comments_say(capsys):
     exec(compile(block, "docs/trace.md", "exec"), {"__name__": "__doc__"})
     expected = [ln[2:] for ln in block.splitlines() if ln.startswith("# tick")]
     assert capsys.readouterr().out.splitlines() == expected
+
+
+def test_a_hostile_trace_path_is_refused_not_read(hostile):
+    path, word = hostile
+    with pytest.raises(AuditError, match=word):
+        read_trace(path)
