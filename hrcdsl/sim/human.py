@@ -52,11 +52,15 @@ EFFECTIVE_WIDTH = 4.133
 FITTS_DISTANCE = 0.4
 """m: the reference movement whose Fitts time is recorded as ``plan_time`` (into 2 cm radius)."""
 FITTS_WIDTH = 0.04
+"""m: the reference target width of ``plan_time`` (a 2 cm radius)."""
 HOMING_ZONE = 2.0
 """Target radii short of the goal where the primary submovement ends and homing-in starts."""
 HOMING_MIN = 0.2
 """s: the shortest homing-in movement."""
-"""m: the reference target width of ``plan_time`` (a 2 cm radius)."""
+HOMING_DUTY = 0.65
+"""Fraction of every homing-in correction cycle spent pushing (calibrated on the Passive effort)."""
+CORRECTION_PERIOD = 0.5
+"""s: one visually guided correction cycle of homing-in, push then look (Craik 1947)."""
 
 
 def fitts_id(distance: float, width: float) -> float:
@@ -113,6 +117,8 @@ class HumanParams(OperatorParams):
     fitts_a: float = 0.1
     fitts_b: float = 1.0
     peak_speed: float = 0.2
+    homing_duty: float = HOMING_DUTY
+    correction_period: float = CORRECTION_PERIOD
 
     def __post_init__(self) -> None:
         OperatorParams.__post_init__(self)
@@ -122,6 +128,12 @@ class HumanParams(OperatorParams):
                 raise HrcError(f"operator parameter {name} must be >= 0, got {v}")
         if not (math.isfinite(self.peak_speed) and self.peak_speed > 0):
             raise HrcError(f"operator parameter peak_speed must be > 0, got {self.peak_speed}")
+        if not (math.isfinite(self.homing_duty) and 0 < self.homing_duty <= 1):
+            raise HrcError("operator parameter homing_duty must lie in (0, 1], "
+                           f"got {self.homing_duty}")
+        if not (math.isfinite(self.correction_period) and self.correction_period > 0):
+            raise HrcError("operator parameter correction_period must be > 0 s, "
+                           f"got {self.correction_period}")
         if self.reaction_delay <= 0:
             raise HrcError("the motor model needs a mean reaction time > 0 s")
         object.__setattr__(self, "plan_time",
@@ -175,12 +187,21 @@ class MotorOperator(SimulatedOperator):
         self._plan_end: float | None = None
         self._homing = False
         self._fitts_end = 0.0
+        self._home_t0: float | None = None
+        self._clock = 0.0
         self.corrections = 0
         """Corrective movements made after a movement ended outside the target radius."""
 
     def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False,
               robot_goal: Vec | None = None) -> Vec:
         """The hand's force (N); see :meth:`SimulatedOperator.force` and the module docstring."""
+        dt = max(t - self._clock, 0.0)
+        self._clock = t
+        paused = self._pausing(t)
+        if paused and self._plan_end is not None:
+            # the plan's clock stands still while the person looks
+            self._plan_t0 += dt
+            self._plan_end += dt
         key = self.target
         if (key is not None and self.state is OperatorState.PUSHING
                 and self._plan_end is not None and t >= self._plan_end and not robot_tapping):
@@ -193,9 +214,24 @@ class MotorOperator(SimulatedOperator):
                 self.corrections += 1
                 self.state = OperatorState.REACTING
                 self._react_at = self._delay(t)
-        return super().force(t, x, v, robot_tapping, robot_goal)
+        f = super().force(t, x, v, robot_tapping, robot_goal)
+        if paused and self._pausing(t):
+            return np.zeros(3)
+        return f
 
     # --- the laws -------------------------------------------------------------------
+
+    def _pausing(self, t: float) -> bool:
+        """Whether the person is between two homing-in corrections at ``t`` (hand off, looking).
+
+        Homing-in is intermittent (Craik 1947; Miall, Weir & Stein 1993): a
+        push for ``homing_duty`` of every ``correction_period``, then a pause.
+        """
+        if self._home_t0 is None or self.state is not OperatorState.PUSHING:
+            return False
+        p = self.human
+        phase = ((t - self._home_t0) / p.correction_period) % 1.0
+        return phase >= p.homing_duty
 
     def _delay(self, t: float) -> float:
         p = self.human
@@ -219,6 +255,7 @@ class MotorOperator(SimulatedOperator):
         self._fitts_end = t + fitts_time(d, 2.0 * r, p.fitts_a, p.fitts_b)
         zone = HOMING_ZONE * r
         self.replans += 1
+        self._home_t0 = None
         if d > zone + 1e-6:
             aim = goal + (x - goal) * (zone / d)
             self._homing = True
@@ -242,7 +279,10 @@ class MotorOperator(SimulatedOperator):
         assert key is not None
         aim = self._goals[key] + (self._width() / EFFECTIVE_WIDTH) * self._scatter()
         self._homing = False
-        self._plan(t, x, np.zeros(3), aim, max(self._fitts_end - t, HOMING_MIN))
+        T = max(self._fitts_end - t, HOMING_MIN)
+        p = self.human
+        self._plan(t, x, np.zeros(3), aim, T * p.homing_duty if p.homing_duty < 1 else T)
+        self._home_t0 = t if p.homing_duty < 1 else None
 
     def _plan(self, t: float, x: Vec, v: Vec, aim: Vec, T: float) -> None:
         self._plan_t0 = t
