@@ -1047,8 +1047,12 @@ class ClosedLoop:
     def _guard(self, t: float, drive: Drive | None) -> Drive | None:
         """The drive after the yield guard; its events go to the tally."""
         guard, tracker = self.p.guard, self.p.drive
-        out = guard.filter(t, drive, self.f_h_filt, self.x_cmd,
-                           tracker.goal() if tracker.key is not None else None)
+        goal = tracker.goal() if tracker.key is not None else None
+        plugins = self.p.plugins
+        if (goal is None and plugins is not None and drive is not None
+                and isinstance(drive.primitive, PluginPrimitive)):
+            goal = self._plugin_heading(plugins)
+        out = guard.filter(t, drive, self.f_h_filt, self.x_cmd, goal)
         if guard.events:
             trace = self.p.trace
             for ev in guard.events:
@@ -1057,6 +1061,20 @@ class ClosedLoop:
                     trace.event(ev.t, ev.kind, ev.message)
             guard.events.clear()
         return out
+
+    def _plugin_heading(self, plugins: PluginHost) -> Vec | None:
+        """Where a plugin behavior's reference pulls the robot (m), for the yield guard.
+
+        A plugin primitive has no goal position; the robot's own motion is the
+        pull of Eq. 7 toward its reference, ``(x_d − x) + ẋ_d·Kd/Kp`` ahead of the
+        command (``None`` while it sets none, i.e. keeps the robot compliant).
+        """
+        ref = plugins.reference()
+        if ref is None:
+            return None
+        c = self.p.controller
+        lead = np.divide(c.Kd, c.Kp, out=np.zeros(3), where=c.Kp > 0)
+        return np.asarray(ref[0] + ref[1] * lead, dtype=float)
 
     def _credit(self, decision: Decision, t: float) -> None:
         """Credit the targets finished this tick and tell the operator."""

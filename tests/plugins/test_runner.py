@@ -6,7 +6,7 @@ import numpy as np
 
 from hrcdsl.audit import audit, read_limits, read_trace
 from hrcdsl.lang import check_source
-from hrcdsl.runner import RunConfig, run
+from hrcdsl.runner import YIELD_TIME, RunConfig, run
 
 LOG: list[str] = []
 
@@ -168,3 +168,39 @@ def test_control_rate_plugins_step_every_control_period(plugin_module):
     assert LOG == ["dt 0.001"]
     # 250 control periods after its start at the first tick, seen at the next tick after that
     assert 0.25 <= res.execution_time <= 0.27
+
+
+class PushBack:
+    """A person who wants ``a`` and holds 15 N toward it (−y) while the robot drives to ``b``."""
+
+    target = "a"
+
+    def force(self, t, x, v, robot_tapping=False, robot_goal=None):
+        return np.array([0.0, -15.0, 0.0]) if 0.5 <= t <= 3.0 else np.zeros(3)
+
+    def notify_accomplished(self, key, t):
+        pass
+
+
+def test_the_robot_yields_to_a_push_against_a_plugin_behaviors_motion(plugin_module, tmp_path):
+    """A plugin primitive has no goal: the guard reads the pull of its reference (issue 16)."""
+    mod = plugin_module("approach_plugin", APPROACH)
+    src = (f'plugin "{mod}"\nresource arm\n'
+           "target a at (0.55, -0.08, 0.35) radius 0.02\n"
+           "target b at (0.55, 0.12, 0.35) radius 0.02\n"
+           "var near = false\nvar ticks = 0\n"
+           "schema(s, [(gb, true)], reached(b)).\n"
+           "behavior gb approach(b, 0.02) on arm\n")
+    r = check_source(src, "t.hrc")
+    assert r.ok, r.diagnostics
+    trace = tmp_path / "t.jsonl"
+    res = run(r.program, RunConfig(intention="none", duration=4.0, trace=str(trace)),
+              operator=PushBack())
+    assert res.yields >= 1, res.why
+    _, ticks = read_trace(trace)
+    kinds = [e["kind"] for rec in ticks for e in rec["events"]]
+    assert kinds.count("yield") == res.yields and "yield_end" in kinds  # let go at 3 s
+    assert res.longest_push <= YIELD_TIME + 0.011
+    # while it yields the person moves the robot toward a (−y), against the plugin's pull
+    y = [rec["ee_position"][1] for rec in ticks if rec.get("yielding")]
+    assert y and y[-1] < y[0] - 0.01, y[:3]

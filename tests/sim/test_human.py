@@ -90,6 +90,11 @@ def test_bad_motor_parameters_are_refused():
         HumanParams(fitts_b=-1.0)
     with pytest.raises(HrcError, match="peak_speed"):
         HumanParams(peak_speed=0.0)
+    for duty in (0.0, -0.1, 1.5, math.nan):
+        with pytest.raises(HrcError, match="homing_duty"):
+            HumanParams(homing_duty=duty)
+    with pytest.raises(HrcError, match="correction_period"):
+        HumanParams(correction_period=0.0)
 
 
 def test_make_operator_picks_the_model_from_the_parameters():
@@ -112,6 +117,52 @@ def admittance_run(op, x0, mass=5.0, damping=25.0, t_end=60.0, radius=0.02):
             op.notify_accomplished(op.target, t)
             return t
     return math.inf
+
+
+def deadband_run(op, x0, deadband=1.5, t_end=40.0, radius=0.02):
+    """As :func:`admittance_run` through the robots' 1.5 N force deadband; (tap time, forces)."""
+    x, v = np.array(x0, dtype=float), np.zeros(3)
+    forces = []
+    for k in range(round(t_end / DT)):
+        t = k * DT
+        f = op.force(t, x, v)
+        forces.append(f)
+        n = float(np.linalg.norm(f))
+        fe = f * (max(n - deadband, 0.0) / n) if n > 0 else f
+        v = v + (fe - 25.0 * v) / 5.0 * DT
+        x = x + v * DT
+        if np.linalg.norm(x - TARGETS["a"]) < radius:
+            return t, np.array(forces)
+    return math.inf, np.array(forces)
+
+
+def test_homing_in_is_intermittent_and_takes_fitts_time_with_less_effort():
+    """Pushes for ``homing_duty`` of every correction cycle, looks (no force) for the rest.
+
+    The plan's clock stops while the person looks, so the tool still arrives in
+    Fitts' time; the effort against the deadband is paid only while pushing.
+    """
+    x0 = TARGETS["a"] - np.array([0.039, 0.0, 0.0])  # within the homing zone: all homing-in
+    runs = {}
+    for duty in (1.0, 0.6):
+        p = HumanParams(noise_std=0.0, reaction_cv=0.0, fitts_b=5.0, homing_duty=duty)
+        op = MotorOperator(TARGETS, ["a"], p, seed=2, radii={"a": 0.02})
+        op._scatter = lambda: np.zeros(3)  # aim at the centre
+        runs[duty] = (deadband_run(op, x0), p)
+    (t1, f1), p1 = runs[1.0]
+    (t6, f6), p6 = runs[0.6]
+    assert math.isfinite(t1) and math.isfinite(t6)
+    assert abs(t6 - t1) < 0.1 * t1  # the same Fitts time, pauses included
+    start = round(p6.reaction_delay / DT) + 2
+    cycle = round(p6.correction_period / DT)
+    n = (round(t6 / DT) - start) // cycle
+    assert n >= 2
+    zero = np.linalg.norm(f6[start:start + n * cycle], axis=1) == 0.0
+    per_cycle = zero.reshape(n, cycle).mean(axis=1)
+    assert np.allclose(per_cycle, 1 - p6.homing_duty, atol=0.01), per_cycle
+    assert not np.any(np.linalg.norm(f1[start:round(t1 / DT) - 1], axis=1) == 0.0)
+    effort = {d: float(np.linalg.norm(f, axis=1).sum() * DT) for d, f in ((1.0, f1), (0.6, f6))}
+    assert effort[0.6] < 0.8 * effort[1.0], effort
 
 
 def test_positioning_time_grows_with_the_index_of_difficulty_as_fitts_law_says():
