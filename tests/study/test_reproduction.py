@@ -65,11 +65,7 @@ def test_passive_time_is_near_the_papers_row_it_was_calibrated_on(own_orders):
     assert abs(t["passive"] / 93.33 - 1) <= 0.25, t
 
 
-# Open (issue 16, docs/study.md "Missed: the Passive effort"): the slow homing-in costs
-# ≈ 1.5 N of hand-spring jitter against the admittance, so Passive is ≈ 1/3 above the
-# paper's 97.35 N·s. Strict xfail: it fails loudly once met.
 @pytest.mark.slow
-@pytest.mark.xfail(reason="Passive effort ≈ 1/3 above the paper's (docs/study.md)", strict=True)
 def test_passive_effort_is_within_a_quarter_of_the_papers(own_orders):
     e = means(own_orders, "effort")
     assert abs(e["passive"] / 97.35 - 1) <= 0.25, e
