@@ -39,6 +39,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
+from hrcdsl.lang.direct import parse_prefix
 from hrcdsl.lang.lalr import ContextualLexer, Fallback, FastParser
 
 MAX_DEPTH = 64
@@ -121,6 +122,20 @@ def _fast() -> FastParser:
     lark, _, _ = _parser()
     lexer = ContextualLexer(lark.lexer_conf)
     return FastParser(lark, lexer.spaced_re, lexer.keywords, lexer.punct)
+
+
+def _fast_parse(text: str, pos: int, end: int, line: int | None = None) -> list[Any]:
+    """The declarations of ``text[pos:end]`` by the fast path; raises :class:`Fallback`.
+
+    :func:`~hrcdsl.lang.direct.parse_prefix` takes the declarations it can,
+    :class:`~hrcdsl.lang.lalr.FastParser` parses the rest from the first one
+    it left; ``line`` is the line number at ``pos`` (default: counted).
+    """
+    first_line = text.count("\n", 0, pos) + 1 if line is None else line
+    items, rest, rest_line = parse_prefix(text, pos, end, first_line, _parser()[2].file)
+    if rest is None:
+        return items
+    return items + cast(list[Any], _fast().parse(text, rest, end, rest_line))
 
 
 @functools.cache
@@ -646,7 +661,7 @@ def _parse_region(text: str, file: str, start: int, end: int) -> list[ast.Decl]:
         builder.depth = {}
         try:
             try:
-                return cast(list[ast.Decl], _fast().parse(text, start, end))
+                return cast(list[ast.Decl], _fast_parse(text, start, end))
             except (Fallback, _TooDeep, RecursionError):
                 pass
             # a syntax error (or too deep): lark itself parses again, so that the
@@ -784,7 +799,7 @@ def _parse_chunk(chunk: str, file: str, line: int) -> tuple[ast.Decl, ...] | Non
         builder.file = file
         builder.depth = {}
         try:
-            return tuple(_fast().parse(chunk, 0, len(chunk), line))
+            return tuple(_fast_parse(chunk, 0, len(chunk), line))
         except (Fallback, _TooDeep, RecursionError):
             return None
         finally:

@@ -1,0 +1,614 @@
+"""The direct parser: recursive descent over one regular-expression scan, the AST built in place.
+
+The first stage of the parser's fast path (:mod:`hrcdsl.lang.parser`). It
+reads declarations one after another and builds exactly the nodes and spans
+that lark's LALR(1) parse with :class:`~hrcdsl.lang.parser._Builder` builds;
+at the first declaration it does not take (a syntax error, a behavior
+plugin, a word whose contextual reading needs the LALR state, nesting too
+deep), it stops, and :class:`~hrcdsl.lang.lalr.FastParser` parses the rest
+of the text from that declaration's first token (which may raise
+:class:`~hrcdsl.lang.lalr.Fallback`: lark then re-parses, so every message is
+lark's). That split is exact: a declaration is only taken when the token
+after it is the end or a declaration keyword (the same token lark's
+contextual lexer reads there), and the LALR parse of the text after a
+complete declaration is that of a fresh text (the grammar is ``item*``; the
+``ParseCache`` relies on the same).
+
+Why it is faster than the LALR loop (``bench/compile.py``): no token objects
+(the scan gives each token's text and start offset; a line and column are
+computed with a bisection only where a span needs them), no parser stacks
+and no rule callbacks (a node is built where its last token is read), one
+function per precedence level only where an operator is actually met.
+
+Contextual keywords (lark's ``lexer="contextual"``): a word is a keyword only
+where the LALR state accepts that keyword. Here a word is read as a keyword
+only at positions where the grammar accepts it (``schema`` after a
+declaration, ``and`` after an operand, ``true`` where an operand starts, ...)
+and as a name where only a name (or an operand) can start; every other word
+where no name can stand (which lark might split into a keyword and a name:
+``android`` after an operand is ``and roid``) makes the declaration go to
+the LALR parser. ``tests/lang/test_direct.py`` compares both on generated
+programs full of keyword-like names and on every example.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import re
+from collections.abc import Callable
+from typing import Any
+
+from hrcdsl.diagnostics import Span
+from hrcdsl.lang import ast
+
+MAX_DEPTH = 64
+"""Deepest expression nesting taken here; deeper goes to the LALR parser, which reports it
+(kept equal to :data:`hrcdsl.lang.parser.MAX_DEPTH`)."""
+
+DECL_WORDS = frozenset(
+    (
+        "robot",
+        "balance",
+        "mode",
+        "param",
+        "target",
+        "resource",
+        "var",
+        "define",
+        "schema",
+        "behavior",
+        "include",
+        "plugin",
+        "root",
+    )
+)
+"""The words that start a declaration (the keywords lark accepts after a complete one)."""
+
+PRIMITIVES = frozenset(("reach", "tap", "hold", "follow", "monitor"))
+_CMP = frozenset(("==", "!=", "<=", ">=", "<", ">"))
+_PUNCT = ("..", ":=", "==", "!=", "<=", ">=", "(", ")", "[", "]", ",", ".", ":", "=",
+          "<", ">", "+", "-", "*", "/")
+_BLANK = " \t\f\r\n"
+
+_LEX = re.compile(
+    r"(?:[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
+    r"|[a-z][A-Za-z0-9_]*"  # NAME (or a keyword)
+    r"|[A-Z_][A-Za-z0-9_]*"  # VAR
+    r'|"[^"\n]*"'  # STRING
+    r"|%[^\n]*"  # a comment
+    r"|" + "|".join(re.escape(p) for p in _PUNCT)
+    + r"|(?s:.))[ \t\f\r\n]*"  # anything else: one character (never taken)
+)
+"""One lexeme: a token (the same alternatives, in the same order, as the
+lexer's master expression) with the blanks after it."""
+_LEADING = re.compile(r"[ \t\f\r\n]*")
+
+# the precedence levels of the expression grammar (grammar/hrc.lark), loosest first
+_OR, _AND, _NOT, _CMPL, _ADD, _MUL, _UNARY = 1, 2, 3, 4, 5, 6, 7
+
+
+class _Decline(Exception):
+    """This declaration is left to the LALR parser."""
+
+
+def tokens(text: str, pos: int, end: int) -> tuple[list[str], list[int]]:
+    """The tokens of ``text[pos:end]`` and their start offsets; comments dropped, ``""`` at the end.
+
+    The blanks after a token are scanned with it and stripped (``str.rstrip``
+    of the blank characters only), so no token is empty: ``""`` marks the end.
+    """
+    pos = _LEADING.match(text, pos, end).end()  # type: ignore[union-attr]
+    lexemes = _LEX.findall(text, pos, end)
+    starts = list(itertools.accumulate(map(len, lexemes), initial=pos))
+    toks = list(map(str.rstrip, lexemes, itertools.repeat(_BLANK)))
+    if text.find("%", pos, end) >= 0:  # drop the comments (rare in large generated files)
+        keep = [not t.startswith("%") for t in toks]
+        keep.append(True)
+        toks = list(itertools.compress(toks, keep))
+        starts = list(itertools.compress(starts, keep))
+    toks.append("")
+    return toks, starts
+
+
+def parse_prefix(
+    text: str, pos: int, end: int, first_line: int, file: str
+) -> tuple[list[Any], int | None, int]:
+    """The declarations at the start of ``text[pos:end]`` that this parser takes.
+
+    Returns ``(declarations, offset, line)``: ``offset`` is where the first
+    declaration not taken starts (``None`` when all of the text was taken)
+    and ``line`` its line number.
+    """
+    V, P = tokens(text, pos, end)
+    line0 = text.rfind("\n", 0, pos) + 1
+    LS = [line0]
+    nl = text.find("\n", pos, end)
+    while nl >= 0:  # line starts (one C call per line)
+        LS.append(nl + 1)
+        nl = text.find("\n", nl + 1, end)
+    bis: Callable[[list[int], int], int] = bisect.bisect_right
+    f = file
+    k = 0  # the current token
+    dep = 1  # nesting depth of the expression just built
+    SpanC = Span
+    Call = ast.Call
+    Num = ast.Num
+
+    def tok_span() -> Span:
+        """The span of token ``k`` (tokens never span lines)."""
+        p = P[k]
+        j = bis(LS, p) - 1
+        col = p - LS[j] + 1
+        ln = first_line + j
+        return SpanC(f, ln, col, ln, col + len(V[k]))
+
+    def expect(t: str) -> None:
+        nonlocal k
+        if V[k] != t:
+            raise _Decline
+        k += 1
+
+    def name_tok() -> tuple[str, Span]:
+        """A NAME where only a name can stand (every word is then a name)."""
+        nonlocal k
+        w = V[k]
+        if not ("a" <= w[:1] <= "z"):
+            raise _Decline
+        sp = tok_span()
+        k += 1
+        return w, sp
+
+    def term() -> ast.Call:
+        """``NAME [ "(" expr ("," expr)* ")" ]`` (the ``term`` and ``head`` rules)."""
+        nonlocal k, dep
+        w = V[k]
+        if not ("a" <= w[:1] <= "z"):
+            raise _Decline
+        p = P[k]
+        j = bis(LS, p) - 1
+        col = p - LS[j] + 1
+        ln = first_line + j
+        nspan = SpanC(f, ln, col, ln, col + len(w))
+        k += 1
+        if V[k] != "(":
+            dep = 1
+            return Call(w, (), nspan, nspan)
+        k += 1
+        args = [expr()]
+        d = dep
+        while V[k] == ",":
+            k += 1
+            args.append(expr())
+            if dep > d:
+                d = dep
+        if V[k] != ")":
+            raise _Decline
+        q = P[k]
+        j = bis(LS, q) - 1
+        k += 1
+        d += 1
+        if d > MAX_DEPTH:
+            raise _Decline
+        dep = d
+        return Call(w, tuple(args), SpanC(f, ln, col, first_line + j, q - LS[j] + 2), nspan)
+
+    def expr() -> Any:
+        """``expr``: a quantifier or an ``or_expr``."""
+        w = V[k]
+        if w == "all" or w == "any":
+            return quantifier()
+        return climb(_OR)
+
+    def rng() -> ast.Range:
+        """``range: expr ".." expr``."""
+        nonlocal dep
+        lo = expr()
+        d = dep
+        expect("..")
+        hi = expr()
+        if dep > d:
+            d = dep
+        d += 1
+        if d > MAX_DEPTH:
+            raise _Decline
+        dep = d
+        a, b = lo.span, hi.span
+        return ast.Range(lo, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column))
+
+    def quantifier() -> ast.Quant:
+        """``(ALL | ANY) VAR IN range ":" expr``."""
+        nonlocal k, dep
+        kind = V[k]
+        start = tok_span()
+        k += 1
+        var = V[k]
+        if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
+            raise _Decline
+        var_span = tok_span()
+        k += 1
+        expect("in")  # only IN is accepted after the variable: any other word goes to lark
+        r = rng()
+        d = dep
+        expect(":")
+        body = expr()
+        if dep > d:
+            d = dep
+        d += 1
+        if d > MAX_DEPTH:
+            raise _Decline
+        dep = d
+        b = body.span
+        span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+        return ast.Quant(kind, var, r, body, span, var_span)  # type: ignore[arg-type]
+
+    def climb(minl: int) -> Any:
+        """An expression whose binary operators all bind at least as tight as ``minl``.
+
+        Operators: ``or`` (n-ary), ``and`` (n-ary), ``not`` (prefix), the
+        comparisons (one, not associative), ``+ -``, ``* /`` (left
+        associative), unary ``-``: the grammar's ``or_expr`` ... ``unary``.
+        """
+        nonlocal k, dep
+        w = V[k]
+        c = w[:1]
+        # --- the operand (with its prefix operators)
+        if "a" <= c <= "z":
+            if w == "true" or w == "false":
+                left: Any = ast.Bool(w == "true", tok_span())
+                k += 1
+                dep = 1
+            elif w == "not":
+                if minl > _NOT:  # lark reads a name `not` here
+                    raise _Decline
+                start = tok_span()
+                k += 1
+                x = climb(_NOT)
+                d = dep + 1
+                if d > MAX_DEPTH:
+                    raise _Decline
+                dep = d
+                b = x.span
+                left = ast.Not(x, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+            elif w == "all" or w == "any":  # a name here for lark (no quantifier can start)
+                raise _Decline
+            else:
+                left = term()
+        elif "0" <= c <= "9":
+            p = P[k]
+            j = bis(LS, p) - 1
+            col = p - LS[j] + 1
+            ln = first_line + j
+            # an integer literal longer than Python converts exactly is a float (inf)
+            value: int | float = int(w) if w.isdigit() and len(w) <= 4000 else float(w)
+            left = Num(value, SpanC(f, ln, col, ln, col + len(w)))
+            k += 1
+            dep = 1
+        elif "A" <= c <= "Z" or c == "_":
+            left = ast.Var(w, tok_span())
+            k += 1
+            dep = 1
+        elif w == "(":
+            k += 1
+            left = expr()
+            if V[k] != ")":
+                raise _Decline
+            k += 1
+        elif w == "-":
+            start = tok_span()
+            k += 1
+            x = climb(_UNARY)
+            d = dep + 1
+            if d > MAX_DEPTH:
+                raise _Decline
+            dep = d
+            b = x.span
+            left = ast.Neg(x, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+        else:
+            raise _Decline
+        # --- the binary operators after it
+        while True:
+            op = V[k]
+            if op == "and" or op == "or":
+                level = _AND if op == "and" else _OR
+                if minl > level:
+                    return left
+                d = dep
+                operands = [left]
+                while V[k] == op:
+                    k += 1
+                    right = climb(level + 1)
+                    operands.append(right)
+                    if dep > d:
+                        d = dep
+                d += 1
+                if d > MAX_DEPTH:
+                    raise _Decline
+                dep = d
+                a, b = left.span, right.span
+                left = ast.BoolOp(
+                    op, tuple(operands), SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
+                )
+            elif op in _CMP:
+                if minl > _CMPL:
+                    return left
+                d = dep
+                k += 1
+                right = climb(_ADD)
+                if V[k] in _CMP:  # comparisons do not chain: lark reports it
+                    raise _Decline
+                if dep > d:
+                    d = dep
+                d += 1
+                if d > MAX_DEPTH:
+                    raise _Decline
+                dep = d
+                a, b = left.span, right.span
+                left = ast.Compare(
+                    op, left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
+                )
+            elif op == "+" or op == "-" or op == "*" or op == "/":
+                level = _ADD if op == "+" or op == "-" else _MUL
+                if minl > level:
+                    return left
+                d = dep
+                k += 1
+                right = climb(level + 1)
+                if dep > d:
+                    d = dep
+                d += 1
+                if d > MAX_DEPTH:
+                    raise _Decline
+                dep = d
+                a, b = left.span, right.span
+                left = ast.Arith(
+                    op, left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
+                )
+            else:
+                return left
+
+    def subtask() -> ast.Subtask:
+        """``LPAR term "," expr ["," expr] RPAR``."""
+        nonlocal k
+        start = tok_span()  # the "("
+        k += 1
+        task = term()
+        expect(",")
+        releaser = expr()
+        weight = None
+        if V[k] == ",":
+            k += 1
+            weight = expr()
+        if V[k] != ")":
+            raise _Decline
+        stop = tok_span()
+        k += 1
+        return ast.Subtask(
+            task, releaser, weight,
+            SpanC(f, start.line, start.column, stop.end_line, stop.end_column),
+        )
+
+    def entry() -> ast.Subtask | ast.ForEach:
+        nonlocal k
+        w = V[k]
+        if w == "(":
+            return subtask()
+        if w != "for":
+            raise _Decline
+        start = tok_span()
+        k += 1
+        var = V[k]
+        if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
+            raise _Decline
+        ident = ast.Ident(var, tok_span())
+        k += 1
+        expect("in")
+        r = rng()
+        expect(":")
+        if V[k] != "(":
+            raise _Decline
+        sub = subtask()
+        b = sub.span
+        return ast.ForEach(
+            ident, r, sub, SpanC(f, start.line, start.column, b.end_line, b.end_column)
+        )
+
+    def decl() -> Any:
+        """One declaration, from its keyword (token ``k``) to its last token."""
+        nonlocal k
+        w = V[k]
+        start = tok_span()
+        k += 1
+        if w == "schema":
+            expect("(")
+            head = term()
+            expect(",")
+            expect("[")
+            entries = []
+            if V[k] != "]":
+                entries.append(entry())
+                while V[k] == ",":
+                    k += 1
+                    entries.append(entry())
+            expect("]")
+            expect(",")
+            post = expr()
+            expect(")")
+            if V[k] != ".":
+                raise _Decline
+            stop = tok_span()
+            k += 1
+            return ast.SchemaDecl(
+                head, tuple(entries), post,
+                SpanC(f, start.line, start.column, stop.end_line, stop.end_column),
+            )
+        if w == "behavior":
+            return behavior(start)
+        if w == "var" or w == "define":
+            name, nspan = name_tok()
+            indices: list[Any] = []
+            if V[k] == "(":
+                k += 1
+                while True:
+                    if w == "var":  # index: range | expr
+                        x = expr()
+                        if V[k] == "..":
+                            k += 1
+                            d = dep
+                            hi = expr()
+                            d = max(d, dep) + 1
+                            if d > MAX_DEPTH:
+                                raise _Decline
+                            a, b = x.span, hi.span
+                            x = ast.Range(x, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column))
+                        indices.append(x)
+                    else:  # a parameter: VAR
+                        v = V[k]
+                        if not ("A" <= v[:1] <= "Z" or v[:1] == "_"):
+                            raise _Decline
+                        indices.append(ast.Ident(v, tok_span()))
+                        k += 1
+                    if V[k] != ",":
+                        break
+                    k += 1
+                expect(")")
+            expect("=")
+            value = expr()
+            b = value.span
+            span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            if w == "var":
+                return ast.VarDecl(ast.Ident(name, nspan), tuple(indices), value, span)
+            return ast.DefineDecl(ast.Ident(name, nspan), tuple(indices), value, span)
+        if w == "param":
+            name, nspan = name_tok()
+            expect("=")
+            value = expr()
+            b = value.span
+            return ast.ParamDecl(
+                ast.Ident(name, nspan), value,
+                SpanC(f, start.line, start.column, b.end_line, b.end_column),
+            )
+        if w == "balance":
+            value = expr()
+            b = value.span
+            return ast.BalanceDecl(
+                value, SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            )
+        if w == "target":
+            t = term()
+            expect("at")
+            expect("(")
+            e1 = expr()
+            expect(",")
+            e2 = expr()
+            expect(",")
+            e3 = expr()
+            expect(")")
+            expect("radius")
+            radius = expr()
+            last = radius
+            area = None
+            if V[k] == "area":
+                k += 1
+                area = last = expr()
+            b = last.span
+            return ast.TargetDecl(
+                t, (e1, e2, e3), radius, area,
+                SpanC(f, start.line, start.column, b.end_line, b.end_column),
+            )
+        if w == "resource" or w == "mode":
+            names = [ast.Ident(*name_tok())]
+            while w == "resource" and V[k] == ",":
+                k += 1
+                names.append(ast.Ident(*name_tok()))
+            b = names[-1].span
+            span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            if w == "mode":
+                return ast.ModeDecl(names[0], span)
+            return ast.ResourceDecl(tuple(names), span)
+        if w == "root":
+            t = term()
+            b = t.span
+            return ast.RootDecl(t, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+        # robot, include, plugin: a file name (robot: or a name)
+        v = V[k]
+        is_str = v[:1] == '"' and len(v) >= 2
+        if not is_str and not (w == "robot" and "a" <= v[:1] <= "z"):
+            raise _Decline
+        b = tok_span()
+        k += 1
+        span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+        if w == "robot":
+            return ast.RobotDecl(ast.Ident(v[1:-1] if is_str else v, b), is_str, span)
+        if w == "include":
+            return ast.IncludeDecl(v[1:-1], span)
+        return ast.PluginDecl(v[1:-1], span)
+
+    def behavior(start: Span) -> ast.BehaviorDecl:
+        """``BEHAVIOR head primitive [term] [ON NAME ("," NAME)*] [UNTIL expr] [THEN effect ...]``.
+
+        A plugin's primitive (a name after the head) goes to the LALR parser.
+        """
+        nonlocal k
+        head = term()
+        prim = V[k]
+        if prim not in PRIMITIVES:
+            raise _Decline
+        prim_span = last = tok_span()
+        k += 1
+        target = None
+        w = V[k]
+        if w and w not in DECL_WORDS and w != "on" and w != "until" and w != "then":
+            target = term()  # a name here is the target (raises unless it is a name)
+            last = target.span
+        resources: list[ast.Ident] = []
+        if V[k] == "on":
+            k += 1
+            resources.append(ast.Ident(*name_tok()))
+            while V[k] == ",":
+                k += 1
+                resources.append(ast.Ident(*name_tok()))
+            last = resources[-1].span
+        until = None
+        if V[k] == "until":
+            k += 1
+            until = expr()
+            last = until.span
+        effects: list[ast.Effect] = []
+        if V[k] == "then":
+            k += 1
+            while True:
+                t = term()
+                expect(":=")
+                value = expr()
+                a, b = t.span, value.span
+                effects.append(
+                    ast.Effect(t, value, SpanC(f, a.line, a.column, b.end_line, b.end_column))
+                )
+                if V[k] != ",":
+                    break
+                k += 1
+            last = effects[-1].span
+        return ast.BehaviorDecl(
+            head, prim, target, tuple(resources), until, tuple(effects),
+            SpanC(f, start.line, start.column, last.end_line, last.end_column), prim_span,
+        )
+
+    items: list[Any] = []
+    while True:
+        first = k
+        w = V[k]
+        if not w:
+            return items, None, first_line
+        if w not in DECL_WORDS:
+            break
+        try:
+            item = decl()
+        except (_Decline, RecursionError):
+            break
+        nxt = V[k]
+        if nxt and nxt not in DECL_WORDS:  # lark might read it as part of this declaration
+            break
+        items.append(item)
+    p = P[first]
+    return items, p, first_line + bis(LS, p) - 1
