@@ -71,21 +71,23 @@ _PUNCT = ("..", ":=", "==", "!=", "<=", ">=", "(", ")", "[", "]", ",", ".", ":",
           "<", ">", "+", "-", "*", "/")
 _BLANK = " \t\f\r\n"
 
-_LEX = re.compile(
-    r"(?:[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
+_TOKEN = (
+    r"[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
     r"|[a-z][A-Za-z0-9_]*"  # NAME (or a keyword)
     r"|[A-Z_][A-Za-z0-9_]*"  # VAR
     r'|"[^"\n]*"'  # STRING
-    r"|%[^\n]*"  # a comment
     r"|" + "|".join(re.escape(p) for p in _PUNCT)
-    + r"|(?s:.))[ \t\f\r\n]*"  # anything else: one character (never taken)
+    + r"|(?s:.)"  # anything else: one character (never taken)
 )
+_LEX = re.compile(r"(?:" + _TOKEN + r")(?:[ \t\f\r\n]+|%[^\n]*)*")
 """One lexeme: a token (the same alternatives, in the same order, as the
-lexer's master expression) with the blanks after it."""
-_LEADING = re.compile(r"[ \t\f\r\n]*")
+lexer's master expression) with the blanks and comments after it."""
+_TOKEN_RE = re.compile(_TOKEN)
+_LEADING = re.compile(r"(?:[ \t\f\r\n]+|%[^\n]*)*")
 
 # the precedence levels of the expression grammar (grammar/hrc.lark), loosest first
-_OR, _AND, _NOT, _CMPL, _ADD, _MUL, _UNARY = 1, 2, 3, 4, 5, 6, 7
+_EXPR, _OR, _AND, _NOT, _CMPL, _ADD, _MUL, _UNARY = 0, 1, 2, 3, 4, 5, 6, 7
+"""``_EXPR``: where an ``expr`` starts (the same operators as ``_OR``, and a quantifier)."""
 
 
 class _Decline(Exception):
@@ -93,21 +95,23 @@ class _Decline(Exception):
 
 
 def tokens(text: str, pos: int, end: int) -> tuple[list[str], list[int]]:
-    """The tokens of ``text[pos:end]`` and their start offsets; comments dropped, ``""`` at the end.
+    """The tokens of ``text[pos:end]`` and their start offsets, with ``""`` at the end.
 
-    The blanks after a token are scanned with it and stripped (``str.rstrip``
-    of the blank characters only), so no token is empty: ``""`` marks the end.
+    The blanks and comments after a token are scanned with it (one lexeme per
+    token, so offsets are a running sum of lengths) and stripped off again:
+    blanks with ``str.rstrip``, the few lexemes with a comment by matching
+    the token alone. No token is empty, so ``""`` marks the end.
     """
     pos = _LEADING.match(text, pos, end).end()  # type: ignore[union-attr]
     lexemes = _LEX.findall(text, pos, end)
     starts = list(itertools.accumulate(map(len, lexemes), initial=pos))
     toks = list(map(str.rstrip, lexemes, itertools.repeat(_BLANK)))
-    if text.find("%", pos, end) >= 0:  # drop the comments (rare in large generated files)
-        keep = [not t.startswith("%") for t in toks]
-        keep.append(True)
-        toks = list(itertools.compress(toks, keep))
-        starts = list(itertools.compress(starts, keep))
     toks.append("")
+    c = text.find("%", pos, end)
+    while c >= 0:  # a comment (or a '%' in a string): cut the lexeme it is in to its token
+        i = bisect.bisect_right(starts, c) - 1
+        toks[i] = _TOKEN_RE.match(text, starts[i], end).group()  # type: ignore[union-attr]
+        c = text.find("%", starts[i + 1], end)
     return toks, starts
 
 
@@ -195,10 +199,7 @@ def parse_prefix(
 
     def expr() -> Any:
         """``expr``: a quantifier or an ``or_expr``."""
-        w = V[k]
-        if w == "all" or w == "any":
-            return quantifier()
-        return climb(_OR)
+        return climb(_EXPR)
 
     def rng() -> ast.Range:
         """``range: expr ".." expr``."""
@@ -270,8 +271,19 @@ def parse_prefix(
                 dep = d
                 b = x.span
                 left = ast.Not(x, SpanC(f, start.line, start.column, b.end_line, b.end_column))
-            elif w == "all" or w == "any":  # a name here for lark (no quantifier can start)
-                raise _Decline
+            elif w == "all" or w == "any":
+                if minl != _EXPR:  # a name here for lark (no quantifier can start)
+                    raise _Decline
+                return quantifier()  # its body takes every operator after it
+            elif V[k + 1] != "(":  # a bare name: the most common operand
+                p = P[k]
+                j = bis(LS, p) - 1
+                col = p - LS[j] + 1
+                ln = first_line + j
+                nspan = SpanC(f, ln, col, ln, col + len(w))
+                left = Call(w, (), nspan, nspan)
+                k += 1
+                dep = 1
             else:
                 left = term()
         elif "0" <= c <= "9":
@@ -370,7 +382,9 @@ def parse_prefix(
     def subtask() -> ast.Subtask:
         """``LPAR term "," expr ["," expr] RPAR``."""
         nonlocal k
-        start = tok_span()  # the "("
+        p = P[k]  # the "("
+        j = bis(LS, p) - 1
+        ln, col = first_line + j, p - LS[j] + 1
         k += 1
         task = term()
         expect(",")
@@ -381,11 +395,11 @@ def parse_prefix(
             weight = expr()
         if V[k] != ")":
             raise _Decline
-        stop = tok_span()
+        q = P[k]
+        j = bis(LS, q) - 1
         k += 1
         return ast.Subtask(
-            task, releaser, weight,
-            SpanC(f, start.line, start.column, stop.end_line, stop.end_column),
+            task, releaser, weight, SpanC(f, ln, col, first_line + j, q - LS[j] + 2)
         )
 
     def entry() -> ast.Subtask | ast.ForEach:
