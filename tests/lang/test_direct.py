@@ -173,3 +173,48 @@ def test_direct_path_builds_what_lark_builds_on_random_programs(text):
 @given(st.one_of(mutated(), st.sampled_from(EXAMPLES)))
 def test_direct_path_equals_lalr_on_edited_examples(text):
     same_as_lalr(text)
+
+
+HAZARDS = [
+    # `not`, `all`, `any` are names where lark's state does not accept them
+    "var v = a == not b\n", "var v = a == not\n", "var v = a + not\n", "var v = - not\n",
+    "var v = a and all\n", "var v = a and all X in 1..2: b\n", "var v = not all X in 1..2: b\n",
+    "var v = (all X in 1..2: b) and c\n", "var v = any X in all Y in 1..2: Y..3: X\n",
+    "var v = for X in 1..2: b\n", "var v = for\n", "var v = a or any\n",
+    # words that lark splits into a keyword and a name, or reads as keywords
+    "var v = a android\n", "var v = a order\n", "var v = a notb\n", "var v = a inside\n",
+    "var v = tap and reach or schema == target\n", "var v = true == truex\n",
+    "var v = a == b == c\n", "var v = all X in 1..2: a == b == c\n",
+    "var x = a\nvartapped = false\n", "var x = a\nandvar = 1\n", "var x = a\norb = 1\n",
+    "behavior b reach tap on arm\n", "behavior b reach target\n", "behavior b reach on arm\n",
+    "behavior b monitor until x then y := 1\n", "behavior b monitor thenx y := 1\n",
+    "behavior b reach t onarm\n", "behavior b reach t on schema\n", "behavior b tap all\n",
+    "behavior b(I) hold t(I) on a, b until x(I) then y(I) := 1, z := not x(I)\n",
+    "behavior b reach t until x on arm\n", "behavior b reachx t\n", "behavior reach reach reach\n",
+    "schema(s, [fort X in 1..2: (b, true)], true).\n",
+    "schema(s, [for X inx 1..2: (b, true)], true).\n",
+    "schema(s, [for X in 1..2: (b(X), true, 2)], all Y in 1..2: d(Y)).\n",
+    "schema(s, [], true).\n", "schema(s, [(b, true),], true).\n", "schema(s, [(b, true)], true)\n",
+    "schema(schema, [(target, tap)], behavior).\n",
+    "target t at (1, 2, 3) radius 1 areax\n", "target t at(1,2,3) radius 1 area 2 + 3\n",
+    "target t(1) att (1, 2, 3) radius 1\n", "target t at (1, 2, 3) radiusx 1\n",
+    "resource arm, schema\n", "resource arm,\n", "mode on\n", "mode\n", "robot tap\n",
+    "robot \"a.urdf\"\n", "include \"x.hrc\"\n", "plugin \"m\"\n", "plugin m\n", "root main(1)\n",
+    "var x(1..2, 3) = 0\n", "var x() = 0\n", "define d(X, Y) = X + Y\n", "define d(x) = 1\n",
+    "param p = 1e5x\n", "param p = 12abc\n", "param p = 1.5.5\n", "param p = .5\n",
+    "var v = a\u00a0and b\n", "var v = a\vb\n", "param p = \"s\"\n", "param p = \"open\n",
+    "var v = (a\n", "var v = f()\n", "var v = f(a,)\n", "balance 0.5 0.5\n", "balance\n",
+    "var v = a !b\n", "var v = a && b\n", "var v = a\x00\n", "\x00", "", "  \n% only\n",
+    "var v = --a * -b - -c / d\n", "var v = not not a == -b + c * d and e or f\n",
+]
+
+
+def test_direct_path_equals_lalr_where_the_contextual_reading_matters():
+    for text in HAZARDS:
+        same_as_lalr(text)
+        if not parse(text)[1]:
+            assert direct_items(text) == lark_items(text), text
+    # a name where lark reads a name: the direct path takes these itself
+    for text in ("var v = tap and reach or schema == target\n", "behavior b reach tap on arm\n",
+                 "schema(schema, [(target, tap)], behavior).\n"):
+        assert taken(text) == (1, None), text
