@@ -91,7 +91,7 @@ _EXPR, _OR, _AND, _NOT, _CMPL, _ADD, _MUL, _UNARY = 0, 1, 2, 3, 4, 5, 6, 7
 
 
 class _Decline(Exception):
-    """This declaration is left to the LALR parser."""
+    """The declaration being read is left to the LALR parser."""
 
 
 def tokens(text: str, pos: int, end: int) -> tuple[list[str], list[int]]:
@@ -474,7 +474,9 @@ def parse_prefix(
                             if d > MAX_DEPTH:
                                 raise _Decline
                             a, b = x.span, hi.span
-                            x = ast.Range(x, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column))
+                            x = ast.Range(
+                                x, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column)
+                            )
                         indices.append(x)
                     else:  # a parameter: VAR
                         v = V[k]

@@ -77,7 +77,7 @@ def test_direct_path_takes_the_whole_benchmark_and_the_examples_but_plugin_behav
         text = path.read_bytes().decode("utf-8", "replace")
         if parse(text)[1]:
             continue
-        n, rest = taken(text)
+        _, rest = taken(text)
         assert rest is None or re.match(r"behavior\s+\w+(\([^)]*\))?\s+(?!reach|tap|hold|follow"
                                         r"|monitor)[a-z]", text[rest:]), (path, text[rest:][:80])
 
