@@ -4,9 +4,13 @@ The grammar (``grammar/hrc.lark``, shipped as package data) is compiled once
 into an LALR(1) parser with lark's contextual lexer. The AST is built *while*
 parsing (lark's tree-less mode with an inline transformer), so no parse tree
 is materialised and no recursion happens on deep input; each node's span is
-computed from its first and last token. lark's tables and callbacks are
-driven by :class:`~hrcdsl.lang.lalr.FastParser` (about twice as fast as lark's
-own loop; the one module that reaches into lark's internals); any error is
+computed from its first and last token. The fast path builds the same AST
+without lark's loop: :func:`~hrcdsl.lang.direct.parse_prefix` (recursive
+descent over one regular-expression scan, nodes built in place; about twice
+as fast again) takes the declarations it can, and
+:class:`~hrcdsl.lang.lalr.FastParser` (lark's tables and callbacks driven by
+one loop, about twice as fast as lark's own; the one module that reaches into
+lark's internals) parses from the first one it leaves. Any error is
 re-parsed by lark itself, so every message is lark's.
 :class:`ParseCache` re-parses only the declarations an edit changed.
 
@@ -832,9 +836,7 @@ def _parse(text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
         )
         return None, diags
     _, names, _ = _parser()
-    starts = [
-        m.start() + len(m.group(0)) - len(m.group(0).lstrip()) for m in _ITEM_START.finditer(text)
-    ]
+    starts: list[int] = []  # where declarations start: found at the first error only
     items: list[ast.Decl] = []
     pos = 0
     failed = False
@@ -864,6 +866,11 @@ def _parse(text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
             diags.append(d)
             if len(diags) >= MAX_SYNTAX_ERRORS:
                 break
+            if not starts:
+                starts = [
+                    m.start() + len(m.group(0)) - len(m.group(0).lstrip())
+                    for m in _ITEM_START.finditer(text)
+                ]
             # the broken item: the last declaration start before the error (or at it,
             # when the unexpected token is itself a declaration keyword: then the
             # previous item was left unterminated)
