@@ -218,3 +218,16 @@ def test_direct_path_equals_lalr_where_the_contextual_reading_matters():
     for text in ("var v = tap and reach or schema == target\n", "behavior b reach tap on arm\n",
                  "schema(schema, [(target, tap)], behavior).\n"):
         assert taken(text) == (1, None), text
+
+
+def test_direct_path_equals_lalr_on_seed_imports():
+    from hrcdsl.lang.seed import import_seed, parse_behavior_map
+
+    seeds = sorted((ROOT / "examples" / "seed").glob("*.pl"))
+    assert seeds
+    for pl in seeds:
+        toml = pl.with_suffix(".toml")
+        bmap = parse_behavior_map(toml.read_text(), toml.name) if toml.exists() else None
+        text = import_seed(pl.read_text(), pl.name, bmap).text
+        same_as_lalr(text)
+        assert direct_items(text) == lark_items(text)
