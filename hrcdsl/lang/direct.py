@@ -72,16 +72,17 @@ _PUNCT = ("..", ":=", "==", "!=", "<=", ">=", "(", ")", "[", "]", ",", ".", ":",
 _BLANK = " \t\f\r\n"
 
 _TOKEN = (
-    r"[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
-    r"|[a-z][A-Za-z0-9_]*"  # NAME (or a keyword)
+    r"[a-z][A-Za-z0-9_]*"  # NAME (or a keyword)
+    r"|\.\.|[:=!<>]=|[()\[\],.:=<>+\-*/]"  # punctuation, the two-character ones first
+    r"|[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
     r"|[A-Z_][A-Za-z0-9_]*"  # VAR
     r'|"[^"\n]*"'  # STRING
-    r"|" + "|".join(re.escape(p) for p in _PUNCT)
-    + r"|(?s:.)"  # anything else: one character (never taken)
+    r"|(?s:.)"  # anything else: one character (never taken)
 )
-_LEX = re.compile(r"(?:" + _TOKEN + r")(?:[ \t\f\r\n]+|%[^\n]*)*")
-"""One lexeme: a token (the same alternatives, in the same order, as the
-lexer's master expression) with the blanks and comments after it."""
+"""A token: the lexer's alternatives (they start with different characters, so their order,
+chosen for speed, does not matter, but for the punctuation's: longest first)."""
+_LEX = re.compile(r"(?:" + _TOKEN + r")[ \t\f\r\n]*(?:%[^\n]*[ \t\f\r\n]*)*")
+"""One lexeme: a token with the blanks and comments after it."""
 _TOKEN_RE = re.compile(_TOKEN)
 _LEADING = re.compile(r"(?:[ \t\f\r\n]+|%[^\n]*)*")
 
@@ -146,6 +147,12 @@ def parse_prefix(
         col = p - LS[j] + 1
         ln = first_line + j
         return SpanC(f, ln, col, ln, col + len(V[k]))
+
+    def at() -> tuple[int, int]:
+        """``(line, column)`` of token ``k``."""
+        p = P[k]
+        j = bis(LS, p) - 1
+        return first_line + j, p - LS[j] + 1
 
     def expect(t: str) -> None:
         nonlocal k
@@ -221,7 +228,7 @@ def parse_prefix(
         """``(ALL | ANY) VAR IN range ":" expr``."""
         nonlocal k, dep
         kind = V[k]
-        start = tok_span()
+        sl, sc = at()
         k += 1
         var = V[k]
         if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
@@ -240,7 +247,7 @@ def parse_prefix(
             raise _Decline
         dep = d
         b = body.span
-        span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+        span = SpanC(f, sl, sc, b.end_line, b.end_column)
         return ast.Quant(kind, var, r, body, span, var_span)  # type: ignore[arg-type]
 
     def climb(minl: int) -> Any:
@@ -262,7 +269,7 @@ def parse_prefix(
             elif w == "not":
                 if minl > _NOT:  # lark reads a name `not` here
                     raise _Decline
-                start = tok_span()
+                sl, sc = at()
                 k += 1
                 x = climb(_NOT)
                 d = dep + 1
@@ -270,7 +277,7 @@ def parse_prefix(
                     raise _Decline
                 dep = d
                 b = x.span
-                left = ast.Not(x, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+                left = ast.Not(x, SpanC(f, sl, sc, b.end_line, b.end_column))
             elif w == "all" or w == "any":
                 if minl != _EXPR:  # a name here for lark (no quantifier can start)
                     raise _Decline
@@ -307,7 +314,7 @@ def parse_prefix(
                 raise _Decline
             k += 1
         elif w == "-":
-            start = tok_span()
+            sl, sc = at()
             k += 1
             x = climb(_UNARY)
             d = dep + 1
@@ -315,7 +322,7 @@ def parse_prefix(
                 raise _Decline
             dep = d
             b = x.span
-            left = ast.Neg(x, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+            left = ast.Neg(x, SpanC(f, sl, sc, b.end_line, b.end_column))
         else:
             raise _Decline
         # --- the binary operators after it
@@ -409,7 +416,7 @@ def parse_prefix(
             return subtask()
         if w != "for":
             raise _Decline
-        start = tok_span()
+        sl, sc = at()
         k += 1
         var = V[k]
         if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
@@ -424,14 +431,14 @@ def parse_prefix(
         sub = subtask()
         b = sub.span
         return ast.ForEach(
-            ident, r, sub, SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            ident, r, sub, SpanC(f, sl, sc, b.end_line, b.end_column)
         )
 
     def decl() -> Any:
         """One declaration, from its keyword (token ``k``) to its last token."""
         nonlocal k
         w = V[k]
-        start = tok_span()
+        sl, sc = at()
         k += 1
         if w == "schema":
             expect("(")
@@ -454,10 +461,10 @@ def parse_prefix(
             k += 1
             return ast.SchemaDecl(
                 head, tuple(entries), post,
-                SpanC(f, start.line, start.column, stop.end_line, stop.end_column),
+                SpanC(f, sl, sc, stop.end_line, stop.end_column),
             )
         if w == "behavior":
-            return behavior(start)
+            return behavior(sl, sc)
         if w == "var" or w == "define":
             name, nspan = name_tok()
             indices: list[Any] = []
@@ -491,7 +498,7 @@ def parse_prefix(
             expect("=")
             value = expr()
             b = value.span
-            span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            span = SpanC(f, sl, sc, b.end_line, b.end_column)
             if w == "var":
                 return ast.VarDecl(ast.Ident(name, nspan), tuple(indices), value, span)
             return ast.DefineDecl(ast.Ident(name, nspan), tuple(indices), value, span)
@@ -502,13 +509,13 @@ def parse_prefix(
             b = value.span
             return ast.ParamDecl(
                 ast.Ident(name, nspan), value,
-                SpanC(f, start.line, start.column, b.end_line, b.end_column),
+                SpanC(f, sl, sc, b.end_line, b.end_column),
             )
         if w == "balance":
             value = expr()
             b = value.span
             return ast.BalanceDecl(
-                value, SpanC(f, start.line, start.column, b.end_line, b.end_column)
+                value, SpanC(f, sl, sc, b.end_line, b.end_column)
             )
         if w == "target":
             t = term()
@@ -530,7 +537,7 @@ def parse_prefix(
             b = last.span
             return ast.TargetDecl(
                 t, (e1, e2, e3), radius, area,
-                SpanC(f, start.line, start.column, b.end_line, b.end_column),
+                SpanC(f, sl, sc, b.end_line, b.end_column),
             )
         if w == "resource" or w == "mode":
             names = [ast.Ident(*name_tok())]
@@ -538,14 +545,14 @@ def parse_prefix(
                 k += 1
                 names.append(ast.Ident(*name_tok()))
             b = names[-1].span
-            span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+            span = SpanC(f, sl, sc, b.end_line, b.end_column)
             if w == "mode":
                 return ast.ModeDecl(names[0], span)
             return ast.ResourceDecl(tuple(names), span)
         if w == "root":
             t = term()
             b = t.span
-            return ast.RootDecl(t, SpanC(f, start.line, start.column, b.end_line, b.end_column))
+            return ast.RootDecl(t, SpanC(f, sl, sc, b.end_line, b.end_column))
         # robot, include, plugin: a file name (robot: or a name)
         v = V[k]
         is_str = v[:1] == '"' and len(v) >= 2
@@ -553,14 +560,14 @@ def parse_prefix(
             raise _Decline
         b = tok_span()
         k += 1
-        span = SpanC(f, start.line, start.column, b.end_line, b.end_column)
+        span = SpanC(f, sl, sc, b.end_line, b.end_column)
         if w == "robot":
             return ast.RobotDecl(ast.Ident(v[1:-1] if is_str else v, b), is_str, span)
         if w == "include":
             return ast.IncludeDecl(v[1:-1], span)
         return ast.PluginDecl(v[1:-1], span)
 
-    def behavior(start: Span) -> ast.BehaviorDecl:
+    def behavior(sl: int, sc: int) -> ast.BehaviorDecl:
         """``BEHAVIOR head primitive [term] [ON NAME ("," NAME)*] [UNTIL expr] [THEN effect ...]``.
 
         A plugin's primitive (a name after the head) goes to the LALR parser.
@@ -607,7 +614,7 @@ def parse_prefix(
             last = effects[-1].span
         return ast.BehaviorDecl(
             head, prim, target, tuple(resources), until, tuple(effects),
-            SpanC(f, start.line, start.column, last.end_line, last.end_column), prim_span,
+            SpanC(f, sl, sc, last.end_line, last.end_column), prim_span,
         )
 
     items: list[Any] = []
