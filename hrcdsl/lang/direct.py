@@ -89,6 +89,12 @@ _LEADING = re.compile(r"(?:[ \t\f\r\n]+|%[^\n]*)*")
 # the precedence levels of the expression grammar (grammar/hrc.lark), loosest first
 _EXPR, _OR, _AND, _NOT, _CMPL, _ADD, _MUL, _UNARY = 0, 1, 2, 3, 4, 5, 6, 7
 """``_EXPR``: where an ``expr`` starts (the same operators as ``_OR``, and a quantifier)."""
+_BINARY: dict[str, int] = {
+    "or": _OR, "and": _AND, **dict.fromkeys(_CMP, _CMPL),
+    "+": _ADD, "-": _ADD, "*": _MUL, "/": _MUL,
+}
+"""The binary operators and their levels (the right operand binds one level tighter;
+``==`` ... take sums, so ``_CMPL + 1 == _ADD``)."""
 
 
 class _Decline(Exception):
@@ -137,8 +143,7 @@ def parse_prefix(
     k = 0  # the current token
     dep = 1  # nesting depth of the expression just built
     SpanC = Span
-    Call = ast.Call
-    Num = ast.Num
+    Call, Num, BoolOp, Compare, Arith = ast.Call, ast.Num, ast.BoolOp, ast.Compare, ast.Arith
 
     def tok_span() -> Span:
         """The span of token ``k`` (tokens never span lines)."""
@@ -186,11 +191,11 @@ def parse_prefix(
             dep = 1
             return Call(w, (), nspan, nspan)
         k += 1
-        args = [expr()]
+        args = [climb(_EXPR)]
         d = dep
         while V[k] == ",":
             k += 1
-            args.append(expr())
+            args.append(climb(_EXPR))
             if dep > d:
                 d = dep
         if V[k] != ")":
@@ -204,17 +209,13 @@ def parse_prefix(
         dep = d
         return Call(w, tuple(args), SpanC(f, ln, col, first_line + j, q - LS[j] + 2), nspan)
 
-    def expr() -> Any:
-        """``expr``: a quantifier or an ``or_expr``."""
-        return climb(_EXPR)
-
     def rng() -> ast.Range:
         """``range: expr ".." expr``."""
         nonlocal dep
-        lo = expr()
+        lo = climb(_EXPR)
         d = dep
         expect("..")
-        hi = expr()
+        hi = climb(_EXPR)
         if dep > d:
             d = dep
         d += 1
@@ -239,7 +240,7 @@ def parse_prefix(
         r = rng()
         d = dep
         expect(":")
-        body = expr()
+        body = climb(_EXPR)
         if dep > d:
             d = dep
         d += 1
@@ -309,7 +310,7 @@ def parse_prefix(
             dep = 1
         elif w == "(":
             k += 1
-            left = expr()
+            left = climb(_EXPR)
             if V[k] != ")":
                 raise _Decline
             k += 1
@@ -328,11 +329,11 @@ def parse_prefix(
         # --- the binary operators after it
         while True:
             op = V[k]
-            if op == "and" or op == "or":
-                level = _AND if op == "and" else _OR
-                if minl > level:
-                    return left
-                d = dep
+            level = _BINARY.get(op)
+            if level is None or level < minl:
+                return left
+            d = dep
+            if level <= _AND:  # `and`, `or`: n-ary
                 operands = [left]
                 while V[k] == op:
                     k += 1
@@ -340,51 +341,33 @@ def parse_prefix(
                     operands.append(right)
                     if dep > d:
                         d = dep
-                d += 1
-                if d > MAX_DEPTH:
-                    raise _Decline
-                dep = d
                 a, b = left.span, right.span
-                left = ast.BoolOp(
-                    op, tuple(operands), SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
+                left = BoolOp(
+                    op,  # type: ignore[arg-type]
+                    tuple(operands), SpanC(f, a.line, a.column, b.end_line, b.end_column),
                 )
-            elif op in _CMP:
-                if minl > _CMPL:
-                    return left
-                d = dep
-                k += 1
-                right = climb(_ADD)
-                if V[k] in _CMP:  # comparisons do not chain: lark reports it
-                    raise _Decline
-                if dep > d:
-                    d = dep
-                d += 1
-                if d > MAX_DEPTH:
-                    raise _Decline
-                dep = d
-                a, b = left.span, right.span
-                left = ast.Compare(
-                    op, left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
-                )
-            elif op == "+" or op == "-" or op == "*" or op == "/":
-                level = _ADD if op == "+" or op == "-" else _MUL
-                if minl > level:
-                    return left
-                d = dep
+            else:
                 k += 1
                 right = climb(level + 1)
                 if dep > d:
                     d = dep
-                d += 1
-                if d > MAX_DEPTH:
-                    raise _Decline
-                dep = d
                 a, b = left.span, right.span
-                left = ast.Arith(
-                    op, left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column)  # type: ignore[arg-type]
-                )
-            else:
-                return left
+                if level == _CMPL:
+                    if V[k] in _CMP:  # comparisons do not chain: lark reports it
+                        raise _Decline
+                    left = Compare(
+                        op,  # type: ignore[arg-type]
+                        left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column),
+                    )
+                else:
+                    left = Arith(
+                        op,  # type: ignore[arg-type]
+                        left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column),
+                    )
+            d += 1
+            if d > MAX_DEPTH:
+                raise _Decline
+            dep = d
 
     def subtask() -> ast.Subtask:
         """``LPAR term "," expr ["," expr] RPAR``."""
@@ -394,12 +377,14 @@ def parse_prefix(
         ln, col = first_line + j, p - LS[j] + 1
         k += 1
         task = term()
-        expect(",")
-        releaser = expr()
+        if V[k] != ",":
+            raise _Decline
+        k += 1
+        releaser = climb(_EXPR)
         weight = None
         if V[k] == ",":
             k += 1
-            weight = expr()
+            weight = climb(_EXPR)
         if V[k] != ")":
             raise _Decline
         q = P[k]
@@ -447,13 +432,13 @@ def parse_prefix(
             expect("[")
             entries = []
             if V[k] != "]":
-                entries.append(entry())
+                entries.append(subtask() if V[k] == "(" else entry())
                 while V[k] == ",":
                     k += 1
-                    entries.append(entry())
+                    entries.append(subtask() if V[k] == "(" else entry())
             expect("]")
             expect(",")
-            post = expr()
+            post = climb(_EXPR)
             expect(")")
             if V[k] != ".":
                 raise _Decline
@@ -472,11 +457,11 @@ def parse_prefix(
                 k += 1
                 while True:
                     if w == "var":  # index: range | expr
-                        x = expr()
+                        x = climb(_EXPR)
                         if V[k] == "..":
                             k += 1
                             d = dep
-                            hi = expr()
+                            hi = climb(_EXPR)
                             d = max(d, dep) + 1
                             if d > MAX_DEPTH:
                                 raise _Decline
@@ -496,7 +481,7 @@ def parse_prefix(
                     k += 1
                 expect(")")
             expect("=")
-            value = expr()
+            value = climb(_EXPR)
             b = value.span
             span = SpanC(f, sl, sc, b.end_line, b.end_column)
             if w == "var":
@@ -505,14 +490,14 @@ def parse_prefix(
         if w == "param":
             name, nspan = name_tok()
             expect("=")
-            value = expr()
+            value = climb(_EXPR)
             b = value.span
             return ast.ParamDecl(
                 ast.Ident(name, nspan), value,
                 SpanC(f, sl, sc, b.end_line, b.end_column),
             )
         if w == "balance":
-            value = expr()
+            value = climb(_EXPR)
             b = value.span
             return ast.BalanceDecl(
                 value, SpanC(f, sl, sc, b.end_line, b.end_column)
@@ -521,19 +506,19 @@ def parse_prefix(
             t = term()
             expect("at")
             expect("(")
-            e1 = expr()
+            e1 = climb(_EXPR)
             expect(",")
-            e2 = expr()
+            e2 = climb(_EXPR)
             expect(",")
-            e3 = expr()
+            e3 = climb(_EXPR)
             expect(")")
             expect("radius")
-            radius = expr()
+            radius = climb(_EXPR)
             last = radius
             area = None
             if V[k] == "area":
                 k += 1
-                area = last = expr()
+                area = last = climb(_EXPR)
             b = last.span
             return ast.TargetDecl(
                 t, (e1, e2, e3), radius, area,
@@ -595,7 +580,7 @@ def parse_prefix(
         until = None
         if V[k] == "until":
             k += 1
-            until = expr()
+            until = climb(_EXPR)
             last = until.span
         effects: list[ast.Effect] = []
         if V[k] == "then":
@@ -603,7 +588,7 @@ def parse_prefix(
             while True:
                 t = term()
                 expect(":=")
-                value = expr()
+                value = climb(_EXPR)
                 a, b = t.span, value.span
                 effects.append(
                     ast.Effect(t, value, SpanC(f, a.line, a.column, b.end_line, b.end_column))
