@@ -426,22 +426,26 @@ def parse_prefix(
         sl, sc = at()
         k += 1
         if w == "schema":
-            expect("(")
+            if V[k] != "(":
+                raise _Decline
+            k += 1
             head = term()
-            expect(",")
-            expect("[")
+            if V[k] != "," or V[k + 1] != "[":
+                raise _Decline
+            k += 2
             entries = []
             if V[k] != "]":
                 entries.append(subtask() if V[k] == "(" else entry())
                 while V[k] == ",":
                     k += 1
                     entries.append(subtask() if V[k] == "(" else entry())
-            expect("]")
-            expect(",")
-            post = climb(_EXPR)
-            expect(")")
-            if V[k] != ".":
+            if V[k] != "]" or V[k + 1] != ",":
                 raise _Decline
+            k += 2
+            post = climb(_EXPR)
+            if V[k] != ")" or V[k + 1] != ".":
+                raise _Decline
+            k += 1
             stop = tok_span()
             k += 1
             return ast.SchemaDecl(
