@@ -149,7 +149,7 @@ def test_homing_in_is_intermittent_and_takes_fitts_time_with_less_effort():
         op = MotorOperator(TARGETS, ["a"], p, seed=2, radii={"a": 0.02})
         op._scatter = lambda: np.zeros(3)  # aim at the centre
         runs[duty] = (deadband_run(op, x0), p)
-    (t1, f1), p1 = runs[1.0]
+    (t1, f1), _ = runs[1.0]
     (t6, f6), p6 = runs[0.6]
     assert math.isfinite(t1) and math.isfinite(t6)
     assert abs(t6 - t1) < 0.1 * t1  # the same Fitts time, pauses included
