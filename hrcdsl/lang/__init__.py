@@ -136,11 +136,17 @@ def _check(
     return _checked(load_program(text, file, read, cache=cache), file)
 
 
-def _checked(loaded: Loaded, file: str) -> CheckResult:
+def _checked(
+    loaded: Loaded, file: str, make_checker: Callable[..., Checker] = Checker
+) -> CheckResult:
+    """The check of loaded modules; ``make_checker`` builds the :class:`Checker`.
+
+    (The incremental re-check, :mod:`hrcdsl.lang.incremental`, passes one that reuses results.)
+    """
     diags = list(loaded.diags)
     syntax_broken = any(d.code in _INPUT_CODES for d in diags)
     # after a syntax error only the syntax errors are shown: no suggestions to compute
-    checker = Checker(
+    checker = make_checker(
         loaded.order if loaded.order else [ast.Module(file, ())], suggest=not syntax_broken
     )
     checker.run()

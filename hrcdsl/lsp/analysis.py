@@ -25,6 +25,7 @@ from lsprotocol import types as lsp
 from hrcdsl import ltm
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import CheckResult, ParseCache, Reference, Symbol, ast
+from hrcdsl.lang.incremental import CheckCache
 from hrcdsl.lang.loader import read_disk as _lang_read_disk
 from hrcdsl.lang.loader import resolve
 from hrcdsl.lang.parser import KEYWORDS as _lang_keywords
@@ -169,6 +170,7 @@ def analyze(
     *,
     read_file: Callable[[str], str] = read_disk,
     cache: ParseCache | None = None,
+    checks: CheckCache | None = None,
 ) -> Analysis:
     """Check ``text`` (the buffer of ``uri``, standing for file ``path``).
 
@@ -181,8 +183,10 @@ def analyze(
     space keeps every column where the editor has it.
 
     ``cache`` (the server keeps one for its lifetime) makes a re-check after
-    an edit parse only the declarations that changed; diagnostics are the
-    same as without it.
+    an edit parse only the declarations that changed; ``checks`` (a
+    :class:`~hrcdsl.lang.incremental.CheckCache`, which has its own parse
+    cache) also reuses the checker's per-declaration work and the results of
+    texts seen before. Diagnostics are the same as without either.
     """
     texts: dict[str, str] = {path_key(path): text}
     uris: dict[str, str] = {k: u for k, (u, _) in open_buffers.items()}
@@ -196,7 +200,11 @@ def analyze(
     try:
         from hrcdsl.lang import check_source
 
-        result: CheckResult | None = check_source(checked_text(text), path, read=read, cache=cache)
+        result: CheckResult | None = (
+            checks.check(checked_text(text), path, read=read)
+            if checks is not None
+            else check_source(checked_text(text), path, read=read, cache=cache)
+        )
         error = None
     except Exception as exc:  # a checker bug must not take the editor down
         import traceback

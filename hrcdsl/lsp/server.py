@@ -36,6 +36,7 @@ from pygls.uris import to_fs_path
 
 from hrcdsl import __version__
 from hrcdsl.lang import ParseCache
+from hrcdsl.lang.incremental import CheckCache
 from hrcdsl.lsp import analysis
 from hrcdsl.lsp.analysis import Analysis
 from hrcdsl.lsp.documents import Document, DocumentStore, path_key
@@ -138,6 +139,8 @@ class HrcLanguageServer(LanguageServer):
         self.analyses: dict[str, Analysis] = {}
         self.parse_cache = ParseCache()
         """Parsed declarations of the latest check of each file: an edit re-parses its own."""
+        self.checks = CheckCache(self.parse_cache)
+        """Per-declaration checker work and recent results: the incremental re-check."""
         self._dirty: dict[str, None] = {}
         self.shut_down = False
         """Set by the ``shutdown`` request; ``exit`` without it is an unclean end (code 1)."""
@@ -229,7 +232,7 @@ class HrcLanguageServer(LanguageServer):
                 text,
                 buffers,
                 self.encoding,
-                cache=self.parse_cache,
+                checks=self.checks,
             )
             try:
                 an = await _in_daemon_thread(loop, job)
@@ -339,7 +342,7 @@ def build_server(*, debounce: float = 0.0) -> HrcLanguageServer:
         ls.analyses.pop(uri, None)
         ls._dirty.pop(uri, None)
         if doc is not None:
-            ls.parse_cache.clear(doc.path)
+            ls.checks.clear(doc.path)
         ls.text_document_publish_diagnostics(lsp.PublishDiagnosticsParams(uri=uri, diagnostics=[]))
         if doc is not None:
             # documents that included it now read it from disk

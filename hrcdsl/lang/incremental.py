@@ -1,0 +1,314 @@
+"""Incremental re-checking: what the language server does after each edit (docs/lsp.md).
+
+:class:`CheckCache` gives exactly :func:`hrcdsl.lang.check_source`'s result for
+a file's new text while redoing as little as it can prove it may skip:
+
+1. **Whole results by text.** The last few results are kept under their root
+   file's text; a text seen before (an edit undone, an error typed and fixed)
+   returns its result again, after reading every included file once more and
+   finding it unchanged. Programs with inputs the check reads besides their
+   files (``plugin`` lines, plugin behaviors, a ``robot "file.toml"``) are not
+   kept.
+2. **Parsing** goes through the :class:`~hrcdsl.lang.parser.ParseCache`:
+   only the edited top-level declarations are parsed again; every other
+   declaration is the *same object* as in the previous check.
+3. **Pass 2 of the checker per declaration.** The checker's second pass
+   (``Checker._check_decl``: names, arity, types of one declaration) reads
+   the declaration and the tables pass 1 built, and writes only diagnostics,
+   references, used parameters, task edges and listed names. Its outputs are
+   recorded per declaration, and reused when the declaration is the same
+   object as before and the *environment* is unchanged: the same declarations
+   in the same order, where a schema or behavior may have a new body as long
+   as its head (value and span) and kind are the same. Any other change (a
+   declaration added, removed, renamed, moved to another line; a target,
+   variable, define, parameter... edited) re-checks every declaration, as
+   from scratch. A declaration whose pass 2 changes the tables (a plugin
+   behavior loading an entry point) is never reused. Each re-checked
+   declaration runs alone on a copy of the checker (the same tables, empty
+   outputs), and its outputs are merged in declaration order, so the merged
+   state is the one the sequential pass builds.
+
+Pass 1, the global checks (termination, root, robot workspace), the ground
+expansion from the root and the usage warnings run in full every time.
+``tests/lang/test_incremental.py`` checks that random edit sequences give
+the diagnostics of a fresh check after every edit.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from hrcdsl.diagnostics import Diagnostic, Span
+from hrcdsl.lang import CheckResult, _checked, ast
+from hrcdsl.lang.checker import Checker, RefRecord
+from hrcdsl.lang.loader import load_program, read_disk
+from hrcdsl.lang.parser import ParseCache, gc_paused
+from hrcdsl.lang.report import Reporter
+
+Key = tuple[str, int]
+
+
+@dataclass(frozen=True, slots=True)
+class _Pass2:
+    """The outputs of pass 2 for one declaration (what it adds to the checker's state)."""
+
+    decl: ast.Decl
+    diags: tuple[Diagnostic, ...]
+    refs: tuple[RefRecord, ...]
+    used_params: frozenset[str]
+    used_vars: frozenset[str]
+    edges: tuple[tuple[Key, tuple[tuple[Key, Span], ...]], ...]
+    listed: frozenset[str]
+
+
+@dataclass
+class _Memo:
+    """Pass-2 outputs of the latest check of one root file, and the declarations they saw."""
+
+    decls: list[ast.Decl] = field(default_factory=list)
+    flags: tuple[object, ...] = ()
+    records: dict[int, _Pass2] = field(default_factory=dict)
+
+
+def _is_task(d: ast.Decl) -> bool:
+    return isinstance(d, ast.SchemaDecl) or (isinstance(d, ast.BehaviorDecl) and not d.plugin)
+
+
+def _same_environment(old: Sequence[ast.Decl], new: Sequence[ast.Decl]) -> bool:
+    """Whether pass 1 built the same tables for ``new`` as for ``old``, as pass 2 reads them.
+
+    Declarations are the same when they are the same object (the parse cache
+    hands back the same objects for unchanged text) or equal with every span;
+    a schema or behavior with a new body counts as the same when its kind and
+    head (with spans) are.
+    """
+    if len(old) != len(new):
+        return False
+    for a, b in zip(old, new, strict=True):
+        if a is b:
+            continue
+        if _is_task(a) and _is_task(b) and type(a) is type(b):
+            if not _identical(a.head, b.head):  # type: ignore[union-attr]
+                return False
+        elif not _identical(a, b):
+            return False
+    return True
+
+
+def _identical(a: object, b: object) -> bool:
+    """Equal AST values *and* spans (``==`` on AST nodes ignores spans)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, tuple):
+        assert isinstance(b, tuple)
+        return len(a) == len(b) and all(_identical(x, y) for x, y in zip(a, b, strict=True))
+    names = getattr(type(a), "__dataclass_fields__", None)
+    if names is None or isinstance(a, Span):
+        return a == b
+    return all(_identical(getattr(a, n), getattr(b, n)) for n in names)
+
+
+def _table_sizes(c: Checker) -> tuple[object, ...]:
+    """A cheap fingerprint of the tables: every field's size (or the object itself)."""
+    return tuple(
+        len(v) if hasattr(v, "__len__") else id(v) for v in vars(c.t).values()
+    )
+
+
+class _ReusingChecker(Checker):
+    """The checker with pass 2 memoised per declaration (see the module docstring)."""
+
+    def __init__(
+        self, modules: Sequence[ast.Module], *, suggest: bool = True, memo: _Memo,
+        stats: CheckStats,
+    ) -> None:
+        super().__init__(modules, suggest=suggest)
+        self._memo = memo
+        self._stats = stats
+        self._reuse: bool | None = None
+        self._fresh: dict[int, _Pass2] = {}
+
+    def run(self) -> None:
+        """:meth:`Checker.run`, then keep this check's pass-2 records for the next one."""
+        super().run()
+        self._memo.decls = [d for m in self.modules for d in m.items]
+        self._memo.flags = self._flags()
+        self._memo.records = self._fresh
+
+    def _flags(self) -> tuple[object, ...]:
+        return (self.suggest, self.external_writes, self._plugin_failed)
+
+    def _check_decl(self, d: ast.Decl) -> None:
+        if self._reuse is None:  # first call: pass 1 is done, the environment is known
+            memo = self._memo
+            decls = [x for m in self.modules for x in m.items]
+            self._reuse = memo.flags == self._flags() and _same_environment(memo.decls, decls)
+            self._stats.environment_kept += self._reuse
+        rec = self._memo.records.get(id(d)) if self._reuse else None
+        if rec is not None and rec.decl is d:
+            self._stats.reused += 1
+            self._fresh[id(d)] = rec
+        else:
+            self._stats.rechecked += 1
+            rec, keep = self._alone(d)
+            if keep:
+                self._fresh[id(d)] = rec
+        self._merge(rec)
+
+    def _alone(self, d: ast.Decl) -> tuple[_Pass2, bool]:
+        """Pass 2 of ``d`` on a copy of this checker with empty outputs; whether to keep it."""
+        sub = copy.copy(self)
+        sub.rep = Reporter()
+        sub.refs = []
+        sub.used_params = set()
+        sub._used_vars = set()
+        sub._task_edges = {}
+        sub._listed_names = set()
+        before = _table_sizes(self)
+        Checker._check_decl(sub, d)
+        keep = _table_sizes(self) == before and not (
+            isinstance(d, ast.BehaviorDecl) and d.plugin
+        )
+        rec = _Pass2(
+            d,
+            tuple(sub.rep.diags),
+            tuple(sub.refs),
+            frozenset(sub.used_params),
+            frozenset(sub._used_vars),
+            tuple((k, tuple(v)) for k, v in sub._task_edges.items()),
+            frozenset(sub._listed_names),
+        )
+        return rec, keep
+
+    def _merge(self, rec: _Pass2) -> None:
+        """Add one declaration's pass-2 outputs, as running it here would have."""
+        self.rep.diags.extend(rec.diags)
+        self.refs.extend(rec.refs)
+        self.used_params.update(rec.used_params)
+        self._used_vars = set(rec.used_vars)
+        edges = self._task_edges
+        for k, v in rec.edges:
+            edges.setdefault(k, []).extend(v)
+        self._listed_names.update(rec.listed)
+
+
+@dataclass
+class CheckStats:
+    """Counters of what the re-checks reused (for tests and ``bench/lsp.py``)."""
+
+    checks: int = 0
+    results_reused: int = 0
+    """Checks answered by a whole result kept under the same text."""
+    environment_kept: int = 0
+    """Checks whose pass 2 could reuse per-declaration results."""
+    reused: int = 0
+    """Declarations whose pass 2 was reused."""
+    rechecked: int = 0
+    """Declarations whose pass 2 ran."""
+
+
+_Outcome = tuple[str, str]
+"""How reading an included file went: ``("text", text)`` or ``("error", repr)``."""
+
+
+_Kept = tuple[CheckResult, tuple[tuple[str, _Outcome], ...]]
+"""A whole result and what reading each included file gave."""
+
+
+class CheckCache:
+    """State kept between checks of the same files, for :meth:`check` (module docstring).
+
+    ``results``: how many whole results to keep (by root file and text).
+    Safe to share between threads (checks are serialised).
+    """
+
+    def __init__(self, parse_cache: ParseCache | None = None, *, results: int = 3) -> None:
+        self.parse_cache = parse_cache if parse_cache is not None else ParseCache()
+        self.stats = CheckStats()
+        self._keep = results
+        self._memos: dict[tuple[str, bool], _Memo] = {}
+        """Per root file and ``suggest`` flag (a check with syntax errors runs without
+        suggestions: its records must not displace those of the valid text around it)."""
+        self._results: OrderedDict[tuple[str, str], _Kept] = OrderedDict()
+        self._lock = threading.RLock()
+
+    def clear(self, file: str | None = None) -> None:
+        """Forget what was kept for root file ``file`` (for every file when ``None``)."""
+        with self._lock:
+            self.parse_cache.clear(file)
+            if file is None:
+                self._memos.clear()
+                self._results.clear()
+                return
+            for memo_key in [k for k in self._memos if k[0] == file]:
+                del self._memos[memo_key]
+            for text_key in [k for k in self._results if k[0] == file]:
+                del self._results[text_key]
+
+    def check(
+        self, text: str, file: str = "<input>", *, read: Callable[[str], str] | None = None
+    ) -> CheckResult:
+        """Exactly ``check_source(text, file, read=read)``, reusing what earlier checks found."""
+        reader = read or read_disk
+        with self._lock, gc_paused():
+            self.stats.checks += 1
+            kept = self._kept(text, file, reader)
+            if kept is not None:
+                self.stats.results_reused += 1
+                return kept
+            reads: list[tuple[str, _Outcome]] = []
+
+            def recording(path: str) -> str:
+                try:
+                    got = reader(path)
+                except Exception as exc:
+                    reads.append((path, ("error", repr(exc))))
+                    raise
+                reads.append((path, ("text", got)))
+                return got
+
+            loaded = load_program(text, file, recording, cache=self.parse_cache)
+            def make(modules: Sequence[ast.Module], *, suggest: bool = True) -> Checker:
+                memo = self._memos.setdefault((file, suggest), _Memo())
+                return _ReusingChecker(modules, suggest=suggest, memo=memo, stats=self.stats)
+
+            result = _checked(loaded, file, make)
+            if self._keep > 0 and _self_contained(result):
+                self._results[(file, text)] = (result, tuple(reads))
+                self._results.move_to_end((file, text))
+                while len(self._results) > self._keep:
+                    self._results.popitem(last=False)
+            return result
+
+    def _kept(self, text: str, file: str, read: Callable[[str], str]) -> CheckResult | None:
+        got = self._results.get((file, text))
+        if got is None:
+            return None
+        result, reads = got
+        for path, outcome in reads:
+            try:
+                now: _Outcome = ("text", read(path))
+            except Exception as exc:
+                now = ("error", repr(exc))
+            if now != outcome:
+                del self._results[(file, text)]
+                return None
+        self._results.move_to_end((file, text))
+        return result
+
+
+def _self_contained(result: CheckResult) -> bool:
+    """Whether the check read nothing but its files (no plugins, no robot TOML file)."""
+    if result.plugins:
+        return False
+    for m in result.modules.values():
+        for d in m.items:
+            if isinstance(d, ast.PluginDecl) or (isinstance(d, ast.BehaviorDecl) and d.plugin):
+                return False
+            if isinstance(d, ast.RobotDecl) and d.file:
+                return False
+    return True

@@ -1,0 +1,183 @@
+"""The incremental re-check (hrcdsl.lang.incremental) gives exactly a fresh check's result.
+
+Random edit sequences (characters and lines inserted and deleted, names
+broken and fixed, edits undone) on the examples and on generated programs:
+after every edit the reused result must equal ``check_source`` on the new
+text from scratch, diagnostics and symbol index alike.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hrcdsl.lang import check_source
+from hrcdsl.lang.incremental import CheckCache
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = sorted(
+    [*ROOT.glob("examples/*.hrc"), *ROOT.glob("examples/errors/*.hrc")], key=lambda p: p.name
+)
+
+
+def generated(blocks: int, *, params: bool = True) -> str:
+    """A valid program of ``blocks`` independent subtasks (the shape of bench/lsp.py's file)."""
+    out = ["robot iiwa", "balance 0.5", "resource arm", "var tool = tap"]
+    if params:
+        out += ["param lambda = 0.4", "define busy = any I in 1..3: not done0"]
+    for n in range(blocks):
+        out += [
+            f"target t{n} at (0.5, 0.0, 0.2) radius 0.02",
+            f"var done{n} = false",
+            f"schema(task{n},",
+            f"       [(go{n}, tool == tap and not done{n}),",
+            f"        (work{n}, reached(t{n}))],",
+            f"       done{n}).",
+            f"behavior go{n} reach t{n} on arm",
+            f"behavior work{n} tap t{n} on arm then done{n} := true",
+        ]
+    listed = ", ".join(f"(task{i}, true)" for i in range(blocks))
+    out.append(f"schema(main, [{listed}], true).")
+    return "\n".join(out) + "\n"
+
+
+def _same(cache: CheckCache, text: str, file: str) -> None:
+    got = cache.check(text, file)
+    fresh = check_source(text, file)
+    assert got.diagnostics == fresh.diagnostics
+    assert (got.program is None) == (fresh.program is None)
+    assert got.symbols == fresh.symbols
+    assert sorted(got.plugins) == sorted(fresh.plugins)
+
+
+_CHARS = st.sampled_from([*'ax_1 \n(),.:=%"', "x", "go", " and ", "schema", "var "])
+
+
+@st.composite
+def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
+    """One editor change of ``text``: what a user might type, delete, or undo."""
+    kind = draw(
+        st.sampled_from(["insert", "delete", "line", "dup", "rename", "rename", "rename", "undo",
+                         "dot"])
+    )
+    n = len(text)
+    if kind == "insert":
+        at = draw(st.integers(0, n))
+        return text[:at] + draw(_CHARS) + text[at:]
+    if kind == "delete" and n:
+        at = draw(st.integers(0, n - 1))
+        return text[:at] + text[at + draw(st.integers(1, 3)) :]
+    lines = text.split("\n")
+    if kind == "line" and len(lines) > 1:
+        i = draw(st.integers(0, len(lines) - 1))
+        return "\n".join(lines[:i] + lines[i + 1 :])
+    if kind == "dup" and lines:
+        i = draw(st.integers(0, len(lines) - 1))
+        return "\n".join(lines[: i + 1] + lines[i:])
+    if kind == "rename":
+        words = sorted({w for w in _words(text) if len(w) > 1})
+        if words:
+            w = draw(st.sampled_from(words))
+            occurrences = text.count(w)
+            k = draw(st.integers(0, occurrences - 1))
+            at = -1
+            for _ in range(k + 1):
+                at = text.index(w, at + 1)
+            new = w + draw(st.sampled_from(["x", "2", ""]))
+            if w in ("false", "true"):
+                new = draw(st.sampled_from(["0", "tap", new]))
+            return text[:at] + new + text[at + len(w) :]
+    if kind == "undo" and history:
+        return draw(st.sampled_from(history))
+    if kind == "dot" and "." in text:
+        at = draw(st.sampled_from([i for i, c in enumerate(text) if c == "."]))
+        return text[:at] + text[at + 1 :]
+    return text
+
+
+def _words(text: str) -> list[str]:
+    import re
+
+    return re.findall(r"[A-Za-z_][A-Za-z0-9_]*", text)
+
+
+def _run(data: st.DataObject, start: str, file: str, steps: int) -> None:
+    cache = CheckCache(results=2)
+    text = start
+    history = [text]
+    _same(cache, text, file)
+    for _ in range(steps):
+        text = data.draw(_edit(text, history[-4:]))
+        history.append(text)
+        _same(cache, text, file)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data(), st.sampled_from(EXAMPLES))
+def test_random_edits_of_the_examples_check_as_from_scratch(data: st.DataObject, path: Path):
+    _run(data, path.read_bytes().decode("utf-8", "replace"), str(path), 8)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data(), st.integers(1, 4), st.booleans())
+def test_random_edits_of_generated_programs_check_as_from_scratch(
+    data: st.DataObject, blocks: int, params: bool
+):
+    _run(data, generated(blocks, params=params), "/tmp/hrcdsl-incremental.hrc", 10)
+
+
+def test_an_edit_inside_one_schema_rechecks_only_that_schema():
+    text = generated(40)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache(results=0)
+    _same(cache, text, file)
+    before = cache.stats.rechecked
+    for edit in (
+        text.replace("[(go7,", "[(go7x,"),  # E201 in one schema
+        text.replace("[(go7,", "[(go7 ,"),  # valid again, a new text
+        text.replace("[(go7,", "[(go8 ,"),  # valid, another subtask
+    ):
+        _same(cache, edit, file)
+    assert cache.stats.rechecked - before == 3  # one declaration per edit
+    assert cache.stats.environment_kept == 3
+    assert cache.stats.results_reused == 0
+
+
+def test_a_changed_declaration_rechecks_everything():
+    text = generated(5)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache(results=0)
+    _same(cache, text, file)
+    before = cache.stats.rechecked
+    _same(cache, text.replace("var done3 = false", "var done3 = 1"), file)  # a type changes
+    assert cache.stats.rechecked - before == len(check_source(text, file).modules[file].items)
+
+
+def test_a_text_seen_before_returns_its_result_unless_an_include_changed(tmp_path: Path):
+    lib = tmp_path / "lib.hrc"
+    lib.write_text("behavior go monitor\n", "utf-8")
+    main = tmp_path / "main.hrc"
+    text = 'include "lib.hrc"\nschema(s, [(go, true)], true).\n'
+    cache = CheckCache()
+    first = cache.check(text, str(main))
+    assert first.ok
+    cache.check(text.replace("(go,", "(gox,"), str(main))
+    assert cache.check(text, str(main)) is first
+    assert cache.stats.results_reused == 1
+    lib.write_text("behavior goo monitor\n", "utf-8")  # the include changed on disk
+    again = cache.check(text, str(main))
+    assert again is not first and not again.ok
+    assert again.diagnostics == check_source(text, str(main)).diagnostics
+
+
+@pytest.mark.parametrize("line", ['plugin "no.such.module"', "behavior b grasp(t0, 0.02)"])
+def test_programs_reading_plugins_are_not_kept_by_text(line: str):
+    text = generated(1) + line + "\n"
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache()
+    first = cache.check(text, file)
+    assert cache.check(text, file) is not first
+    assert cache.check(text, file).diagnostics == check_source(text, file).diagnostics
