@@ -1,17 +1,24 @@
-"""Latency of live diagnostics on a 5 000-line task file (issue 7's < 200 ms target).
+"""Latency of live diagnostics on a 5 000-line task file (issue 14's < 50 ms target).
 
-Two measurements, both medians over several edits:
+Measurements, all medians over several edits:
 
 * end to end: the real server (``python -m hrcdsl.cli lsp``) in a subprocess,
   driven over stdio by pygls's LanguageClient; the time from sending a
   one-character incremental ``didChange`` to receiving the
-  ``publishDiagnostics`` of that version (edits alternate between
-  introducing an error and fixing it, so half the publications are non-empty);
+  ``publishDiagnostics`` of that version. Edits alternate between
+  introducing an error (``go7`` -> ``go7x``, E201) and fixing it; "new
+  texts" fixes it by turning the ``x`` into a space, so no text repeats and
+  nothing is answered from the results kept by text; "undo" deletes the
+  ``x``, back to a text checked before;
+* a burst: edits sent every 5 ms, faster than checks: the time from the
+  last edit to the diagnostics of its version, and how many versions were
+  checked (stale ones are skipped, never published);
 * in process: the checker alone (``hrcdsl.lang.check_source``, wall and CPU
-  time; from scratch, and with a ``ParseCache`` after the same one-line edits
-  the server sees), and the CPU time of the server's own steps around it (applying the
-  edit, converting diagnostics, answering hover/definition), so the two
-  costs can be told apart on a loaded machine.
+  time; from scratch, with a ``ParseCache``, and with the server's
+  ``CheckCache`` (hrcdsl.lang.incremental) after the same one-character edits),
+  and the CPU time of the server's own steps around it (applying the edit,
+  converting diagnostics, answering hover/definition), so the costs can be
+  told apart on a loaded machine.
 
 Usage: .venv/bin/python bench/lsp.py [--lines 5000] [--edits 9]
 """
@@ -30,10 +37,11 @@ from lsprotocol import types as lsp
 from pygls.lsp.client import LanguageClient
 
 from hrcdsl.lang import ParseCache, check_source
+from hrcdsl.lang.incremental import CheckCache
 from hrcdsl.lsp import analysis
 from hrcdsl.lsp.documents import Document
 
-TARGET_S = 0.200
+TARGET_S = 0.050
 
 
 def program(lines: int) -> str:
@@ -56,14 +64,30 @@ def program(lines: int) -> str:
     return "\n".join(out) + "\n"
 
 
-async def end_to_end(text: str, edits: int) -> tuple[list[float], list[int]]:
-    """Seconds from didChange to its diagnostics, and the number of diagnostics each time."""
+def edited(text: str, k: int, fresh: bool) -> str:
+    """The text after edits 0..k of :func:`end_to_end` (``go7`` -> ``go7x`` and a fix)."""
+    at = text.index("[(go7,") + len("[(go7")
+    spaces = (k + 1) // 2 if fresh else 0
+    return text[:at] + " " * spaces + ("x" if k % 2 == 0 else "") + text[at:]
+
+
+async def end_to_end(
+    text: str, edits: int, *, fresh: bool = True, burst: int = 0
+) -> tuple[list[float], list[int], int]:
+    """Seconds from didChange to its diagnostics, the number of diagnostics each time,
+    and the number of versions published.
+
+    ``fresh``: the fix turns the ``x`` into a space (every text new); else it deletes it.
+    ``burst``: instead, send that many edits 5 ms apart and time only the last one.
+    """
     client = LanguageClient("hrcdsl-bench", "1")
     got: dict[int | None, asyncio.Future[int]] = {}
+    published: list[int | None] = []
     loop = asyncio.get_running_loop()
 
     @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
     def _on(params: lsp.PublishDiagnosticsParams) -> None:
+        published.append(params.version)
         fut = got.get(params.version)
         if fut is not None and not fut.done():
             fut.set_result(len(params.diagnostics))
@@ -80,19 +104,22 @@ async def end_to_end(text: str, edits: int) -> tuple[list[float], list[int]]:
             lsp.DidOpenTextDocumentParams(lsp.TextDocumentItem(uri, "hrc", 1, text))
         )
         await asyncio.wait_for(got[1], 120)
+        published.clear()
         # the edit: "go7" in the use on line `line` becomes "go7x" (E201) and back
         lines = text.split("\n")
         line = next(i for i, s in enumerate(lines) if s.startswith("       [(go7,"))
         col = lines[line].index("go7") + 3
         times, counts = [], []
-        for k in range(edits):
+        n = burst or edits
+        for k in range(n):
             version = k + 2
+            at = col + ((k + 1) // 2 if fresh else 0)
             if k % 2 == 0:
-                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col))
+                rng = lsp.Range(lsp.Position(line, at), lsp.Position(line, at))
                 new = "x"
             else:
-                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col + 1))
-                new = ""
+                rng = lsp.Range(lsp.Position(line, at - 1), lsp.Position(line, at))
+                new = " " if fresh else ""
             got[version] = loop.create_future()
             t0 = time.perf_counter()
             client.text_document_did_change(
@@ -101,12 +128,15 @@ async def end_to_end(text: str, edits: int) -> tuple[list[float], list[int]]:
                     [lsp.TextDocumentContentChangePartial(rng, new)],
                 )
             )
+            if burst and k < n - 1:
+                await asyncio.sleep(0.005)
+                continue
             counts.append(await asyncio.wait_for(got[version], 120))
             times.append(time.perf_counter() - t0)
     await client.shutdown_async(None)
     client.exit(None)
     await client.stop()
-    return times, counts
+    return times, counts, len(published)
 
 
 def in_process(text: str, runs: int) -> tuple[list[float], list[float]]:
@@ -120,19 +150,30 @@ def in_process(text: str, runs: int) -> tuple[list[float], list[float]]:
     return wall, cpu
 
 
-def in_process_cached(text: str, runs: int) -> tuple[list[float], list[float]]:
-    """Wall and CPU seconds of ``check_source`` with a warm ``ParseCache``, per edit.
+def in_process_cached(
+    text: str, runs: int, *, incremental: bool, fresh: bool = True
+) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of a re-check per edit (the edits of :func:`end_to_end`).
 
-    The edits alternate as in :func:`end_to_end` (``go7`` -> ``go7x`` and back).
+    ``incremental``: the server's :class:`CheckCache` (with ``fresh`` every text
+    is new: nothing is answered from the results kept by text); else
+    ``check_source`` with a ``ParseCache``.
     """
     path = "/tmp/hrcdsl-bench-big.hrc"
     cache = ParseCache()
-    check_source(text, path, cache=cache)
-    broken = text.replace("[(go7,", "[(go7x,", 1)
+    checks = CheckCache(cache)
+
+    def check(t: str) -> object:
+        if incremental:
+            return checks.check(t, path)
+        return check_source(t, path, cache=cache)
+
+    check(text)
     wall, cpu = [], []
     for k in range(runs):
+        t = edited(text, k, fresh)
         c0, t0 = time.process_time(), time.perf_counter()
-        check_source(broken if k % 2 == 0 else text, path, cache=cache)
+        check(t)
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return wall, cpu
@@ -186,27 +227,37 @@ def main() -> None:
 
     runs = max(3, args.edits // 2)
     check, cpu = in_process(text, runs)
-    cached, cached_cpu = in_process_cached(text, args.edits)
+    parsed, _ = in_process_cached(text, args.edits, incremental=False)
+    inc, inc_cpu = in_process_cached(text, args.edits, incremental=True)
+    undo, _ = in_process_cached(text, args.edits, incremental=True, fresh=False)
     own = server_own(text, runs)
-    e2e, counts = asyncio.run(end_to_end(text, args.edits))
+    e2e, counts, _ = asyncio.run(end_to_end(text, args.edits))
     assert counts[::2] == [1] * len(counts[::2]) and not any(counts[1::2]), counts
+    e2e_undo, _, _ = asyncio.run(end_to_end(text, args.edits, fresh=False))
+    bursts = [asyncio.run(end_to_end(text, 0, burst=10)) for _ in range(3)]
+    e2e_burst = [b[0][0] for b in bursts]
     small = program(100)  # the edited line is in the 8th block
-    e2e_small, _ = asyncio.run(end_to_end(small, args.edits))
+    e2e_small, _, _ = asyncio.run(end_to_end(small, args.edits))
 
     def ms(xs: list[float]) -> str:
         return f"{statistics.median(xs) * 1000:7.1f} ms"
 
     print(f"file: {n_lines} lines, {len(text)} characters; medians over {args.edits} edits")
     print(f"end to end  didChange -> publishDiagnostics  {ms(e2e)}  (min {min(e2e) * 1000:.1f} ms)")
+    print(f"end to end  same, undo (texts seen before)  {ms(e2e_undo)}")
     print(f"end to end  same, {small.count(chr(10))}-line file           {ms(e2e_small)}")
+    print(f"end to end  last of 10 edits 5 ms apart      {ms(e2e_burst)}  "
+          f"({statistics.median(b[2] for b in bursts):.0f} of 10 versions published)")
     print(f"in process  check_source wall               {ms(check)}")
     print(f"in process  check_source CPU                {ms(cpu)}")
-    print(f"in process  same, cached, after each edit   {ms(cached)}")
-    print(f"in process  same, cached, CPU               {ms(cached_cpu)}")
+    print(f"in process  same, ParseCache, after an edit {ms(parsed)}")
+    print(f"in process  CheckCache, after an edit       {ms(inc)}")
+    print(f"in process  CheckCache, CPU                 {ms(inc_cpu)}")
+    print(f"in process  CheckCache, undo                {ms(undo)}")
     for name, xs in own.items():
         print(f"server only {name + ' CPU':32s}{ms(xs)}")
-    share = statistics.median(cached) / statistics.median(e2e)
-    print(f"checker (cached) share of the end-to-end latency: {share:.0%}")
+    share = statistics.median(inc) / statistics.median(e2e)
+    print(f"checker (incremental) share of the end-to-end latency: {share:.0%}")
     ratio = statistics.median(e2e) / TARGET_S
     verdict = "meets" if ratio <= 1 else "misses"
     print(f"ratio to the {TARGET_S * 1000:.0f} ms target: {ratio:.2f} ({verdict} it)")

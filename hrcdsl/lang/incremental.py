@@ -28,7 +28,11 @@ a file's new text while redoing as little as it can prove it may skip:
    outputs), and its outputs are merged in declaration order, so the merged
    state is the one the sequential pass builds.
 
-Pass 1, the global checks (termination, root, robot workspace), the ground
+4. **The robot workspace check** (E504 for every target, the costliest of the
+   global checks) is reused with pass 2, while the robot's config file has the
+   same size, inode and modification time.
+
+Pass 1, the other global checks (termination, root), the ground
 expansion from the root and the usage warnings run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
 the diagnostics of a fresh check after every edit.
@@ -37,6 +41,8 @@ the diagnostics of a fresh check after every edit.
 from __future__ import annotations
 
 import copy
+import importlib.resources
+import os
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
@@ -48,6 +54,7 @@ from hrcdsl.lang.checker import Checker, RefRecord
 from hrcdsl.lang.loader import load_program, read_disk
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.report import Reporter
+from hrcdsl.robotmodel import Workspace, robot_file_path
 
 Key = tuple[str, int]
 
@@ -72,6 +79,32 @@ class _Memo:
     decls: list[ast.Decl] = field(default_factory=list)
     flags: tuple[object, ...] = ()
     records: dict[int, _Pass2] = field(default_factory=dict)
+    robot: _Robot | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class _Robot:
+    """The robot check's outputs (E207, W605, E504) and the robot file they were read from."""
+
+    file: tuple[object, ...]
+    diags: tuple[Diagnostic, ...]
+    workspace: Workspace | None
+
+
+def _robot_file(decl: ast.RobotDecl) -> tuple[object, ...] | None:
+    """Path, size, inode and modification time of the robot config ``decl`` reads (``None``:
+    none can be found, so nothing is kept)."""
+    name = decl.name.name
+    path = (
+        robot_file_path(name, decl.span.file)
+        if decl.file
+        else str(importlib.resources.files("hrcdsl") / "robots" / f"{name}.toml")
+    )
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return (path, st.st_size, st.st_ino, st.st_mtime_ns)
 
 
 def _is_task(d: ast.Decl) -> bool:
@@ -131,6 +164,7 @@ class _ReusingChecker(Checker):
         self._stats = stats
         self._reuse: bool | None = None
         self._fresh: dict[int, _Pass2] = {}
+        self._robot_kept: _Robot | None = None
 
     def run(self) -> None:
         """:meth:`Checker.run`, then keep this check's pass-2 records for the next one."""
@@ -138,6 +172,23 @@ class _ReusingChecker(Checker):
         self._memo.decls = [d for m in self.modules for d in m.items]
         self._memo.flags = self._flags()
         self._memo.records = self._fresh
+        self._memo.robot = self._robot_kept
+
+    def _robot(self) -> None:
+        """The robot check, reused while the declarations and the robot's file are unchanged."""
+        decl = self.t.robot
+        file = _robot_file(decl) if decl is not None else None
+        kept = self._memo.robot
+        if file is not None and self._reuse and kept is not None and kept.file == file:
+            self._stats.robot_reused += 1
+            self.rep.diags.extend(kept.diags)
+            self.t.workspace = kept.workspace
+            self._robot_kept = kept
+            return
+        n = len(self.rep.diags)
+        super()._robot()
+        if file is not None:
+            self._robot_kept = _Robot(file, tuple(self.rep.diags[n:]), self.t.workspace)
 
     def _flags(self) -> tuple[object, ...]:
         return (self.suggest, self.external_writes, self._plugin_failed)
@@ -209,6 +260,8 @@ class CheckStats:
     """Declarations whose pass 2 was reused."""
     rechecked: int = 0
     """Declarations whose pass 2 ran."""
+    robot_reused: int = 0
+    """Checks that reused the robot workspace check (E504)."""
 
 
 _Outcome = tuple[str, str]
