@@ -92,8 +92,10 @@ class _Robot:
 
 
 def _robot_file(decl: ast.RobotDecl) -> tuple[object, ...] | None:
-    """Path, size, inode and modification time of the robot config ``decl`` reads (``None``:
-    none can be found, so nothing is kept)."""
+    """Path, size, inode and modification time of the robot config ``decl`` reads.
+
+    ``None`` when there is none to find (nothing is kept then).
+    """
     name = decl.name.name
     path = (
         robot_file_path(name, decl.span.file)
