@@ -36,7 +36,7 @@ from hrcdsl.lang.loader import (
 )
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.symbols import Reference, Symbol, SymbolIndex, build_index
-from hrcdsl.lang.tables import match
+from hrcdsl.lang.tables import Tables, match
 from hrcdsl.ltm import PluginPrimitive, PluginSensor, Program, Term
 from hrcdsl.robotmodel import robot_file_path
 
@@ -137,11 +137,15 @@ def _check(
 
 
 def _checked(
-    loaded: Loaded, file: str, make_checker: Callable[..., Checker] = Checker
+    loaded: Loaded,
+    file: str,
+    make_checker: Callable[..., Checker] = Checker,
+    make_library: Callable[[Tables], CompiledLibrary] = CompiledLibrary,
 ) -> CheckResult:
-    """The check of loaded modules; ``make_checker`` builds the :class:`Checker`.
+    """The check of loaded modules; ``make_checker`` builds the :class:`Checker` and
+    ``make_library`` the :class:`CompiledLibrary` of the ground expansion.
 
-    (The incremental re-check, :mod:`hrcdsl.lang.incremental`, passes one that reuses results.)
+    (The incremental re-check, :mod:`hrcdsl.lang.incremental`, passes ones that reuse results.)
     """
     diags = list(loaded.diags)
     syntax_broken = any(d.code in _INPUT_CODES for d in diags)
@@ -157,7 +161,7 @@ def _checked(
     program: Program | None = None
     t = checker.t
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
-        lib = CompiledLibrary(t)
+        lib = make_library(t)
         root_span = t.root.term.span if t.root is not None else None
         usage, ground = expand(lib, checker.root_term, root_span)
         diags.extend(ground)

@@ -32,8 +32,15 @@ a file's new text while redoing as little as it can prove it may skip:
    global checks) is reused with pass 2, while the robot's config file has the
    same size, inode and modification time.
 
-Pass 1, the other global checks (termination, root), the ground
-expansion from the root and the usage warnings run in full every time.
+5. **The ground expansion from the root** (``compiler.expand``) reuses the
+   previous expansion's grounded task instances while pass 2 may be reused
+   (the same tables): an instance is taken again when its term chooses the
+   same clause object (so an unchanged body) and starts from the same
+   condition budget; only the instances of edited clauses are grounded anew.
+   The breadth-first walk itself, its dependency closure and the usage
+   warnings still run over the whole tree.
+
+Pass 1 and the other global checks (termination, root) run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
 the diagnostics of a fresh check after every edit.
 """
@@ -51,6 +58,9 @@ from dataclasses import dataclass, field
 from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import CheckResult, _checked, ast
 from hrcdsl.lang.checker import Checker, RefRecord
+from hrcdsl.lang.compiler import MAX_EXPANSION_DEPTH, CompiledLibrary, _GInst
+from hrcdsl.lang.tables import GVal, Tables, TaskDecl
+from hrcdsl.ltm import Term
 from hrcdsl.lang.loader import load_program, read_disk
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.report import Reporter
@@ -80,6 +90,7 @@ class _Memo:
     flags: tuple[object, ...] = ()
     records: dict[int, _Pass2] = field(default_factory=dict)
     robot: _Robot | None = None
+    instances: dict[Term, _Ground] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,6 +186,8 @@ class _ReusingChecker(Checker):
         self._memo.flags = self._flags()
         self._memo.records = self._fresh
         self._memo.robot = self._robot_kept
+        if not self._reuse:  # the instances kept were grounded with other tables
+            self._memo.instances = {}
 
     def _robot(self) -> None:
         """The robot check, reused while the declarations and the robot's file are unchanged."""
@@ -249,6 +262,71 @@ class _ReusingChecker(Checker):
         self._listed_names.update(rec.listed)
 
 
+@dataclass(frozen=True, slots=True)
+class _Ground:
+    """One grounded task instance of the expansion, with what building it read and spent."""
+
+    clause: ast.Decl
+    inst: _GInst
+    used_params: frozenset[str]
+    budget_before: int
+    budget_after: int
+
+
+class _ReusingLibrary(CompiledLibrary):
+    """The compiled library with instances grounded by the previous check reused.
+
+    ``seed`` holds the previous expansion's instances; one is taken again when its
+    term still chooses the *same clause object* (so its body is unchanged), the
+    tables are the same (the caller passes an empty seed otherwise) and the
+    condition budget it started from is the same; the expansion-depth bookkeeping
+    of :meth:`CompiledLibrary.ground_instance` is done as there.
+    """
+
+    def __init__(self, tables: Tables, seed: dict[Term, _Ground], stats: CheckStats) -> None:
+        super().__init__(tables)
+        self.seed = seed
+        self.grounded: dict[Term, _Ground] = {}
+        """This expansion's instances (the next check's seed)."""
+        self._stats = stats
+
+    def ground_instance(self, term: Term) -> _GInst:
+        """:meth:`CompiledLibrary.ground_instance`, reusing a seeded instance when it may."""
+        if term in self._ground:
+            return self._ground[term]
+        old = self.seed.get(term)
+        if old is not None and old.budget_before == self._budget:
+            try:
+                clause, _env = self._match(term)
+            except KeyError:
+                clause = None
+            depth = self._depth.setdefault(term, 0)
+            if clause is old.clause and depth <= MAX_EXPANSION_DEPTH:
+                g = old.inst
+                for st in g.subtasks:
+                    d = self._depth.get(st[0])
+                    if d is None or d > depth + 1:
+                        self._depth[st[0]] = depth + 1
+                self._ground[term] = g
+                self.used_params.update(old.used_params)
+                self._budget = old.budget_after
+                self.grounded[term] = old
+                self._stats.instances_reused += 1
+                return g
+        return super().ground_instance(term)
+
+    def _build(self, term: Term, clause: TaskDecl, env: dict[str, GVal]) -> _GInst:
+        params = set(self.used_params)
+        budget = self._budget
+        g = super()._build(term, clause, env)
+        if not (isinstance(clause, ast.BehaviorDecl) and clause.plugin):
+            self.grounded[term] = _Ground(
+                clause, g, frozenset(self.used_params - params), budget, self._budget
+            )
+        self._stats.instances_built += 1
+        return g
+
+
 @dataclass
 class CheckStats:
     """Counters of what the re-checks reused (for tests and ``bench/lsp.py``)."""
@@ -264,6 +342,10 @@ class CheckStats:
     """Declarations whose pass 2 ran."""
     robot_reused: int = 0
     """Checks that reused the robot workspace check (E504)."""
+    instances_reused: int = 0
+    """Task instances of the ground expansion taken from the previous check."""
+    instances_built: int = 0
+    """Task instances grounded anew."""
 
 
 _Outcome = tuple[str, str]
@@ -327,11 +409,23 @@ class CheckCache:
                 return got
 
             loaded = load_program(text, file, recording, cache=self.parse_cache)
+            made: list[_ReusingChecker] = []
+            libs: list[_ReusingLibrary] = []
+
             def make(modules: Sequence[ast.Module], *, suggest: bool = True) -> Checker:
                 memo = self._memos.setdefault((file, suggest), _Memo())
-                return _ReusingChecker(modules, suggest=suggest, memo=memo, stats=self.stats)
+                made.append(_ReusingChecker(modules, suggest=suggest, memo=memo, stats=self.stats))
+                return made[-1]
 
-            result = _checked(loaded, file, make)
+            def library(tables: Tables) -> CompiledLibrary:
+                checker = made[-1]
+                seed = checker._memo.instances if checker._reuse else {}
+                libs.append(_ReusingLibrary(tables, seed, self.stats))
+                return libs[-1]
+
+            result = _checked(loaded, file, make, library)
+            if libs:  # the expansion ran: its instances seed the next one
+                made[-1]._memo.instances = libs[-1].grounded
             if self._keep > 0 and _self_contained(result):
                 self._results[(file, text)] = (result, tuple(reads))
                 self._results.move_to_end((file, text))

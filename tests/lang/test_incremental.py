@@ -8,6 +8,7 @@ text from scratch, diagnostics and symbol index alike.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -60,8 +61,8 @@ _CHARS = st.sampled_from([*'ax_1 \n(),.:=%"', "x", "go", " and ", "schema", "var
 def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
     """One editor change of ``text``: what a user might type, delete, or undo."""
     kind = draw(
-        st.sampled_from(["insert", "delete", "line", "dup", "rename", "rename", "rename", "undo",
-                         "dot"])
+        st.sampled_from(["insert", "delete", "line", "dup", "rename", "rename", "swap", "swap",
+                         "undo", "dot"])
     )
     n = len(text)
     if kind == "insert":
@@ -90,6 +91,15 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
             if w in ("false", "true"):
                 new = draw(st.sampled_from(["0", "tap", new]))
             return text[:at] + new + text[at + len(w) :]
+    if kind == "swap":  # one name for a similar one (go1 for go0): often a valid, new program
+        words = sorted({w for w in _words(text) if len(w) > 1})
+        if words:
+            w = draw(st.sampled_from(words))
+            stem = w.rstrip("0123456789")
+            similar = [x for x in words if x != w and x.rstrip("0123456789") == stem]
+            other = draw(st.sampled_from(similar or words))
+            at = draw(st.sampled_from([m.start() for m in re.finditer(rf"\b{w}\b", text)]))
+            return text[:at] + other + text[at + len(w) :]
     if kind == "undo" and history:
         return draw(st.sampled_from(history))
     if kind == "dot" and "." in text:
@@ -99,8 +109,6 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
 
 
 def _words(text: str) -> list[str]:
-    import re
-
     return re.findall(r"[A-Za-z_][A-Za-z0-9_]*", text)
 
 
@@ -181,3 +189,19 @@ def test_programs_reading_plugins_are_not_kept_by_text(line: str):
     first = cache.check(text, file)
     assert cache.check(text, file) is not first
     assert cache.check(text, file).diagnostics == check_source(text, file).diagnostics
+
+
+def test_instances_grounded_with_other_tables_are_not_reused():
+    # A grounds main with n = 1; B changes n and breaks a body (no expansion runs);
+    # C fixes the body: same declarations as B, but not as A, so main is grounded anew
+    a = (
+        "resource arm\nvar k(1..2) = false\nparam n = 1\n"
+        "schema(main, [(go, not k(n))], true).\nbehavior go monitor on arm\n"
+    )
+    b = a.replace("n = 1", "n = 3").replace("on arm", "on arm until zzz")
+    c = b.replace("on arm until zzz", "on arm")
+    cache = CheckCache(results=0)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    for text in (a, b, c):
+        _same(cache, text, file)
+    assert [d.code for d in cache.check(c, file).diagnostics] == ["E503"]
