@@ -59,11 +59,11 @@ from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import CheckResult, _checked, ast
 from hrcdsl.lang.checker import Checker, RefRecord
 from hrcdsl.lang.compiler import MAX_EXPANSION_DEPTH, CompiledLibrary, _GInst
-from hrcdsl.lang.tables import GVal, Tables, TaskDecl
-from hrcdsl.ltm import Term
 from hrcdsl.lang.loader import load_program, read_disk
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.report import Reporter
+from hrcdsl.lang.tables import GVal, Tables, TaskDecl
+from hrcdsl.ltm import Term
 from hrcdsl.robotmodel import Workspace, robot_file_path
 
 Key = tuple[str, int]
