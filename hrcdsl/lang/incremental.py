@@ -40,7 +40,9 @@ a file's new text while redoing as little as it can prove it may skip:
    The breadth-first walk itself, its dependency closure and the usage
    warnings still run over the whole tree.
 
-Pass 1 and the other global checks (termination, root) run in full every time.
+The 'did you mean' name indexes and the termination check (E306, reused
+while the task edges are the same in the same order) are kept too. Pass 1
+and the root check run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
 the diagnostics of a fresh check after every edit.
 """
@@ -62,6 +64,7 @@ from hrcdsl.lang.compiler import MAX_EXPANSION_DEPTH, CompiledLibrary, _GInst
 from hrcdsl.lang.loader import load_program, read_disk
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.report import Reporter
+from hrcdsl.lang.suggest import NameIndex
 from hrcdsl.lang.tables import GVal, Tables, TaskDecl
 from hrcdsl.ltm import Term
 from hrcdsl.robotmodel import Workspace, robot_file_path
@@ -91,6 +94,12 @@ class _Memo:
     records: dict[int, _Pass2] = field(default_factory=dict)
     robot: _Robot | None = None
     instances: dict[Term, _Ground] = field(default_factory=dict)
+    name_indexes: dict[str, NameIndex] = field(default_factory=dict)
+    """The checker's 'did you mean' indexes (a function of the tables)."""
+    termination: tuple[list[tuple[Key, list[tuple[Key, Span]]]], tuple[Diagnostic, ...]] | None = (
+        None
+    )
+    """The task edges of the last termination check (E306) and what it reported."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,8 +195,20 @@ class _ReusingChecker(Checker):
         self._memo.flags = self._flags()
         self._memo.records = self._fresh
         self._memo.robot = self._robot_kept
+        self._memo.name_indexes = dict(self._indexes)
         if not self._reuse:  # the instances kept were grounded with other tables
             self._memo.instances = {}
+
+    def _termination(self) -> None:
+        """E306 (schema cycles), reused while the task edges are the same, in the same order."""
+        edges = [(k, list(v)) for k, v in self._task_edges.items()]
+        kept = self._memo.termination
+        if self._reuse and kept is not None and kept[0] == edges:
+            self.rep.diags.extend(kept[1])
+            return
+        n = len(self.rep.diags)
+        super()._termination()
+        self._memo.termination = (edges, tuple(self.rep.diags[n:]))
 
     def _robot(self) -> None:
         """The robot check, reused while the declarations and the robot's file are unchanged."""
@@ -214,6 +235,9 @@ class _ReusingChecker(Checker):
             decls = [x for m in self.modules for x in m.items]
             self._reuse = memo.flags == self._flags() and _same_environment(memo.decls, decls)
             self._stats.environment_kept += self._reuse
+            if self._reuse:  # the same tables: the same name indexes
+                for kind, index in memo.name_indexes.items():
+                    self._indexes.setdefault(kind, index)
         rec = self._memo.records.get(id(d)) if self._reuse else None
         if rec is not None and rec.decl is d:
             self._stats.reused += 1
