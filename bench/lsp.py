@@ -67,8 +67,8 @@ def program(lines: int) -> str:
 def edited(text: str, k: int, fresh: bool) -> str:
     """The text after edits 0..k of :func:`end_to_end` (``go7`` -> ``go7x`` and a fix)."""
     at = text.index("[(go7,") + len("[(go7")
-    spaces = (k + 1) // 2 if fresh else 0
-    return text[:at] + " " * spaces + ("x" if k % 2 == 0 else "") + text[at:]
+    spaces = (k + 1) // 2 if fresh else 0  # each fix so far turned an x into a space
+    return text[:at] + ("x" if k % 2 == 0 else "") + " " * spaces + text[at:]
 
 
 async def end_to_end(
@@ -113,12 +113,11 @@ async def end_to_end(
         n = burst or edits
         for k in range(n):
             version = k + 2
-            at = col + ((k + 1) // 2 if fresh else 0)
-            if k % 2 == 0:
-                rng = lsp.Range(lsp.Position(line, at), lsp.Position(line, at))
+            if k % 2 == 0:  # go7 -> go7x (E201)
+                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col))
                 new = "x"
-            else:
-                rng = lsp.Range(lsp.Position(line, at - 1), lsp.Position(line, at))
+            else:  # the x becomes a space (fresh) or goes
+                rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col + 1))
                 new = " " if fresh else ""
             got[version] = loop.create_future()
             t0 = time.perf_counter()
@@ -244,6 +243,8 @@ def main() -> None:
 
     print(f"file: {n_lines} lines, {len(text)} characters; medians over {args.edits} edits")
     print(f"end to end  didChange -> publishDiagnostics  {ms(e2e)}  (min {min(e2e) * 1000:.1f} ms)")
+    print(f"end to end  of which the E201 edits         {ms(e2e[::2])}")
+    print(f"end to end  of which the fixes (valid)       {ms(e2e[1::2])}")
     print(f"end to end  same, undo (texts seen before)  {ms(e2e_undo)}")
     print(f"end to end  same, {small.count(chr(10))}-line file           {ms(e2e_small)}")
     print(f"end to end  last of 10 edits 5 ms apart      {ms(e2e_burst)}  "
@@ -253,6 +254,8 @@ def main() -> None:
     print(f"in process  same, ParseCache, after an edit {ms(parsed)}")
     print(f"in process  CheckCache, after an edit       {ms(inc)}")
     print(f"in process  CheckCache, CPU                 {ms(inc_cpu)}")
+    print(f"in process  CheckCache, CPU, E201 edits     {ms(inc_cpu[::2])}")
+    print(f"in process  CheckCache, CPU, fixes (valid)  {ms(inc_cpu[1::2])}")
     print(f"in process  CheckCache, undo                {ms(undo)}")
     for name, xs in own.items():
         print(f"server only {name + ' CPU':32s}{ms(xs)}")

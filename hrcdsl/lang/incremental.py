@@ -40,9 +40,17 @@ a file's new text while redoing as little as it can prove it may skip:
    The breadth-first walk itself, its dependency closure and the usage
    warnings still run over the whole tree.
 
+6. **Pass 1** (collecting the declarations into the tables) is replayed: when
+   the environment is the same and every declaration but re-parsed schemas and
+   behaviors is the same object, the checker's state after pass 1 of the
+   previous check is restored (its containers copied two levels down) with the
+   new schema and behavior objects put in place of the old ones in the tables.
+   Programs with ``plugin`` lines always run pass 1.
+
 The 'did you mean' name indexes and the termination check (E306, reused
-while the task edges are the same in the same order) are kept too. Pass 1
-and the root check run in full every time.
+while the task edges are the same in the same order) are kept too. The
+clause patterns (``_clauses``), the root check, the breadth-first walk of
+the expansion and the warnings after it run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
 the diagnostics of a fresh check after every edit.
 """
@@ -94,12 +102,53 @@ class _Memo:
     records: dict[int, _Pass2] = field(default_factory=dict)
     robot: _Robot | None = None
     instances: dict[Term, _Ground] = field(default_factory=dict)
+    after_pass1: dict[str, object] | None = None
+    """The checker's state after pass 1 of :attr:`decls` (none for programs with plugins)."""
     name_indexes: dict[str, NameIndex] = field(default_factory=dict)
     """The checker's 'did you mean' indexes (a function of the tables)."""
     termination: tuple[list[tuple[Key, list[tuple[Key, Span]]]], tuple[Diagnostic, ...]] | None = (
         None
     )
     """The task edges of the last termination check (E306) and what it reported."""
+
+
+_INPUTS = frozenset({"modules", "suggest", "external_writes"})
+"""Checker attributes set from its arguments: never restored from another check."""
+_OWN = frozenset({"_memo", "_stats", "_reuse", "_fresh", "_robot_kept", "_decls", "_left",
+                  "_replay", "_after_pass1"})
+
+
+def _copied(v: object) -> object:
+    """``v`` with its own containers two levels down (the later passes change some in place:
+    ``_clauses`` drops duplicate clauses from ``t.tasks``' lists).
+    """
+    if isinstance(v, Tables):
+        t = copy.copy(v)
+        for f in v.__dataclass_fields__:
+            setattr(t, f, _copied(getattr(v, f)))
+        return t
+    if isinstance(v, Reporter):
+        assert not v.is_quiet
+        rep = Reporter()
+        rep.diags = list(v.diags)
+        return rep
+    if isinstance(v, dict):
+        if not any(isinstance(x, list | dict | set) for x in v.values()):
+            return v.copy()
+        return {k: x.copy() if isinstance(x, list | dict | set) else x for k, x in v.items()}
+    if isinstance(v, list | set):
+        return v.copy()
+    return v
+
+
+def _snapshot(c: Checker) -> dict[str, object]:
+    """The checker's state (after pass 1), copied so that later passes leave it alone."""
+    return {k: _copied(v) for k, v in vars(c).items() if k not in _INPUTS and k not in _OWN}
+
+
+def _restore(c: Checker, state: dict[str, object]) -> None:
+    for k, v in state.items():
+        setattr(c, k, _copied(v))
 
 
 @dataclass(frozen=True, slots=True)
@@ -187,17 +236,61 @@ class _ReusingChecker(Checker):
         self._reuse: bool | None = None
         self._fresh: dict[int, _Pass2] = {}
         self._robot_kept: _Robot | None = None
+        self._decls = [d for m in modules for d in m.items]
+        self._left = len(self._decls)
+        """Pass-1 declarations still to come."""
+        self._replay: bool | None = None
+        self._after_pass1: dict[str, object] | None = None
 
     def run(self) -> None:
         """:meth:`Checker.run`, then keep this check's pass-2 records for the next one."""
         super().run()
-        self._memo.decls = [d for m in self.modules for d in m.items]
+        self._memo.decls = self._decls
+        self._memo.after_pass1 = self._after_pass1
         self._memo.flags = self._flags()
         self._memo.records = self._fresh
         self._memo.robot = self._robot_kept
         self._memo.name_indexes = dict(self._indexes)
         if not self._reuse:  # the instances kept were grounded with other tables
             self._memo.instances = {}
+
+    def _collect(self, d: ast.Decl) -> None:
+        """Pass 1, or at its last declaration the state it left last time (module docstring)."""
+        if self._replay is None:
+            memo = self._memo
+            self._replay = (
+                memo.after_pass1 is not None
+                and memo.flags[:2] == self._flags()[:2]
+                and not any(isinstance(x, ast.PluginDecl) for x in self._decls)
+                and _same_environment(memo.decls, self._decls)
+                # the tables refer to declarations: every one not re-parsed is the same object
+                and all(
+                    a is b or _is_task(b)
+                    for a, b in zip(memo.decls, self._decls, strict=True)
+                )
+            )
+            self._stats.pass1_replayed += self._replay
+        self._left -= 1
+        if not self._replay:
+            super()._collect(d)
+            if self._left == 0 and not any(isinstance(x, ast.PluginDecl) for x in self._decls):
+                self._after_pass1 = _snapshot(self)
+            return
+        if self._left == 0:
+            kept = self._memo.after_pass1
+            assert kept is not None
+            # a schema or behavior with a new body is the new object in the tables (the
+            # kept state is patched: it always holds the objects of the latest check)
+            kept_t = kept["t"]
+            assert isinstance(kept_t, Tables)
+            tasks = kept_t.tasks
+            for old, new in zip(self._memo.decls, self._decls, strict=True):
+                if old is not new:
+                    assert isinstance(new, ast.SchemaDecl | ast.BehaviorDecl)  # by _collect
+                    key = (new.head.name, new.head.arity)
+                    tasks[key] = [new if c is old else c for c in tasks[key]]
+            _restore(self, kept)
+            self._after_pass1 = kept
 
     def _termination(self) -> None:
         """E306 (schema cycles), reused while the task edges are the same, in the same order."""
@@ -366,6 +459,8 @@ class CheckStats:
     """Declarations whose pass 2 ran."""
     robot_reused: int = 0
     """Checks that reused the robot workspace check (E504)."""
+    pass1_replayed: int = 0
+    """Checks that took pass 1's tables from the previous check instead of collecting."""
     instances_reused: int = 0
     """Task instances of the ground expansion taken from the previous check."""
     instances_built: int = 0

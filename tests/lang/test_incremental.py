@@ -98,7 +98,7 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
             stem = w.rstrip("0123456789")
             similar = [x for x in words if x != w and x.rstrip("0123456789") == stem]
             other = draw(st.sampled_from(similar or words))
-            at = draw(st.sampled_from([m.start() for m in re.finditer(rf"\b{w}\b", text)]))
+            at = draw(st.sampled_from([m.start() for m in _WORD.finditer(text) if m[0] == w]))
             return text[:at] + other + text[at + len(w) :]
     if kind == "undo" and history:
         return draw(st.sampled_from(history))
@@ -108,8 +108,11 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
     return text
 
 
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 def _words(text: str) -> list[str]:
-    return re.findall(r"[A-Za-z_][A-Za-z0-9_]*", text)
+    return _WORD.findall(text)
 
 
 def _run(data: st.DataObject, start: str, file: str, steps: int) -> None:
