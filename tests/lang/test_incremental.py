@@ -153,8 +153,12 @@ def test_an_edit_inside_one_schema_rechecks_only_that_schema():
     ):
         _same(cache, edit, file)
     assert cache.stats.rechecked - before == 3  # one declaration per edit
-    assert cache.stats.environment_kept == 3
+    assert cache.stats.environment_kept == cache.stats.pass1_replayed == 3
+    assert cache.stats.robot_reused == 3
     assert cache.stats.results_reused == 0
+    # 121 instances (main, 40 tasks, 80 behaviors); each valid edit grounds only task7 anew
+    assert cache.stats.instances_built == 121 + 2
+    assert cache.stats.instances_reused == 120 + 119  # go8 for go7: go7 is no longer reached
 
 
 def test_a_changed_declaration_rechecks_everything():
