@@ -103,7 +103,8 @@ class _Memo:
     robot: _Robot | None = None
     instances: dict[Term, _Ground] = field(default_factory=dict)
     after_pass1: dict[str, object] | None = None
-    """The checker's state after pass 1 of :attr:`decls` (none for programs with plugins)."""
+    """The checker's state after pass 1 and the clause patterns of :attr:`decls` (none for
+    programs with plugins)."""
     name_indexes: dict[str, NameIndex] = field(default_factory=dict)
     """The checker's 'did you mean' indexes (a function of the tables)."""
     termination: tuple[list[tuple[Key, list[tuple[Key, Span]]]], tuple[Diagnostic, ...]] | None = (
@@ -114,8 +115,8 @@ class _Memo:
 
 _INPUTS = frozenset({"modules", "suggest", "external_writes"})
 """Checker attributes set from its arguments: never restored from another check."""
-_OWN = frozenset({"_memo", "_stats", "_reuse", "_fresh", "_robot_kept", "_decls", "_left",
-                  "_replay", "_after_pass1"})
+_OWN = frozenset({"_memo", "_stats", "_reuse", "_fresh", "_robot_kept", "_decls", "_replay",
+                  "_after_pass1"})
 
 
 def _copied(v: object) -> object:
@@ -237,8 +238,6 @@ class _ReusingChecker(Checker):
         self._fresh: dict[int, _Pass2] = {}
         self._robot_kept: _Robot | None = None
         self._decls = [d for m in modules for d in m.items]
-        self._left = len(self._decls)
-        """Pass-1 declarations still to come."""
         self._replay: bool | None = None
         self._after_pass1: dict[str, object] | None = None
 
@@ -255,7 +254,7 @@ class _ReusingChecker(Checker):
             self._memo.instances = {}
 
     def _collect(self, d: ast.Decl) -> None:
-        """Pass 1, or at its last declaration the state it left last time (module docstring)."""
+        """Pass 1, unless the state it and ``_clauses`` left last time can be restored."""
         if self._replay is None:
             memo = self._memo
             self._replay = (
@@ -270,27 +269,41 @@ class _ReusingChecker(Checker):
                 )
             )
             self._stats.pass1_replayed += self._replay
-        self._left -= 1
         if not self._replay:
             super()._collect(d)
-            if self._left == 0 and not any(isinstance(x, ast.PluginDecl) for x in self._decls):
+
+    def _sensor_writes(self) -> None:
+        if not self._replay:  # replayed: its findings are in the restored state
+            super()._sensor_writes()
+
+    def _clauses(self) -> None:
+        """Head patterns (E206, W606), or the state pass 1 and this left last time, restored."""
+        if not self._replay:
+            super()._clauses()
+            if not any(isinstance(x, ast.PluginDecl) for x in self._decls):
                 self._after_pass1 = _snapshot(self)
             return
-        if self._left == 0:
-            kept = self._memo.after_pass1
-            assert kept is not None
-            # a schema or behavior with a new body is the new object in the tables (the
-            # kept state is patched: it always holds the objects of the latest check)
-            kept_t = kept["t"]
-            assert isinstance(kept_t, Tables)
-            tasks = kept_t.tasks
-            for old, new in zip(self._memo.decls, self._decls, strict=True):
-                if old is not new:
-                    assert isinstance(new, ast.SchemaDecl | ast.BehaviorDecl)  # by _collect
-                    key = (new.head.name, new.head.arity)
+        kept = self._memo.after_pass1
+        assert kept is not None
+        # a schema or behavior with a new body is the new object in the tables, its
+        # patterns under its new id (the kept state is patched: it always holds the
+        # objects of the latest check)
+        kept_t = kept["t"]
+        assert isinstance(kept_t, Tables)
+        tasks, patterns, shadowed = kept_t.tasks, kept_t.patterns, kept_t.shadowed
+        for old, new in zip(self._memo.decls, self._decls, strict=True):
+            if old is not new:
+                assert isinstance(new, ast.SchemaDecl | ast.BehaviorDecl)  # by _collect
+                key = (new.head.name, new.head.arity)
+                if key in tasks:
                     tasks[key] = [new if c is old else c for c in tasks[key]]
-            _restore(self, kept)
-            self._after_pass1 = kept
+                if id(old) in patterns:
+                    patterns[id(new)] = patterns.pop(id(old))
+                if id(old) in shadowed:
+                    shadowed.discard(id(old))
+                    shadowed.add(id(new))
+        _restore(self, kept)
+        self._after_pass1 = kept
 
     def _termination(self) -> None:
         """E306 (schema cycles), reused while the task edges are the same, in the same order."""
