@@ -47,8 +47,10 @@ a file's new text while redoing as little as it can prove it may skip:
    new schema and behavior objects put in place of the old ones in the tables.
    Programs with ``plugin`` lines always run pass 1.
 
-The 'did you mean' name indexes and the termination check (E306, reused
-while the task edges are the same in the same order) are kept too. The
+The 'did you mean' name indexes and the termination check (E306: reused
+while the task edges are the same in the same order; skipped while the last
+check found no cycle and no task whose edges changed reaches itself) are kept
+too. The
 clause patterns (``_clauses``), the root check, the breadth-first walk of
 the expansion and the warnings after it run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
@@ -306,15 +308,41 @@ class _ReusingChecker(Checker):
         self._after_pass1 = kept
 
     def _termination(self) -> None:
-        """E306 (schema cycles), reused while the task edges are the same, in the same order."""
+        """E306 (schema cycles): reused while the task edges are the same, in the same order;
+        skipped while the last check found no cycle and no changed task reaches itself.
+        """
         edges = [(k, list(v)) for k, v in self._task_edges.items()]
         kept = self._memo.termination
-        if self._reuse and kept is not None and kept[0] == edges:
-            self.rep.diags.extend(kept[1])
-            return
+        if self._reuse and kept is not None:
+            if kept[0] == edges:
+                self.rep.diags.extend(kept[1])
+                return
+            if not kept[1] and not self._new_cycle(dict(kept[0])):
+                self._memo.termination = (edges, ())
+                return
         n = len(self.rep.diags)
         super()._termination()
         self._memo.termination = (edges, tuple(self.rep.diags[n:]))
+
+    def _new_cycle(self, old: dict[Key, list[tuple[Key, Span]]]) -> bool:
+        """Whether a task whose edges changed since the acyclic ``old`` graph reaches itself.
+
+        A cycle of the new graph uses an edge the old one lacks, and so passes through
+        the task that edge leaves: searching from each changed task finds every cycle.
+        """
+        edges = self._task_edges
+        changed = [k for k in edges.keys() | old.keys() if edges.get(k, []) != old.get(k, [])]
+        for start in changed:
+            seen: set[Key] = set()
+            stack = [e for e, _ in edges.get(start, [])]
+            while stack:
+                k = stack.pop()
+                if k == start:
+                    return True
+                if k not in seen:
+                    seen.add(k)
+                    stack.extend(e for e, _ in edges.get(k, []))
+        return False
 
     def _robot(self) -> None:
         """The robot check, reused while the declarations and the robot's file are unchanged."""

@@ -212,3 +212,16 @@ def test_instances_grounded_with_other_tables_are_not_reused():
     for text in (a, b, c):
         _same(cache, text, file)
     assert [d.code for d in cache.check(c, file).diagnostics] == ["E503"]
+
+
+def test_a_cycle_made_by_editing_one_schema_is_found():
+    text = generated(4)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache(results=0)
+    _same(cache, text, file)
+    looped = text.replace("[(go2,", "[(main,")  # main -> task2 -> main
+    _same(cache, looped, file)
+    assert "E306" in [d.code for d in cache.check(looped, file).diagnostics]
+    selfloop = text.replace("[(go1,", "[(task1,")
+    for t in (text, selfloop, text):
+        _same(cache, t, file)
