@@ -187,7 +187,7 @@ def _checked(
                 sensors=tuple(t.sensors),
             )
     modules = dict(loaded.modules)
-    refs = [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker.refs]
+    checker_refs = checker.refs
     var_types = dict(t.var_types)
 
     def site(kind: str, name: str, arity: int, ground: str) -> Span | None:
@@ -207,6 +207,7 @@ def _checked(
     extra = plugin_symbols(t.plugins, t.sensors, t.plugin_spans)
 
     def symbols() -> SymbolIndex:
+        refs = [(r.kind, r.name, r.arity, r.span, r.ground) for r in checker_refs]
         return build_index(modules.values(), refs, var_types, site, extra)
 
     return CheckResult(_sorted(diags), program, modules, symbols, plugins)

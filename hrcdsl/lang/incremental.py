@@ -410,14 +410,19 @@ class _ReusingChecker(Checker):
 
     def _merge(self, rec: _Pass2) -> None:
         """Add one declaration's pass-2 outputs, as running it here would have."""
-        self.rep.diags.extend(rec.diags)
-        self.refs.extend(rec.refs)
-        self.used_params.update(rec.used_params)
+        if rec.diags:
+            self.rep.diags.extend(rec.diags)
+        if rec.refs:
+            self.refs.extend(rec.refs)
+        if rec.used_params:
+            self.used_params.update(rec.used_params)
         self._used_vars = set(rec.used_vars)
-        edges = self._task_edges
-        for k, v in rec.edges:
-            edges.setdefault(k, []).extend(v)
-        self._listed_names.update(rec.listed)
+        if rec.edges:
+            edges = self._task_edges
+            for k, v in rec.edges:
+                edges.setdefault(k, []).extend(v)
+        if rec.listed:
+            self._listed_names.update(rec.listed)
 
 
 @dataclass(frozen=True, slots=True)
@@ -449,24 +454,28 @@ class _ReusingLibrary(CompiledLibrary):
         self._stats = stats
 
     def ground_instance(self, term: Term) -> _GInst:
-        """:meth:`CompiledLibrary.ground_instance`, reusing a seeded instance when it may."""
-        if term in self._ground:
-            return self._ground[term]
+        """:meth:`CompiledLibrary.ground_instance`, reusing a seeded instance when it may.
+
+        With the same tables the clauses of a task are in the same order with the same
+        head patterns, so the clause a term matches is at the same place: the seeded
+        instance stands when the clause there is still the same object.
+        """
+        g = self._ground.get(term)
+        if g is not None:
+            return g
         old = self.seed.get(term)
         if old is not None and old.budget_before == self._budget:
-            try:
-                clause, _env = self._match(term)
-            except KeyError:
-                clause = None
+            clauses = self.tables.tasks.get((term.name, len(term.args)), ())
             depth = self._depth.setdefault(term, 0)
-            if clause is old.clause and depth <= MAX_EXPANSION_DEPTH:
+            if depth <= MAX_EXPANSION_DEPTH and any(c is old.clause for c in clauses):
                 g = old.inst
                 for st in g.subtasks:
                     d = self._depth.get(st[0])
                     if d is None or d > depth + 1:
                         self._depth[st[0]] = depth + 1
                 self._ground[term] = g
-                self.used_params.update(old.used_params)
+                if old.used_params:
+                    self.used_params.update(old.used_params)
                 self._budget = old.budget_after
                 self.grounded[term] = old
                 self._stats.instances_reused += 1
