@@ -1,4 +1,4 @@
-"""Incremental re-checking: what the language server does after each edit (docs/lsp.md).
+"""Incremental re-checking: what the language server does after each edit (docs/editors.md).
 
 :class:`CheckCache` gives exactly :func:`hrcdsl.lang.check_source`'s result for
 a file's new text while redoing as little as it can prove it may skip:
@@ -27,11 +27,9 @@ a file's new text while redoing as little as it can prove it may skip:
    declaration runs alone on a copy of the checker (the same tables, empty
    outputs), and its outputs are merged in declaration order, so the merged
    state is the one the sequential pass builds.
-
 4. **The robot workspace check** (E504 for every target, the costliest of the
    global checks) is reused with pass 2, while the robot's config file has the
    same size, inode and modification time.
-
 5. **The ground expansion from the root** (``compiler.expand``) reuses the
    previous expansion's grounded task instances while pass 2 may be reused
    (the same tables): an instance is taken again when its term chooses the
@@ -39,20 +37,19 @@ a file's new text while redoing as little as it can prove it may skip:
    condition budget; only the instances of edited clauses are grounded anew.
    The breadth-first walk itself, its dependency closure and the usage
    warnings still run over the whole tree.
-
-6. **Pass 1** (collecting the declarations into the tables) is replayed: when
-   the environment is the same and every declaration but re-parsed schemas and
-   behaviors is the same object, the checker's state after pass 1 of the
-   previous check is restored (its containers copied two levels down) with the
-   new schema and behavior objects put in place of the old ones in the tables.
-   Programs with ``plugin`` lines always run pass 1.
+6. **Pass 1 and the clause patterns** (collecting the declarations into the
+   tables; ``_clauses``: E206, W606) are replayed: when the environment is the
+   same and every declaration but re-parsed schemas and behaviors is the same
+   object, the checker's state after ``_clauses`` of the previous check is
+   restored (its containers copied two levels down), the new schema and
+   behavior objects put in place of the old ones in the tables and their head
+   patterns re-keyed. Programs with ``plugin`` lines always run pass 1.
 
 The 'did you mean' name indexes and the termination check (E306: reused
 while the task edges are the same in the same order; skipped while the last
 check found no cycle and no task whose edges changed reaches itself) are kept
-too. The
-clause patterns (``_clauses``), the root check, the breadth-first walk of
-the expansion and the warnings after it run in full every time.
+too. The root check, the breadth-first walk of the expansion and the
+warnings after it run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
 the diagnostics of a fresh check after every edit.
 """
