@@ -258,17 +258,26 @@ def expr_deps(expr: Expr) -> frozenset[str]:
 
 
 def _py(expr: Expr, names: dict[str, str]) -> str:
+    """Python source of ``expr``; each world key reads through a placeholder ``_k<i>``.
+
+    ``names`` maps each key to its placeholder (filled in order of first use), so
+    expressions of one shape (``tapped(1) and not busy``, ``tapped(2) and not busy``)
+    have one source and share one compiled code object (:func:`compile_expr`).
+    """
     if isinstance(expr, Const):
         return repr(expr.value)
     if isinstance(expr, Ref):
-        return f"w[{expr.key!r}]"
+        name = names.get(expr.key)
+        if name is None:
+            name = names[expr.key] = f"_k{len(names)}"
+        return f"w[{name}]"
     if isinstance(expr, Not):
         return f"(not {_py(expr.operand, names)})"
     if isinstance(expr, And | Or):
         if not expr.operands:
             return "True" if isinstance(expr, And) else "False"
         joiner = " and " if isinstance(expr, And) else " or "
-        return "(" + joiner.join(_py(o, names) for o in expr.operands) + ")"
+        return "(" + joiner.join([_py(o, names) for o in expr.operands]) + ")"
     if isinstance(expr, Compare):
         return f"({_py(expr.left, names)} {expr.op} {_py(expr.right, names)})"
     if isinstance(expr, Arith):
@@ -282,17 +291,32 @@ def _div(a: float, b: float) -> float:
     return a / b if b != 0 else float("inf") if a > 0 else float("-inf") if a < 0 else 0.0
 
 
+_MAKERS: dict[str, Callable[..., Callable[[Mapping[str, Value]], Value]]] = {}
+"""Compiled condition shapes: source with placeholders -> a function that, given the
+world keys, returns the condition's function (closing over them)."""
+_MAX_MAKERS = 4096
+"""Most shapes kept (the cache is emptied when full; a shape is recompiled on next use)."""
+
+
 def compile_expr(expr: Expr) -> Callable[[Mapping[str, Value]], Value]:
     """Compile a ground expression into one Python function of the world mapping.
 
     Division by zero yields ±inf (0/0 yields 0) rather than raising, so a
-    releaser can never crash a tick.
+    releaser can never crash a tick. Conditions of one shape (the same tree with
+    other world keys) share one code object: Python compiles each shape once, and
+    each condition is a closure over its own keys (read like constants, no slower).
     """
-    src = f"lambda w: {_py(expr, {})}"
-    fn: Callable[[Mapping[str, Value]], Value] = eval(  # generated from our own IR, no builtins
-        compile(src, "<hrcdsl-condition>", "eval"), {"_div": _div, "__builtins__": {}}
-    )
-    return fn
+    names: dict[str, str] = {}
+    body = _py(expr, names)
+    make = _MAKERS.get(body)
+    if make is None:
+        src = f"def _make({', '.join(names.values())}):\n    return lambda w: {body}\n"
+        ns: dict[str, object] = {"_div": _div, "__builtins__": {}}
+        exec(compile(src, "<hrcdsl-condition>", "exec"), ns)  # our own IR, no builtins
+        if len(_MAKERS) >= _MAX_MAKERS:
+            _MAKERS.clear()
+        make = _MAKERS[body] = ns.pop("_make")  # type: ignore[assignment]
+    return make(*names)
 
 
 @dataclass(frozen=True)

@@ -1083,56 +1083,59 @@ class Checker(NodeVisitor):
     def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
         """The argument patterns of a head (``None`` after reporting a bad argument)."""
         seen: set[str] = set()
-        ok = True
+        bad = [False]
+        out = [self._pattern(a, what, seen, bad) for a in head.args]
+        if bad[0] or any(p is None for p in out):
+            return None
+        return tuple(p for p in out if p is not None)
 
-        def pat(a: ast.Expr) -> Pattern | None:
-            nonlocal ok
-            if isinstance(a, ast.Var):
-                if a.name != ANON:
-                    if a.name in seen:
-                        self.error(
-                            "E206",
-                            f"variable '{a.name}' appears twice in the head of {what}; "
-                            "use '_' for an argument you do not need",
-                            a.span,
-                        )
-                        ok = False
-                    seen.add(a.name)
-                return Hole(a.name)
-            if isinstance(a, ast.Num) and isinstance(a.value, int):
-                return a.value
-            if isinstance(a, ast.Call) and not a.args:
-                if a.name not in self.t.params:
-                    return a.name
-                self.used_params.add(a.name)
-                self._ref(RefRecord("param", a.name, 0, a.name_span))
-                v = self.t.params[a.name]
-                if math.isfinite(v) and v == int(v):
-                    return int(v)
-                self.error(
-                    "E302",
-                    f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
-                    "argument",
-                    a.span,
-                )
-                return None
-            if isinstance(a, ast.Call):
-                parts = [pat(x) for x in a.args]
-                if any(p is None for p in parts):
-                    return None
-                return PTerm(a.name, tuple(p for p in parts if p is not None))
+    def _pattern(self, a: ast.Expr, what: str, seen: set[str], bad: list[bool]) -> Pattern | None:
+        """The pattern of one head argument (``bad[0]`` set on a repeated variable).
+
+        (A method, not a recursive closure: a closure that calls itself is a reference
+        cycle that holds the checker until the cyclic GC runs.)
+        """
+        if isinstance(a, ast.Var):
+            if a.name != ANON:
+                if a.name in seen:
+                    self.error(
+                        "E206",
+                        f"variable '{a.name}' appears twice in the head of {what}; "
+                        "use '_' for an argument you do not need",
+                        a.span,
+                    )
+                    bad[0] = True
+                seen.add(a.name)
+            return Hole(a.name)
+        if isinstance(a, ast.Num) and isinstance(a.value, int):
+            return a.value
+        if isinstance(a, ast.Call) and not a.args:
+            if a.name not in self.t.params:
+                return a.name
+            self.used_params.add(a.name)
+            self._ref(RefRecord("param", a.name, 0, a.name_span))
+            v = self.t.params[a.name]
+            if math.isfinite(v) and v == int(v):
+                return int(v)
             self.error(
                 "E302",
-                "a head argument must be an upper-case variable, an integer, an atom or a "
-                f"compound term of these, not {_describe(a)}",
+                f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
+                "argument",
                 a.span,
             )
             return None
-
-        out = [pat(a) for a in head.args]
-        if not ok or any(p is None for p in out):
-            return None
-        return tuple(p for p in out if p is not None)
+        if isinstance(a, ast.Call):
+            parts = [self._pattern(x, what, seen, bad) for x in a.args]
+            if any(p is None for p in parts):
+                return None
+            return PTerm(a.name, tuple(p for p in parts if p is not None))
+        self.error(
+            "E302",
+            "a head argument must be an upper-case variable, an integer, an atom or a "
+            f"compound term of these, not {_describe(a)}",
+            a.span,
+        )
+        return None
 
     def _unused_head_vars(self, head: ast.Call, scope: frozenset[str]) -> None:
         for a in head.args:

@@ -28,8 +28,9 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span, fast_frozen_init
 from hrcdsl.errors import ProgramError
@@ -48,7 +49,6 @@ from hrcdsl.lang.tables import (
     resolve,
     show_key,
 )
-from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
     And,
     AnyPrimitive,
@@ -100,6 +100,8 @@ _KEY_TOKEN = re.compile(r"\s*(?:(-?\d+)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
 
 def parse_key(key: str) -> Term | int | str | None:
     """Parse a canonical key such as ``near(hole(2))`` back into a term (``None`` if malformed)."""
+    if len(key) > 10_000:
+        return None
     toks: list[tuple[str, str]] = []
     for m in _KEY_TOKEN.finditer(key):
         if m.group(1) is not None:
@@ -108,39 +110,40 @@ def parse_key(key: str) -> Term | int | str | None:
             toks.append(("name", m.group(2)))
         elif m.group(3) is not None and m.group(3).strip():
             toks.append(("p", m.group(3)))
-    pos = 0
-
-    def value() -> Term | int | str | None:
-        nonlocal pos
-        if pos >= len(toks):
-            return None
-        kind, text = toks[pos]
-        pos += 1
-        if kind == "int":
-            return int(text)
-        if kind != "name":
-            return None
-        if pos < len(toks) and toks[pos] == ("p", "("):
-            pos += 1
-            args: list[GVal] = []
-            while True:
-                v = value()
-                if v is None:
-                    return None
-                args.append(v)
-                if pos < len(toks) and toks[pos] == ("p", ","):
-                    pos += 1
-                    continue
-                if pos < len(toks) and toks[pos] == ("p", ")"):
-                    pos += 1
-                    return Term(text, tuple(args))
-                return None
-        return text
-
-    if len(key) > 10_000:
-        return None
-    out = value()
+    out, pos = _key_value(toks, 0)
     return out if pos == len(toks) else None
+
+
+def _key_value(toks: list[tuple[str, str]], pos: int) -> tuple[Term | int | str | None, int]:
+    """The value starting at token ``pos`` of a key, and the position after it.
+
+    (A module function, not a closure over ``pos``: a recursive closure is a reference
+    cycle, garbage only the cyclic GC frees, made on every call.)
+    """
+    if pos >= len(toks):
+        return None, pos
+    kind, text = toks[pos]
+    pos += 1
+    if kind == "int":
+        return int(text), pos
+    if kind != "name":
+        return None, pos
+    if pos < len(toks) and toks[pos] == ("p", "("):
+        pos += 1
+        args: list[GVal] = []
+        while True:
+            v, pos = _key_value(toks, pos)
+            if v is None:
+                return None, pos
+            args.append(v)
+            if pos < len(toks) and toks[pos] == ("p", ","):
+                pos += 1
+                continue
+            if pos < len(toks) and toks[pos] == ("p", ")"):
+                pos += 1
+                return Term(text, tuple(args)), pos
+            return None, pos
+    return text, pos
 
 
 @fast_frozen_init
@@ -196,12 +199,8 @@ class CompiledLibrary:
         default_factory=dict, repr=False
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
-    _grounder: _Grounder = field(init=False, repr=False)
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
-
-    def __post_init__(self) -> None:
-        self._grounder = _Grounder(self)
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -454,7 +453,10 @@ class CompiledLibrary:
 
     def ground(self, e: ast.Expr, env: Mapping[str, GVal]) -> Expr:
         """The ground :mod:`hrcdsl.ltm` expression of ``e`` under ``env``."""
-        return self._grounder.visit(e, env)
+        rule = _GROUND.get(type(e))
+        if rule is None:
+            raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+        return rule(self, e, env)
 
     def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
@@ -568,75 +570,90 @@ def _declared(d: ast.VarDecl) -> str:
     return f"{d.name.name}({idx})"
 
 
-class _Grounder(NodeVisitor):
-    """``visit_<Expr>``: the ground :mod:`hrcdsl.ltm` expression of an AST expression."""
+def _g_num(lib: CompiledLibrary, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
+    """A number is itself."""
+    return Const(e.value)
 
-    def __init__(self, lib: CompiledLibrary) -> None:
-        self.lib = lib
 
-    def visit_Num(self, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
-        """A number is itself."""
-        return Const(e.value)
+def _g_bool(lib: CompiledLibrary, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
+    """``true``/``false`` are themselves."""
+    return Const(e.value)
 
-    def visit_Bool(self, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
-        """``true``/``false`` are themselves."""
-        return Const(e.value)
 
-    def visit_Var(self, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
-        """A bound variable's value (a target is not a value)."""
-        v = env.get(e.name)
-        if v is None:
-            raise _fail("E205", f"unbound variable '{e.name}'", e.span)
-        if isinstance(v, Term):
-            raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
-        return Const(v)
+def _g_var(lib: CompiledLibrary, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
+    """A bound variable's value (a target is not a value)."""
+    v = env.get(e.name)
+    if v is None:
+        raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+    if isinstance(v, Term):
+        raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
+    return Const(v)
 
-    def visit_Call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
-        """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
-        return self.lib._call(e, env)
 
-    def visit_Not(self, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
-        """``not``, folded on a constant."""
-        x = self.visit(e.operand, env)
-        if isinstance(x, Const) and isinstance(x.value, bool):
-            return Const(not x.value)
-        return Not(x)
+def _g_call(lib: CompiledLibrary, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
+    """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
+    return lib._call(e, env)
 
-    def visit_BoolOp(self, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
-        """``and``/``or``."""
-        ops = tuple(self.visit(o, env) for o in e.operands)
-        return And(ops) if e.op == "and" else Or(ops)
 
-    def visit_Compare(self, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
-        """A comparison (ordering only between numbers)."""
-        lib = self.lib
-        return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
+def _g_not(lib: CompiledLibrary, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
+    """``not``, folded on a constant."""
+    x = lib.ground(e.operand, env)
+    if isinstance(x, Const) and isinstance(x.value, bool):
+        return Const(not x.value)
+    return Not(x)
 
-    def visit_Arith(self, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
-        """``+ - * /``, folded on constants."""
-        a = self.lib._numeric(e.left, env, e.op)
-        b = self.lib._numeric(e.right, env, e.op)
-        if isinstance(a, Const) and isinstance(b, Const):
-            return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
-        return Arith(e.op, a, b)
 
-    def visit_Neg(self, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
-        """Unary minus, folded on a constant."""
-        x = self.lib._numeric(e.operand, env, "-")
-        if isinstance(x, Const):
-            return Const(-x.value)  # type: ignore[operator]
-        return Arith("-", Const(0), x)
+def _g_boolop(lib: CompiledLibrary, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
+    """``and``/``or``."""
+    ground = lib.ground
+    ops = tuple([ground(o, env) for o in e.operands])
+    return And(ops) if e.op == "and" else Or(ops)
 
-    def visit_Quant(self, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
-        """``all``/``any`` expanded into ``And``/``Or`` over the range."""
-        lo, hi = self.lib._range(e.range, env)
-        self.lib._spend(max(0, hi - lo + 1), e.span)
-        body = tuple(self.visit(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
-        return And(body) if e.kind == "all" else Or(body)
 
-    def generic_visit(self, node: object, *args: object) -> Expr:
-        """Not an expression."""
-        raise TypeError(f"not an expression: {node!r}")  # pragma: no cover
+def _g_compare(lib: CompiledLibrary, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
+    """A comparison (ordering only between numbers)."""
+    return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
+
+
+def _g_arith(lib: CompiledLibrary, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
+    """``+ - * /``, folded on constants."""
+    a = lib._numeric(e.left, env, e.op)
+    b = lib._numeric(e.right, env, e.op)
+    if isinstance(a, Const) and isinstance(b, Const):
+        return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+    return Arith(e.op, a, b)
+
+
+def _g_neg(lib: CompiledLibrary, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
+    """Unary minus, folded on a constant."""
+    x = lib._numeric(e.operand, env, "-")
+    if isinstance(x, Const):
+        return Const(-x.value)  # type: ignore[operator]
+    return Arith("-", Const(0), x)
+
+
+def _g_quant(lib: CompiledLibrary, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
+    """``all``/``any`` expanded into ``And``/``Or`` over the range."""
+    lo, hi = lib._range(e.range, env)
+    lib._spend(max(0, hi - lo + 1), e.span)
+    body = tuple([lib.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1)])
+    return And(body) if e.kind == "all" else Or(body)
+
+
+_GROUND: dict[type, Callable[[CompiledLibrary, Any, Mapping[str, GVal]], Expr]] = {
+    ast.Num: _g_num,
+    ast.Bool: _g_bool,
+    ast.Var: _g_var,
+    ast.Call: _g_call,
+    ast.Not: _g_not,
+    ast.BoolOp: _g_boolop,
+    ast.Compare: _g_compare,
+    ast.Arith: _g_arith,
+    ast.Neg: _g_neg,
+    ast.Quant: _g_quant,
+}
+"""The grounding rule of each AST expression class (a table, not a visitor object: the
+library holds no helper that points back at it, so it is freed without the cyclic GC)."""
 
 
 # --- check-time expansion ---------------------------------------------------------------

@@ -30,13 +30,12 @@ def abbreviate_numbers(msg: str) -> str:
     )
 
 
-class Reporter:
+class Reporter(contextlib.AbstractContextManager[None]):
     """The diagnostics of one pass, in the order they were found."""
 
     def __init__(self) -> None:
         self.diags: list[Diagnostic] = []
         self._quiet = 0
-        self._block = _Quiet(self)
 
     @property
     def is_quiet(self) -> bool:
@@ -45,7 +44,18 @@ class Reporter:
 
     def quiet(self) -> contextlib.AbstractContextManager[None]:
         """``with reporter.quiet():`` drops every finding reported inside the block (nests)."""
-        return self._block
+        return self
+
+    def __enter__(self) -> None:
+        """Enter a :meth:`quiet` block (the reporter is its own reusable block: it runs per
+        checked term, and a separate block object pointing back at the reporter would make
+        a cycle that only the cyclic GC frees).
+        """
+        self._quiet += 1
+
+    def __exit__(self, *exc: object) -> None:
+        """Leave a :meth:`quiet` block."""
+        self._quiet -= 1
 
     def report(self, diag: Diagnostic) -> None:
         """Record ``diag`` unless quiet (long numbers in its message abbreviated)."""
@@ -71,16 +81,3 @@ class Reporter:
     def has_errors(self) -> bool:
         """True when an error was recorded."""
         return any(d.is_error for d in self.diags)
-
-
-class _Quiet(contextlib.AbstractContextManager[None]):
-    """The reusable block of :meth:`Reporter.quiet` (a class: it runs per checked term)."""
-
-    def __init__(self, rep: Reporter) -> None:
-        self._rep = rep
-
-    def __enter__(self) -> None:
-        self._rep._quiet += 1
-
-    def __exit__(self, *exc: object) -> None:
-        self._rep._quiet -= 1
