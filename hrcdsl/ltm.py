@@ -27,7 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Literal, Protocol
+from typing import Literal, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -315,7 +315,8 @@ def compile_expr(expr: Expr) -> Callable[[Mapping[str, Value]], Value]:
         exec(compile(src, "<hrcdsl-condition>", "exec"), ns)  # our own IR, no builtins
         if len(_MAKERS) >= _MAX_MAKERS:
             _MAKERS.clear()
-        make = _MAKERS[body] = ns.pop("_make")  # type: ignore[assignment]
+        make = cast("Callable[..., Callable[[Mapping[str, Value]], Value]]", ns.pop("_make"))
+        _MAKERS[body] = make
     return make(*names)
 
 
