@@ -25,6 +25,7 @@ non-terminating expansion.
 
 from __future__ import annotations
 
+import gc
 import math
 import re
 from collections import deque
@@ -213,6 +214,23 @@ class CompiledLibrary:
         inst = self._instances.get(term)
         if inst is not None:
             return inst
+        # the instance is a few dozen long-lived objects and no cycles: pausing the
+        # cyclic GC keeps a tree's allocation (one call per task) from triggering full
+        # passes over the whole program (freeze/unfreeze: they join the oldest generation
+        # without counting towards the next full pass; see hrcdsl.lang.parser.gc_paused)
+        paused = gc.isenabled()
+        if paused:
+            gc.disable()
+        try:
+            return self._instantiate(term)
+        finally:
+            if paused:
+                if gc.get_freeze_count() == 0:
+                    gc.freeze()
+                    gc.unfreeze()
+                gc.enable()
+
+    def _instantiate(self, term: Term) -> TaskInstance:
         g = self.ground_instance(term)
         c = self._compile
         behavior = None
