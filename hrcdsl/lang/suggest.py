@@ -47,7 +47,9 @@ class NameIndex:
     def __init__(self, names: Iterable[str]) -> None:
         self.names = sorted(set(names))
         self._postings: dict[str, Any] | None = None
+        self._sizes: dict[str, int] = {}
         self._lens: Any = None
+        self._most: Any = None
         self._chars: Any = None
 
     def _index(self) -> dict[str, Any]:
@@ -64,6 +66,7 @@ class NameIndex:
                 for g in _grams(n):
                     lists.setdefault(g, []).append(i)
             self._postings = {g: np.array(v, dtype=np.int32) for g, v in lists.items()}
+            self._sizes = {g: len(v) for g, v in lists.items()}
             width = len(_ALPHABET) + 1
             lens = np.array([len(n) for n in self.names], dtype=np.int64)
             other = len(_ALPHABET)
@@ -72,6 +75,7 @@ class NameIndex:
             counts = np.bincount(rows * width + codes, minlength=len(self.names) * width)
             self._chars = counts.reshape(len(self.names), width)
             self._lens = lens
+            self._most = self._chars.max(axis=0)
         return self._postings
 
     def closest(self, name: str) -> str | None:
@@ -82,13 +86,24 @@ class NameIndex:
         import numpy as np
 
         postings = self._index()
+        # a name's ratio is at most 2 m / (len + len(name)) with m the characters it
+        # shares with the query, and m is at most what the query shares with the
+        # most of each character any name holds: when even that bound fails the
+        # cutoff, no name can pass (one look per character of the query, no postings)
+        b = len(name)
+        other = len(_ALPHABET)
+        codes = [_CODE.get(ch, other) for ch in name]
+        want = np.bincount(np.array(codes, dtype=np.int64), minlength=other + 1)
+        env = int(np.minimum(self._most, want).sum())
+        if 2 * env < CUTOFF * (env + b):
+            return None
+        sizes = self._sizes
         chosen = []
         budget = MAX_POSTINGS
-        for g in sorted(_grams(name), key=lambda g: len(postings.get(g, ()))):
-            plist = postings.get(g)
-            if plist is None:
-                continue
-            if len(plist) > budget:
+        # the query's bigrams that some name holds, rarest first (absent ones read nothing)
+        for g in sorted([g for g in _grams(name) if g in sizes], key=sizes.__getitem__):
+            plist = postings[g]
+            if sizes[g] > budget:
                 plist = plist[:budget]
             budget -= len(plist)
             chosen.append(plist)
@@ -106,18 +121,17 @@ class NameIndex:
         # upper bounds of the ratio, for all of them at once: real_quick_ratio() from
         # the lengths, quick_ratio() from the character counts (exact for names of
         # _ALPHABET; other characters share a column, so it stays an upper bound)
-        b = len(name)
-        want = np.zeros(self._chars.shape[1], dtype=np.int64)
-        for ch in name:
-            want[_CODE.get(ch, len(_ALPHABET))] += 1
         a = self._lens[top]
         matches = np.minimum(self._chars[top], want).sum(axis=1)
         bound = 2.0 * np.minimum(matches, np.minimum(a, b)) / (a + b)
+        passing = top[bound >= CUTOFF][:MAX_SCORED].tolist()
+        if not passing:
+            return None
         best: tuple[float, str] | None = None
         matcher = difflib.SequenceMatcher()
         matcher.set_seq2(name)
         names = self.names
-        for i in top[bound >= CUTOFF][:MAX_SCORED].tolist():
+        for i in passing:
             cand = names[i]
             matcher.set_seq1(cand)
             if matcher.quick_ratio() >= CUTOFF:
