@@ -83,6 +83,8 @@ MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
 MAX_KEYS = 1_000_000
 """Most world-variable keys one ``var`` declaration may create."""
+_EXACT = 2**53
+"""Integers below this in magnitude survive the float folding of arguments unchanged."""
 
 
 @dataclass(frozen=True)
@@ -127,6 +129,8 @@ class Checker(NodeVisitor):
         self._no_refs = 0
         self._target_names: set[str] = set()
         self._plugin_failed = False
+        self._kept: set[int] = set()
+        """``id()`` of every clause kept by :meth:`_clauses` (not a duplicate)."""
         self.decl_params: frozenset[str] = frozenset()
         """Parameters used by declarations (pass 1), as opposed to schemas and behaviors."""
 
@@ -674,8 +678,9 @@ class Checker(NodeVisitor):
 
     def expect(self, e: ast.Expr, scope: frozenset[str], want: Type, what: str) -> None:
         """Check that ``e`` has type ``want``."""
-        ty = self._type(e, scope)
-        if ty is not None and ty not in ("any", want):
+        fn = self._visits.get(type(e))
+        ty = fn(self, e, scope) if fn is not None else self.visit(e, scope)
+        if ty is not None and ty != want and ty != "any":
             self.error(
                 "E302",
                 f"{what} must be {_article(want)}, but {_describe(e)} is {_article(ty)}",
@@ -684,7 +689,10 @@ class Checker(NodeVisitor):
 
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
         """The static type of ``e`` in ``scope``, reporting what is wrong (``None``: error)."""
-        return self.visit(e, scope)
+        fn = self._visits.get(type(e))
+        if fn is None:
+            return self.visit(e, scope)  # caches the method for the class
+        return fn(self, e, scope)  # type: ignore[no-any-return]
 
     def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
         """The type of a ``Num``."""
@@ -702,9 +710,6 @@ class Checker(NodeVisitor):
         self._used_vars.add(e.name)
         return "any"
 
-    def visit_Call(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
-        """The type of a ``Call``."""
-        return self._call_type(e, scope)
 
     def visit_Not(self, e: ast.Not, scope: frozenset[str]) -> Type | None:
         """The type of a ``Not``."""
@@ -810,25 +815,26 @@ class Checker(NodeVisitor):
 
     def _call_type(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
         t = self.t
-        key = (e.name, e.arity)
-        what = resolve(t, e.name, e.arity)
+        arity = len(e.args)
+        key = (e.name, arity)
+        what = resolve(t, e.name, arity)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
             self._ref(RefRecord("param", e.name, 0, e.name_span))
             return "number"
         if what is Resolution.VARIABLE:
             g = self._args(e, scope)
-            self._ref(RefRecord("variable", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("variable", e.name, arity, e.name_span, g))
             return t.var_types[key]
         if what is Resolution.DERIVED:
             g = self._args(e, scope)
-            self._ref(RefRecord("derived", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("derived", e.name, arity, e.name_span, g))
             return t.define_types.get(key, "any")
         if what is Resolution.BUILTIN:
-            if e.arity != 1:
+            if arity != 1:
                 self.error(
                     "E301",
-                    f"'{e.name}' takes 1 argument (a target), got {e.arity}",
+                    f"'{e.name}' takes 1 argument (a target), got {arity}",
                     e.span,
                 )
                 for a in e.args:
@@ -850,13 +856,13 @@ class Checker(NodeVisitor):
         others = sorted(
             a
             for a in self._arities("variable", e.name) | self._arities("derived", e.name)
-            if a != e.arity
+            if a != arity
         )
         if others:
             kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
             self.error(
                 "E301",
-                f"{kind} '{e.name}' takes {_nargs(others[0])}, got {e.arity}",
+                f"{kind} '{e.name}' takes {_nargs(others[0])}, got {arity}",
                 e.span,
             )
             return None
@@ -887,15 +893,37 @@ class Checker(NodeVisitor):
             self._arg(a, scope)
         return None
 
+    visit_Call = _call_type
+    """The type of a ``Call``."""
+
     def _args(self, e: ast.Call, scope: frozenset[str]) -> str | None:
         ok = True
         for a in e.args:
             if not self._arg(a, scope):
                 ok = False
-        if ok and not any(_mentions_var(a, None) for a in e.args):
-            g = self._quiet_ground(e)
-            return g
+        if ok:
+            return self._ground_key(e)
         return None
+
+    def _ground_key(self, e: ast.Call) -> str | None:
+        """The ground key of a term whose arguments ``_arg`` accepted (``None``: it has a
+        variable or a quantifier); integers and atoms directly, anything else folded.
+        """
+        parts: list[str] = []
+        params = self.t.params
+        for a in e.args:
+            if isinstance(a, ast.Num):
+                v = a.value
+                if type(v) is int and -_EXACT < v < _EXACT:  # folds to itself
+                    parts.append(str(v))
+                    continue
+            elif isinstance(a, ast.Call) and not a.args and a.name not in params:
+                parts.append(a.name)
+                continue
+            if any(_mentions_var(x, None) for x in e.args):
+                return None
+            return self._quiet_ground(e)
+        return f"{e.name}({','.join(parts)})" if parts else e.name
 
     def _quiet_ground(self, e: ast.Call) -> str | None:
         with self.rep.quiet():  # what is wrong with the arguments was reported by _arg()
@@ -964,20 +992,17 @@ class Checker(NodeVisitor):
 
     def _target_term(self, a: ast.Call, scope: frozenset[str]) -> bool:
         t = self.t
-        key = (a.name, a.arity)
+        arity = len(a.args)
+        key = (a.name, arity)
         if key in t.target_families:
             ok = all(self._arg(x, scope) for x in a.args)
-            g = (
-                self._quiet_ground(a)
-                if ok and not any(_mentions_var(x, None) for x in a.args)
-                else None
-            )
-            self._ref(RefRecord("target", a.name, a.arity, a.name_span, g))
+            g = self._ground_key(a) if ok else None
+            self._ref(RefRecord("target", a.name, arity, a.name_span, g))
             return ok
         others = sorted(self._arities("target", a.name))
         if others:
             self.error(
-                "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span
+                "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {arity}", a.span
             )
             return False
         self.error(
@@ -1014,7 +1039,7 @@ class Checker(NodeVisitor):
 
     # --- declarations --------------------------------------------------------------
 
-    def _head(self, head: ast.Call, what: str) -> frozenset[str]:
+    def _head(self, head: ast.Call) -> frozenset[str]:
         """The variables a clause's head binds (its pattern was checked by :meth:`_clauses`)."""
         names: list[str] = []
         stack: list[ast.Expr] = list(head.args)
@@ -1079,6 +1104,7 @@ class Checker(NodeVisitor):
                     t.patterns[id(d)] = pats
                     kept.append(d)
             clauses[:] = kept
+            self._kept.update(id(c) for c in kept)
 
     def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
         """The argument patterns of a head (``None`` after reporting a bad argument)."""
@@ -1154,26 +1180,23 @@ class Checker(NodeVisitor):
 
     def _task_ref(self, call: ast.Call, scope: frozenset[str], src: Key | None) -> None:
         t = self.t
-        key = (call.name, call.arity)
+        arity = len(call.args)
+        key = (call.name, arity)
         if src is not None:
             self._listed_names.add(call.name)
         for a in call.args:
             self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
-            g = (
-                self._quiet_ground(call)
-                if len(t.tasks[key]) > 1 and not any(_mentions_var(a, None) for a in call.args)
-                else None
-            )
-            self._ref(RefRecord(kind, call.name, call.arity, call.name_span, g))
+            g = self._ground_key(call) if len(t.tasks[key]) > 1 else None
+            self._ref(RefRecord(kind, call.name, arity, call.name_span, g))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
         others = sorted(self._arities("task", call.name))
         if others:
             self.error(
-                "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span
+                "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {arity}", call.span
             )
             return
         self.error(
@@ -1197,10 +1220,10 @@ class Checker(NodeVisitor):
 
     def check_SchemaDecl(self, d: ast.SchemaDecl) -> None:
         """Pass 2: check a ``SchemaDecl``."""
-        key = (d.head.name, d.head.arity)
-        if not any(c is d for c in self.t.tasks.get(key, [])):
+        key = (d.head.name, len(d.head.args))
+        if id(d) not in self._kept:  # a duplicate clause (E206)
             return
-        scope = self._head(d.head, f"schema '{d.head.name}'")
+        scope = self._head(d.head)
         self._used_vars = set()
         self._task_edges.setdefault(key, [])
         for en in d.entries:
@@ -1234,10 +1257,9 @@ class Checker(NodeVisitor):
     def check_BehaviorDecl(self, d: ast.BehaviorDecl) -> None:
         """Pass 2: check a ``BehaviorDecl``."""
         t = self.t
-        key = (d.head.name, d.head.arity)
-        if not any(c is d for c in t.tasks.get(key, [])):
+        if id(d) not in self._kept:  # a duplicate clause (E206)
             return
-        scope = self._head(d.head, f"behavior '{d.head.name}'")
+        scope = self._head(d.head)
         self._used_vars = set()
         if d.plugin:
             self._plugin_behavior(d, scope)
