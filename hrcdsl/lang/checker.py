@@ -692,7 +692,7 @@ class Checker(NodeVisitor):
         fn = self._visits.get(type(e))
         if fn is None:
             return self.visit(e, scope)  # caches the method for the class
-        return fn(self, e, scope)  # type: ignore[no-any-return]
+        return fn(self, e, scope)
 
     def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
         """The type of a ``Num``."""
