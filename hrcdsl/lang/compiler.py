@@ -200,6 +200,7 @@ class CompiledLibrary:
         default_factory=dict, repr=False
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
+    _define_names: frozenset[str] | None = field(default=None, repr=False)
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
 
@@ -289,11 +290,23 @@ class CompiledLibrary:
         """The grounded body of derived-predicate key ``key`` (``None`` if not derived)."""
         if key in self._derived_ground:
             return self._derived_ground[key]
+        names = self._define_names
+        if names is None:
+            names = self._define_names = frozenset(n for n, _a in self.tables.defines)
+        if key.partition("(")[0] not in names:  # a variable or robot fact: no parse needed
+            self._derived_ground[key] = None
+            return None
         parsed = parse_key(key)
         if isinstance(parsed, str):
             parsed = Term(parsed)
         if not isinstance(parsed, Term):
             return None
+        return self._ground_define(key, parsed)
+
+    def _ground_define(self, key: str, parsed: Term) -> _GCond | None:
+        """:meth:`derived_ground` of ``key``, the canonical key of term ``parsed``."""
+        if key in self._derived_ground:
+            return self._derived_ground[key]
         d = self.tables.defines.get((parsed.name, len(parsed.args)))
         if d is None:
             return None
@@ -496,23 +509,25 @@ class CompiledLibrary:
 
     def _call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
         t = self.tables
-        key: Key = (e.name, e.arity)
-        what = resolve(t, e.name, e.arity)
+        arity = len(e.args)
+        key: Key = (e.name, arity)
+        what = resolve(t, e.name, arity)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
             return Const(t.params[e.name])
         if what is Resolution.VARIABLE:
             return Ref(self._var_key(e, env), t.var_types[key])
         if what is Resolution.DERIVED:
-            k = str(self.term(e, env))
+            term = self.term(e, env)
+            k = str(term)
             ty = t.define_types.get(key, "any")
-            g = self.derived_ground(k)
+            g = self._ground_define(k, term)
             if g is None:  # pragma: no cover - the define exists
                 raise _fail("E203", f"undefined predicate '{k}'", e.span)
             dty = _expr_type(g.expr)
             vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
             return Ref(k, vt)
-        if what is Resolution.BUILTIN and e.arity == 1:
+        if what is Resolution.BUILTIN and arity == 1:
             target = self._target(e.args[0], env)
             return Ref(f"{e.name}({target})", BUILTINS[e.name])
         if what is Resolution.ATOM:
@@ -553,7 +568,8 @@ class CompiledLibrary:
 
     def term(self, e: ast.Call, env: Mapping[str, GVal]) -> Term:
         """The ground term of a call (``tappingTask(3)``, ``hole(1)``)."""
-        return Term(e.name, tuple(self.arg(a, env) for a in e.args))
+        arg = self.arg
+        return Term(e.name, tuple([arg(a, env) for a in e.args]))
 
     def _target(self, e: ast.Expr, env: Mapping[str, GVal]) -> Term:
         v = self.arg(e, env)
@@ -565,9 +581,13 @@ class CompiledLibrary:
         return term
 
     def _var_key(self, e: ast.Call, env: Mapping[str, GVal]) -> str:
-        key = str(self.term(e, env))
+        if e.args:  # str(self.term(e, env)) without the term
+            arg = self.arg
+            key = f"{e.name}({','.join([str(arg(a, env)) for a in e.args])})"
+        else:
+            key = e.name
         if key not in self.tables.variables:
-            fam = (e.name, e.arity)
+            fam = (e.name, len(e.args))
             decls = self.tables.var_families.get(fam) or [self.tables.var_decls[fam]]
             shown = ", ".join(f"'{_declared(d)}'" for d in decls[:8])
             more = f" and {len(decls) - 8} more" if len(decls) > 8 else ""
