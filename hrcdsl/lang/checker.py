@@ -44,6 +44,7 @@ from hrcdsl.lang.suggest import NameIndex, did_you_mean
 from hrcdsl.lang.tables import (
     ANON,
     BUILTINS,
+    ClauseIndex,
     GVal,
     Hole,
     Key,
@@ -1063,19 +1064,20 @@ class Checker(NodeVisitor):
         (up to renaming variables) is a duplicate: ``E206``.
         """
         t = self.t
-        for key, clauses in t.tasks.items():
+        for clauses in t.tasks.values():
             kept: list[ast.SchemaDecl | ast.BehaviorDecl] = []
+            index = ClauseIndex()  # the kept clauses that have patterns
             for d in clauses:
-                what = f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{key[0]}'"
-                pats = self._head_pattern(d.head, what)
+                pats = self._head_pattern(d)
                 if pats is None:
                     kept.append(d)
                     continue
                 dup = False
-                for other in kept:
-                    op = t.patterns.get(id(other))
-                    if op is None or not subsumes(op, pats):
+                for pos in index.candidates(pats[0] if pats else None):
+                    op = index.patterns[pos]
+                    if not subsumes(op, pats):
                         continue
+                    other = index.clauses[pos]
                     first = other.head.span
                     kind = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
                     if subsumes(pats, op):
@@ -1103,20 +1105,24 @@ class Checker(NodeVisitor):
                 if not dup:
                     t.patterns[id(d)] = pats
                     kept.append(d)
+                    index.add(pats, d)
             clauses[:] = kept
             self._kept.update(id(c) for c in kept)
 
-    def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
-        """The argument patterns of a head (``None`` after reporting a bad argument)."""
+    def _head_pattern(self, d: ast.SchemaDecl | ast.BehaviorDecl) -> tuple[Pattern, ...] | None:
+        """The argument patterns of a clause's head (``None`` after reporting a bad argument)."""
         seen: set[str] = set()
         bad = [False]
-        out = [self._pattern(a, what, seen, bad) for a in head.args]
+        out = [self._pattern(a, d, seen, bad) for a in d.head.args]
         if bad[0] or any(p is None for p in out):
             return None
         return tuple(p for p in out if p is not None)
 
-    def _pattern(self, a: ast.Expr, what: str, seen: set[str], bad: list[bool]) -> Pattern | None:
-        """The pattern of one head argument (``bad[0]`` set on a repeated variable).
+    def _pattern(
+        self, a: ast.Expr, d: ast.SchemaDecl | ast.BehaviorDecl, seen: set[str], bad: list[bool]
+    ) -> Pattern | None:
+        """The pattern of one head argument of clause ``d`` (``bad[0]`` set on a repeated
+        variable).
 
         (A method, not a recursive closure: a closure that calls itself is a reference
         cycle that holds the checker until the cyclic GC runs.)
@@ -1126,7 +1132,7 @@ class Checker(NodeVisitor):
                 if a.name in seen:
                     self.error(
                         "E206",
-                        f"variable '{a.name}' appears twice in the head of {what}; "
+                        f"variable '{a.name}' appears twice in the head of {_clause(d)}; "
                         "use '_' for an argument you do not need",
                         a.span,
                     )
@@ -1151,7 +1157,7 @@ class Checker(NodeVisitor):
             )
             return None
         if isinstance(a, ast.Call):
-            parts = [self._pattern(x, what, seen, bad) for x in a.args]
+            parts = [self._pattern(x, d, seen, bad) for x in a.args]
             if any(p is None for p in parts):
                 return None
             return PTerm(a.name, tuple(p for p in parts if p is not None))
@@ -1394,7 +1400,9 @@ class Checker(NodeVisitor):
 
     def _termination(self) -> None:
         edges = self._task_edges
-        for comp in cyclic_components(list(edges), lambda k: [e for e, _ in edges.get(k, [])]):
+        succ = {k: [e for e, _ in es] for k, es in edges.items()}
+        none: list[Key] = []
+        for comp in cyclic_components(list(edges), lambda k: succ.get(k, none)):
             cycle = [*comp, comp[0]]
             path = " -> ".join(show_key(k) for k in cycle)
             nxt = comp[1] if len(comp) > 1 else comp[0]
@@ -1574,6 +1582,11 @@ def _mentions_var(e: ast.Expr, names: frozenset[str] | None) -> bool:
             return True
         stack.extend(ast.children(x))
     return False
+
+
+def _clause(d: ast.SchemaDecl | ast.BehaviorDecl) -> str:
+    """``schema 'name'`` or ``behavior 'name'``, for a message about a clause."""
+    return f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{d.head.name}'"
 
 
 def _is_constant(e: ast.Expr) -> bool:

@@ -41,6 +41,7 @@ from hrcdsl.lang.report import abbreviate_numbers
 from hrcdsl.lang.tables import (
     BUILTINS,
     KNOWN_PARAMS,
+    ClauseIndex,
     GVal,
     Key,
     Resolution,
@@ -201,6 +202,7 @@ class CompiledLibrary:
     )
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
     _define_names: frozenset[str] | None = field(default=None, repr=False)
+    _clauses: dict[Key, ClauseIndex] = field(default_factory=dict, repr=False)
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
 
@@ -334,14 +336,25 @@ class CompiledLibrary:
 
     def _match(self, term: Term) -> tuple[TaskDecl, dict[str, GVal]]:
         """The first clause (in source order) whose head matches ``term``, and its bindings."""
-        clauses = self.tables.tasks.get((term.name, len(term.args)))
-        if not clauses:
-            raise KeyError(str(term))
-        patterns = self.tables.patterns
-        for c in clauses:
+        key = (term.name, len(term.args))
+        index = self._clauses.get(key)
+        if index is None:
+            clauses = self.tables.tasks.get(key)
+            if not clauses:
+                raise KeyError(str(term))
+            index = self._clauses[key] = ClauseIndex()
+            patterns = self.tables.patterns
+            for c in clauses:
+                index.add(patterns[id(c)], c)
+        first = term.args[0] if term.args else None
+        if isinstance(first, bool):  # not a GVal; matches like an int: try every clause
+            positions: Iterable[int] = range(len(index.patterns))
+        else:
+            positions = index.candidates(first)
+        for pos in positions:
             env: dict[str, GVal] = {}
-            if match(patterns[id(c)], term.args, env):
-                return c, env
+            if match(index.patterns[pos], term.args, env):
+                return index.clauses[pos], env
         raise KeyError(str(term))
 
     # --- building instances --------------------------------------------------------

@@ -63,7 +63,7 @@ def cyclic_components(nodes: Iterable[_T], edges: Callable[[_T], Iterable[_T]]) 
                     comp.append(w)
                     if w == v:
                         break
-                if len(comp) > 1 or v in set(edges(v)):
+                if len(comp) > 1 or v in edges(v):
                     out.append(list(reversed(comp)))
     return out
 

@@ -87,10 +87,18 @@ class _Domain:
         self.writes = writes
         self.external = frozenset(external)
         self._of: dict[Key, Values] = {}
+        self._initial: dict[Key, frozenset[Value]] = {}
 
     def initial(self, key: Key) -> frozenset[Value]:
-        return frozenset(self.t.variables[k].initial for k in self.t.var_keys.get(key, ())
-                         if k in self.t.variables)
+        """The initial values of family ``key``'s keys (computed once per family: a family
+        has as many keys as its ranges, and every postcondition on it asks).
+        """
+        init = self._initial.get(key)
+        if init is None:
+            init = self._initial[key] = frozenset(
+                self.t.variables[k].initial for k in self.t.var_keys.get(key, ())
+                if k in self.t.variables)
+        return init
 
     def of(self, key: Key) -> Values:
         if key in self._of:

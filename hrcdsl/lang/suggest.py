@@ -12,7 +12,10 @@ is among them in practice; the work per query is bounded whatever the set.
 The ranking is one numpy sort of the postings read, and candidates whose
 upper bounds of the ratio (``real_quick_ratio`` from the lengths,
 ``quick_ratio`` from per-name character counts) fail the cutoff are dropped
-as one array operation before any is scored in Python.
+as one array operation before any is scored in Python. Before any of that, one
+bound for the whole set: the query's characters that the most of each character
+any name holds could match; when even that cannot reach the cutoff no name can
+(a misspelling that shares few characters with every name costs no postings).
 """
 
 from __future__ import annotations
@@ -52,21 +55,13 @@ class NameIndex:
         self._most: Any = None
         self._chars: Any = None
 
-    def _index(self) -> dict[str, Any]:
-        """Bigram -> the indices of the names holding it (ascending int32 arrays), built once.
-
-        Also each name's length and character counts (one row of
-        ``len(_ALPHABET) + 1`` columns per name), for :meth:`closest`'s bounds.
+    def _counts(self) -> None:
+        """Each name's length and character counts (one row of ``len(_ALPHABET) + 1``
+        columns per name) and the most of each character any name holds, built once.
         """
-        if self._postings is None:
+        if self._chars is None:
             import numpy as np  # only large name sets need it
 
-            lists: dict[str, list[int]] = {}
-            for i, n in enumerate(self.names):
-                for g in _grams(n):
-                    lists.setdefault(g, []).append(i)
-            self._postings = {g: np.array(v, dtype=np.int32) for g, v in lists.items()}
-            self._sizes = {g: len(v) for g, v in lists.items()}
             width = len(_ALPHABET) + 1
             lens = np.array([len(n) for n in self.names], dtype=np.int64)
             other = len(_ALPHABET)
@@ -76,6 +71,20 @@ class NameIndex:
             self._chars = counts.reshape(len(self.names), width)
             self._lens = lens
             self._most = self._chars.max(axis=0)
+
+    def _index(self) -> dict[str, Any]:
+        """Bigram -> the indices of the names holding it (ascending int32 arrays), built once
+        (on the first query that gets past the character bound).
+        """
+        if self._postings is None:
+            import numpy as np
+
+            lists: dict[str, list[int]] = {}
+            for i, n in enumerate(self.names):
+                for g in _grams(n):
+                    lists.setdefault(g, []).append(i)
+            self._postings = {g: np.array(v, dtype=np.int32) for g, v in lists.items()}
+            self._sizes = {g: len(v) for g, v in lists.items()}
         return self._postings
 
     def closest(self, name: str) -> str | None:
@@ -85,7 +94,7 @@ class NameIndex:
             return close[0] if close else None
         import numpy as np
 
-        postings = self._index()
+        self._counts()
         # a name's ratio is at most 2 m / (len + len(name)) with m the characters it
         # shares with the query, and m is at most what the query shares with the
         # most of each character any name holds: when even that bound fails the
@@ -97,6 +106,7 @@ class NameIndex:
         env = int(np.minimum(self._most, want).sum())
         if 2 * env < CUTOFF * (env + b):
             return None
+        postings = self._index()
         sizes = self._sizes
         chosen = []
         budget = MAX_POSTINGS

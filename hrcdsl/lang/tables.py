@@ -185,6 +185,58 @@ def match(pats: tuple[Pattern, ...], vals: tuple[GVal, ...], env: dict[str, GVal
     return True
 
 
+class ClauseIndex:
+    """The head patterns of one task's clauses, in source order, by their first argument.
+
+    A clause whose first head argument is a constant (an integer or an atom) can
+    match only terms with that first argument and subsume only heads with that
+    constant first; the others (a variable, a compound term, no arguments) are
+    tried for every term. :meth:`candidates` gives the positions worth trying, in
+    source order, so the first-match rule (and the shadowing check) looks at a few
+    clauses instead of scanning a task with thousands of them.
+    """
+
+    def __init__(self) -> None:
+        self.patterns: list[tuple[Pattern, ...]] = []
+        self.clauses: list[TaskDecl] = []
+        """The clause at each position."""
+        self._by_first: dict[tuple[type, int | str], list[int]] = {}
+        self._wild: list[int] = []
+
+    def add(self, pats: tuple[Pattern, ...], clause: TaskDecl) -> int:
+        """Append a clause and its head patterns; its position."""
+        pos = len(self.patterns)
+        self.patterns.append(pats)
+        self.clauses.append(clause)
+        key = _first_key(pats[0]) if pats else None
+        if key is None:
+            self._wild.append(pos)
+        else:
+            self._by_first.setdefault(key, []).append(pos)
+        return pos
+
+    def candidates(self, first: object) -> list[int]:
+        """Positions of the clauses that may match a term (or subsume a head) whose first
+        argument is ``first`` (``None``: no arguments or not a constant), ascending.
+        """
+        key = _first_key(first)
+        if key is None:
+            return self._wild
+        same = self._by_first.get(key)
+        if not same:
+            return self._wild
+        if not self._wild:
+            return same
+        return sorted([*same, *self._wild])
+
+
+def _first_key(v: object) -> tuple[type, int | str] | None:
+    """The bucket of a constant first argument (the type too: ``1`` is not ``'1'``)."""
+    if type(v) is int or type(v) is str:
+        return (type(v), v)
+    return None
+
+
 def subsumes(a: tuple[Pattern, ...], b: tuple[Pattern, ...]) -> bool:
     """True when every ground term that matches ``b`` also matches ``a`` (``a`` is as general).
 
