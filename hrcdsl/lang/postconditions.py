@@ -192,28 +192,31 @@ def _combine(fn: Callable[..., Value], parts: Sequence[Values]) -> Values:
 def _variables(e: ast.Expr, t: Tables, seen: set[Key]) -> list[Key]:
     """The variable families ``e`` reads, through derived predicates, in order of use."""
     out: list[Key] = []
-
-    def walk(x: object) -> None:
-        if isinstance(x, ast.Call):
-            key = (x.name, x.arity)
-            r = resolve(t, x.name, x.arity)
-            if r is Resolution.VARIABLE and key not in out:
-                out.append(key)
-            elif r is Resolution.DERIVED and key not in seen:
-                seen.add(key)
-                walk(t.defines[key].body)
-            for a in x.args:
-                walk(a)
-            return
-        for name in getattr(x, "__dataclass_fields__", {}):
-            if name != "span":
-                v = getattr(x, name)
-                for item in v if isinstance(v, tuple) else (v,):
-                    if isinstance(item, ast.Expr | ast.Range):
-                        walk(item)
-
-    walk(e)
+    _walk_variables(e, t, seen, out)
     return out
+
+
+def _walk_variables(x: object, t: Tables, seen: set[Key], out: list[Key]) -> None:
+    """:func:`_variables` of node ``x`` into ``out`` (a module function, not a closure that
+    calls itself: that would be a reference cycle, left to the cyclic GC on every call).
+    """
+    if isinstance(x, ast.Call):
+        key = (x.name, x.arity)
+        r = resolve(t, x.name, x.arity)
+        if r is Resolution.VARIABLE and key not in out:
+            out.append(key)
+        elif r is Resolution.DERIVED and key not in seen:
+            seen.add(key)
+            _walk_variables(t.defines[key].body, t, seen, out)
+        for a in x.args:
+            _walk_variables(a, t, seen, out)
+        return
+    for name in getattr(x, "__dataclass_fields__", {}):
+        if name != "span":
+            v = getattr(x, name)
+            for item in v if isinstance(v, tuple) else (v,):
+                if isinstance(item, ast.Expr | ast.Range):
+                    _walk_variables(item, t, seen, out)
 
 
 def _show(vals: Iterable[Value]) -> str:
