@@ -36,7 +36,7 @@ from typing import Any
 from hrcdsl.diagnostics import Diagnostic, Severity, Span, fast_frozen_init
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
-from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.lang.printer import Template, format_value, print_expr, render, template
 from hrcdsl.lang.report import abbreviate_numbers
 from hrcdsl.lang.tables import (
     BUILTINS,
@@ -197,9 +197,10 @@ class CompiledLibrary:
     _depth: dict[Term, int] = field(default_factory=dict, repr=False)
     _derived_ground: dict[str, _GCond | None] = field(default_factory=dict, repr=False)
     _derived: dict[str, Condition] = field(default_factory=dict, repr=False)
-    _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(
+    _conditions: dict[tuple[str, Span | None], list[Condition]] = field(
         default_factory=dict, repr=False
     )
+    _templates: dict[int, tuple[ast.Expr, Template]] = field(default_factory=dict, repr=False)
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
     _define_names: frozenset[str] | None = field(default=None, repr=False)
     _clauses: dict[Key, ClauseIndex] = field(default_factory=dict, repr=False)
@@ -324,12 +325,23 @@ class CompiledLibrary:
         return g
 
     def _compile(self, g: _GCond) -> Condition:
-        text = g.source_text()
-        key = (g.expr, text, g.span)
-        c = self._conditions.get(key)
-        if c is None:
-            c = Condition(g.expr, text, g.span)
-            self._conditions[key] = c
+        if g.src is None:
+            text = g.text
+        else:  # print_expr(g.src, g.env), from the source expression's template
+            tpl = self._templates.get(id(g.src))
+            if tpl is None or tpl[0] is not g.src:
+                tpl = self._templates[id(g.src)] = (g.src, template(g.src))
+            text = render(tpl[1], g.env)
+        # one Condition per (expression, text, span): looked up by text and span, the
+        # expression compared only on a hit (hashing every expression tree cost more)
+        same = self._conditions.get((text, g.span))
+        if same is None:
+            same = self._conditions[(text, g.span)] = []
+        for c in same:
+            if c.expr == g.expr:
+                return c
+        c = Condition(g.expr, text, g.span)
+        same.append(c)
         return c
 
     # --- matching -------------------------------------------------------------------

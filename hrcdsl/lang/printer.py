@@ -101,6 +101,102 @@ def _expr(e: ast.Expr, env: Mapping[str, object]) -> str:
     raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
 
 
+class Slot(str):
+    """A variable's place in a :func:`template`: its name (a ``str`` subclass, told apart
+    from the literal text around it by its type).
+    """
+
+    __slots__ = ()
+
+
+Template = tuple[str, ...]
+"""Literal text and :class:`Slot` parts; :func:`render` joins them."""
+
+
+def template(e: ast.Expr) -> Template:
+    """``e`` printed once for any ``env``: ``render(template(e), env) == print_expr(e, env)``.
+
+    Each upper-case variable that ``env`` could replace is a :class:`Slot` (a variable a
+    quantifier in ``e`` binds is printed by name, as :func:`print_expr` does); the rest is
+    the text :func:`print_expr` writes, adjacent pieces joined.
+    """
+    parts: list[str] = []
+    _tpl(e, frozenset(), parts)
+    out: list[str] = []
+    for p in parts:
+        if out and type(p) is str and type(out[-1]) is str:
+            out[-1] += p
+        else:
+            out.append(p)
+    return tuple(out)
+
+
+def render(tpl: Template, env: Mapping[str, object]) -> str:
+    """The text of a :func:`template` with ``env``'s values in its slots."""
+    if len(tpl) == 1 and type(tpl[0]) is str:
+        return tpl[0]
+    return "".join([
+        p if type(p) is str else (format_value(env[p]) if p in env else str(p)) for p in tpl
+    ])
+
+
+def _tpl_wrap(e: ast.Expr, bound: frozenset[str], min_prec: int, out: list[str]) -> None:
+    if _prec(e) < min_prec:
+        out.append("(")
+        _tpl(e, bound, out)
+        out.append(")")
+    else:
+        _tpl(e, bound, out)
+
+
+def _tpl(e: ast.Expr, bound: frozenset[str], out: list[str]) -> None:  # mirrors _expr
+    if isinstance(e, ast.Num):
+        out.append(format_number(e.value))
+    elif isinstance(e, ast.Bool):
+        out.append("true" if e.value else "false")
+    elif isinstance(e, ast.Var):
+        out.append(e.name if e.name in bound else Slot(e.name))
+    elif isinstance(e, ast.Call):
+        out.append(e.name)
+        if e.args:
+            out.append("(")
+            for i, a in enumerate(e.args):
+                if i:
+                    out.append(", ")
+                _tpl(a, bound, out)
+            out.append(")")
+    elif isinstance(e, ast.Not):
+        out.append("not ")
+        _tpl_wrap(e.operand, bound, _PREC_NOT, out)
+    elif isinstance(e, ast.BoolOp):
+        p = _prec(e)
+        for i, o in enumerate(e.operands):
+            if i:
+                out.append(f" {e.op} ")
+            _tpl_wrap(o, bound, p + 1, out)
+    elif isinstance(e, ast.Compare):
+        _tpl_wrap(e.left, bound, _PREC_SUM, out)
+        out.append(f" {e.op} ")
+        _tpl_wrap(e.right, bound, _PREC_SUM, out)
+    elif isinstance(e, ast.Arith):
+        p = _prec(e)
+        _tpl_wrap(e.left, bound, p, out)
+        out.append(f" {e.op} ")
+        _tpl_wrap(e.right, bound, p + 1, out)
+    elif isinstance(e, ast.Neg):
+        out.append("-")
+        _tpl_wrap(e.operand, bound, _PREC_NEG, out)
+    elif isinstance(e, ast.Quant):
+        out.append(f"{e.kind} {e.var} in ")
+        _tpl_wrap(e.range.lo, bound, _PREC_SUM, out)
+        out.append("..")
+        _tpl_wrap(e.range.hi, bound, _PREC_SUM, out)
+        out.append(": ")
+        _tpl(e.body, bound | {e.var}, out)
+    else:
+        raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+
+
 def _range(r: ast.Range, env: Mapping[str, object]) -> str:
     return f"{_wrap(r.lo, env, _PREC_SUM)}..{_wrap(r.hi, env, _PREC_SUM)}"
 

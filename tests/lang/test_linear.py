@@ -13,8 +13,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hrcdsl.lang import check_source
+from hrcdsl.lang.printer import print_expr, render, template
 from hrcdsl.lang.tables import ClauseIndex, Hole, PTerm, match, subsumes
 from hrcdsl.ltm import And, Compare, Condition, Const, Not, Ref, Term, Value
+from tests.lang.test_properties import E
 
 # --- the clause index: the same clause as a scan in source order ----------------------
 
@@ -121,3 +123,15 @@ def test_conditions_of_one_shape_share_code_and_keep_their_own_keys():
     assert twice.evaluate({"x": True}) is True and twice.evaluate({"x": False}) is False
     other = Condition(Compare("==", Ref("tool", "atom"), Const("hold")), "tool == hold")
     assert other.evaluate({"tool": "hold"}) is True and other.evaluate({"tool": "tap"}) is False
+
+
+# --- condition texts from one template per source expression -------------------------
+
+gvals = st.one_of(st.integers(-5, 5), st.sampled_from(["a", "tap"]),
+                  st.builds(Term, st.just("hole"), st.tuples(st.integers(0, 3))))
+
+
+@settings(max_examples=300, deadline=None)
+@given(E, st.dictionaries(st.sampled_from(["A", "B", "I", "X", "K"]), gvals, max_size=4))
+def test_a_template_renders_what_print_expr_prints(e, env):
+    assert render(template(e), env) == print_expr(e, env)
