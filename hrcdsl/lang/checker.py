@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrcdsl.diagnostics import Diagnostic, Span
+from hrcdsl.diagnostics import Diagnostic, Span, fast_frozen_init
 from hrcdsl.lang import ast
 from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.parser import KEYWORDS
@@ -88,7 +88,8 @@ _EXACT = 2**53
 """Integers below this in magnitude survive the float folding of arguments unchanged."""
 
 
-@dataclass(frozen=True)
+@fast_frozen_init
+@dataclass(frozen=True, slots=True)
 class RefRecord:
     """A resolved name use, for the symbol index."""
 

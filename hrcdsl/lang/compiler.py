@@ -359,8 +359,10 @@ class CompiledLibrary:
             for c in clauses:
                 index.add(patterns[id(c)], c)
         first = term.args[0] if term.args else None
-        if isinstance(first, bool):  # not a GVal; matches like an int: try every clause
-            positions: Iterable[int] = range(len(index.patterns))
+        if len(index.patterns) == 1:  # one clause: nothing to choose
+            positions: Iterable[int] = (0,)
+        elif isinstance(first, bool):  # not a GVal; matches like an int: try every clause
+            positions = range(len(index.patterns))
         else:
             positions = index.candidates(first)
         for pos in positions:
@@ -653,14 +655,9 @@ def _g_var(lib: CompiledLibrary, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
     return Const(v)
 
 
-def _g_call(lib: CompiledLibrary, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
-    """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
-    return lib._call(e, env)
-
-
 def _g_not(lib: CompiledLibrary, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
     """``not``, folded on a constant."""
-    x = lib.ground(e.operand, env)
+    x = _GROUND[type(e.operand)](lib, e.operand, env)
     if isinstance(x, Const) and isinstance(x.value, bool):
         return Const(not x.value)
     return Not(x)
@@ -668,8 +665,8 @@ def _g_not(lib: CompiledLibrary, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
 
 def _g_boolop(lib: CompiledLibrary, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
     """``and``/``or``."""
-    ground = lib.ground
-    ops = tuple([ground(o, env) for o in e.operands])
+    rules = _GROUND
+    ops = tuple([rules[type(o)](lib, o, env) for o in e.operands])
     return And(ops) if e.op == "and" else Or(ops)
 
 
@@ -707,7 +704,7 @@ _GROUND: dict[type, Callable[[CompiledLibrary, Any, Mapping[str, GVal]], Expr]] 
     ast.Num: _g_num,
     ast.Bool: _g_bool,
     ast.Var: _g_var,
-    ast.Call: _g_call,
+    ast.Call: CompiledLibrary._call,  # a name, resolved by tables.resolve
     ast.Not: _g_not,
     ast.BoolOp: _g_boolop,
     ast.Compare: _g_compare,
@@ -764,11 +761,11 @@ def expand(
         pending = list(expr_deps(c.expr))
         while pending:
             k = pending.pop()
+            if k in derived_done:  # read, its target and its definition noted already
+                continue
             usage.reads.add(k)
             if k.startswith(("reached(", "inside(", "distance(")):
                 usage.targets.add(k[k.index("(") + 1 : -1])
-            if k in derived_done:
-                continue
             try:
                 dc = lib.derived_ground(k)
             except GroundError as exc:
