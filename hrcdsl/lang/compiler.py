@@ -151,16 +151,17 @@ def _key_value(toks: list[tuple[str, str]], pos: int) -> tuple[Term | int | str 
 @fast_frozen_init
 @dataclass(frozen=True, slots=True)
 class _GCond:
-    """A grounded condition not yet compiled (text printed on demand)."""
+    """A grounded condition not yet compiled.
+
+    Its text, printed when it is compiled, is ``text`` when ``src`` is ``None``, else
+    ``print_expr(src, env)`` (rendered from ``src``'s template, :meth:`CompiledLibrary._compile`).
+    """
 
     expr: Expr
     src: ast.Expr | None
     env: Mapping[str, GVal]
     span: Span | None
     text: str = ""
-
-    def source_text(self) -> str:
-        return self.text if self.src is None else print_expr(self.src, self.env)
 
 
 @fast_frozen_init
