@@ -12,7 +12,8 @@ import time
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hrcdsl.lang import check_source
+from hrcdsl.lang import check_module, check_source
+from hrcdsl.lang.parser import parse
 from hrcdsl.lang.printer import print_expr, render, template
 from hrcdsl.lang.tables import ClauseIndex, Hole, PTerm, match, subsumes
 from hrcdsl.ltm import And, Compare, Condition, Const, Not, Ref, Term, Value
@@ -81,18 +82,22 @@ def test_the_clauses_of_one_task_cost_linear_time():
 
 
 def test_a_check_leaves_no_cyclic_garbage():
+    """After the parse (the parser's own scratch is its business): checker, expansion,
+    warnings and instantiation."""
     src = (_facts(30) + "root top\nparam near_m = 0.1\ntarget t at (0.4, 0, 0.2) radius 0.02\n"
            "define near(T) = distance(T) < near_m\n"
            "schema(other(K), [(b(K), near(t))], done(K)).\n"  # W602: unreachable
            "schema(bad, [(aproach, true)], done(0)).\n")
-    check_source(src, "warm.hrc")
+    broken, _ = parse(src, "c.hrc")
+    clean, _ = parse(src.replace("schema(bad", "% schema(bad"), "c.hrc")
+    check_module(broken)
     gc.collect()
     was = gc.get_debug()
     gc.set_debug(gc.DEBUG_SAVEALL)
     try:
-        r = check_source(src, "c.hrc")
+        r = check_module(broken)
         assert r.diagnostics  # E201 and warnings: the reporting paths ran
-        r = check_source(src.replace("schema(bad", "% schema(bad"), "c.hrc")
+        r = check_module(clean)
         assert r.program is not None
         r.program.instantiate(Term("top"))
         del r
