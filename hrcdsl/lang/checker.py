@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrcdsl.diagnostics import Diagnostic, Span
+from hrcdsl.diagnostics import Diagnostic, Span, fast_frozen_init
 from hrcdsl.lang import ast
 from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.parser import KEYWORDS
@@ -44,6 +44,7 @@ from hrcdsl.lang.suggest import NameIndex, did_you_mean
 from hrcdsl.lang.tables import (
     ANON,
     BUILTINS,
+    ClauseIndex,
     GVal,
     Hole,
     Key,
@@ -83,9 +84,12 @@ MAX_RANGE = 100_000
 """Largest integer range accepted in a quantifier, ``for`` or ``var`` declaration."""
 MAX_KEYS = 1_000_000
 """Most world-variable keys one ``var`` declaration may create."""
+_EXACT = 2**53
+"""Integers below this in magnitude survive the float folding of arguments unchanged."""
 
 
-@dataclass(frozen=True)
+@fast_frozen_init
+@dataclass(frozen=True, slots=True)
 class RefRecord:
     """A resolved name use, for the symbol index."""
 
@@ -127,6 +131,8 @@ class Checker(NodeVisitor):
         self._no_refs = 0
         self._target_names: set[str] = set()
         self._plugin_failed = False
+        self._kept: set[int] = set()
+        """``id()`` of every clause kept by :meth:`_clauses` (not a duplicate)."""
         self.decl_params: frozenset[str] = frozenset()
         """Parameters used by declarations (pass 1), as opposed to schemas and behaviors."""
 
@@ -674,8 +680,9 @@ class Checker(NodeVisitor):
 
     def expect(self, e: ast.Expr, scope: frozenset[str], want: Type, what: str) -> None:
         """Check that ``e`` has type ``want``."""
-        ty = self._type(e, scope)
-        if ty is not None and ty not in ("any", want):
+        fn = self._visits.get(type(e))
+        ty = fn(self, e, scope) if fn is not None else self.visit(e, scope)
+        if ty is not None and ty != want and ty != "any":
             self.error(
                 "E302",
                 f"{what} must be {_article(want)}, but {_describe(e)} is {_article(ty)}",
@@ -684,7 +691,10 @@ class Checker(NodeVisitor):
 
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
         """The static type of ``e`` in ``scope``, reporting what is wrong (``None``: error)."""
-        return self.visit(e, scope)
+        fn = self._visits.get(type(e))
+        if fn is None:
+            return self.visit(e, scope)  # caches the method for the class
+        return fn(self, e, scope)
 
     def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
         """The type of a ``Num``."""
@@ -702,9 +712,6 @@ class Checker(NodeVisitor):
         self._used_vars.add(e.name)
         return "any"
 
-    def visit_Call(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
-        """The type of a ``Call``."""
-        return self._call_type(e, scope)
 
     def visit_Not(self, e: ast.Not, scope: frozenset[str]) -> Type | None:
         """The type of a ``Not``."""
@@ -810,25 +817,26 @@ class Checker(NodeVisitor):
 
     def _call_type(self, e: ast.Call, scope: frozenset[str]) -> Type | None:
         t = self.t
-        key = (e.name, e.arity)
-        what = resolve(t, e.name, e.arity)
+        arity = len(e.args)
+        key = (e.name, arity)
+        what = resolve(t, e.name, arity)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
             self._ref(RefRecord("param", e.name, 0, e.name_span))
             return "number"
         if what is Resolution.VARIABLE:
             g = self._args(e, scope)
-            self._ref(RefRecord("variable", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("variable", e.name, arity, e.name_span, g))
             return t.var_types[key]
         if what is Resolution.DERIVED:
             g = self._args(e, scope)
-            self._ref(RefRecord("derived", e.name, e.arity, e.name_span, g))
+            self._ref(RefRecord("derived", e.name, arity, e.name_span, g))
             return t.define_types.get(key, "any")
         if what is Resolution.BUILTIN:
-            if e.arity != 1:
+            if arity != 1:
                 self.error(
                     "E301",
-                    f"'{e.name}' takes 1 argument (a target), got {e.arity}",
+                    f"'{e.name}' takes 1 argument (a target), got {arity}",
                     e.span,
                 )
                 for a in e.args:
@@ -850,13 +858,13 @@ class Checker(NodeVisitor):
         others = sorted(
             a
             for a in self._arities("variable", e.name) | self._arities("derived", e.name)
-            if a != e.arity
+            if a != arity
         )
         if others:
             kind = "variable" if any((e.name, a) in t.var_types for a in others) else "predicate"
             self.error(
                 "E301",
-                f"{kind} '{e.name}' takes {_nargs(others[0])}, got {e.arity}",
+                f"{kind} '{e.name}' takes {_nargs(others[0])}, got {arity}",
                 e.span,
             )
             return None
@@ -887,15 +895,37 @@ class Checker(NodeVisitor):
             self._arg(a, scope)
         return None
 
+    visit_Call = _call_type
+    """The type of a ``Call``."""
+
     def _args(self, e: ast.Call, scope: frozenset[str]) -> str | None:
         ok = True
         for a in e.args:
             if not self._arg(a, scope):
                 ok = False
-        if ok and not any(_mentions_var(a, None) for a in e.args):
-            g = self._quiet_ground(e)
-            return g
+        if ok:
+            return self._ground_key(e)
         return None
+
+    def _ground_key(self, e: ast.Call) -> str | None:
+        """The ground key of a term whose arguments ``_arg`` accepted (``None``: it has a
+        variable or a quantifier); integers and atoms directly, anything else folded.
+        """
+        parts: list[str] = []
+        params = self.t.params
+        for a in e.args:
+            if isinstance(a, ast.Num):
+                v = a.value
+                if type(v) is int and -_EXACT < v < _EXACT:  # folds to itself
+                    parts.append(str(v))
+                    continue
+            elif isinstance(a, ast.Call) and not a.args and a.name not in params:
+                parts.append(a.name)
+                continue
+            if any(_mentions_var(x, None) for x in e.args):
+                return None
+            return self._quiet_ground(e)
+        return f"{e.name}({','.join(parts)})" if parts else e.name
 
     def _quiet_ground(self, e: ast.Call) -> str | None:
         with self.rep.quiet():  # what is wrong with the arguments was reported by _arg()
@@ -964,20 +994,17 @@ class Checker(NodeVisitor):
 
     def _target_term(self, a: ast.Call, scope: frozenset[str]) -> bool:
         t = self.t
-        key = (a.name, a.arity)
+        arity = len(a.args)
+        key = (a.name, arity)
         if key in t.target_families:
             ok = all(self._arg(x, scope) for x in a.args)
-            g = (
-                self._quiet_ground(a)
-                if ok and not any(_mentions_var(x, None) for x in a.args)
-                else None
-            )
-            self._ref(RefRecord("target", a.name, a.arity, a.name_span, g))
+            g = self._ground_key(a) if ok else None
+            self._ref(RefRecord("target", a.name, arity, a.name_span, g))
             return ok
         others = sorted(self._arities("target", a.name))
         if others:
             self.error(
-                "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {a.arity}", a.span
+                "E301", f"target '{a.name}' takes {_nargs(others[0])}, got {arity}", a.span
             )
             return False
         self.error(
@@ -1014,7 +1041,7 @@ class Checker(NodeVisitor):
 
     # --- declarations --------------------------------------------------------------
 
-    def _head(self, head: ast.Call, what: str) -> frozenset[str]:
+    def _head(self, head: ast.Call) -> frozenset[str]:
         """The variables a clause's head binds (its pattern was checked by :meth:`_clauses`)."""
         names: list[str] = []
         stack: list[ast.Expr] = list(head.args)
@@ -1038,19 +1065,20 @@ class Checker(NodeVisitor):
         (up to renaming variables) is a duplicate: ``E206``.
         """
         t = self.t
-        for key, clauses in t.tasks.items():
+        for clauses in t.tasks.values():
             kept: list[ast.SchemaDecl | ast.BehaviorDecl] = []
+            index = ClauseIndex()  # the kept clauses that have patterns
             for d in clauses:
-                what = f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{key[0]}'"
-                pats = self._head_pattern(d.head, what)
+                pats = self._head_pattern(d)
                 if pats is None:
                     kept.append(d)
                     continue
                 dup = False
-                for other in kept:
-                    op = t.patterns.get(id(other))
-                    if op is None or not subsumes(op, pats):
+                for pos in index.candidates(pats[0] if pats else None):
+                    op = index.patterns[pos]
+                    if not subsumes(op, pats):
                         continue
+                    other = index.clauses[pos]
                     first = other.head.span
                     kind = "schema" if isinstance(other, ast.SchemaDecl) else "behavior"
                     if subsumes(pats, op):
@@ -1078,61 +1106,69 @@ class Checker(NodeVisitor):
                 if not dup:
                     t.patterns[id(d)] = pats
                     kept.append(d)
+                    index.add(pats, d)
             clauses[:] = kept
+            self._kept.update(id(c) for c in kept)
 
-    def _head_pattern(self, head: ast.Call, what: str) -> tuple[Pattern, ...] | None:
-        """The argument patterns of a head (``None`` after reporting a bad argument)."""
+    def _head_pattern(self, d: ast.SchemaDecl | ast.BehaviorDecl) -> tuple[Pattern, ...] | None:
+        """The argument patterns of a clause's head (``None`` after reporting a bad argument)."""
         seen: set[str] = set()
-        ok = True
+        bad = [False]
+        out = [self._pattern(a, d, seen, bad) for a in d.head.args]
+        if bad[0] or any(p is None for p in out):
+            return None
+        return tuple(p for p in out if p is not None)
 
-        def pat(a: ast.Expr) -> Pattern | None:
-            nonlocal ok
-            if isinstance(a, ast.Var):
-                if a.name != ANON:
-                    if a.name in seen:
-                        self.error(
-                            "E206",
-                            f"variable '{a.name}' appears twice in the head of {what}; "
-                            "use '_' for an argument you do not need",
-                            a.span,
-                        )
-                        ok = False
-                    seen.add(a.name)
-                return Hole(a.name)
-            if isinstance(a, ast.Num) and isinstance(a.value, int):
-                return a.value
-            if isinstance(a, ast.Call) and not a.args:
-                if a.name not in self.t.params:
-                    return a.name
-                self.used_params.add(a.name)
-                self._ref(RefRecord("param", a.name, 0, a.name_span))
-                v = self.t.params[a.name]
-                if math.isfinite(v) and v == int(v):
-                    return int(v)
-                self.error(
-                    "E302",
-                    f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
-                    "argument",
-                    a.span,
-                )
-                return None
-            if isinstance(a, ast.Call):
-                parts = [pat(x) for x in a.args]
-                if any(p is None for p in parts):
-                    return None
-                return PTerm(a.name, tuple(p for p in parts if p is not None))
+    def _pattern(
+        self, a: ast.Expr, d: ast.SchemaDecl | ast.BehaviorDecl, seen: set[str], bad: list[bool]
+    ) -> Pattern | None:
+        """The pattern of one head argument of clause ``d`` (``bad[0]`` set on a repeated
+        variable).
+
+        (A method, not a recursive closure: a closure that calls itself is a reference
+        cycle that holds the checker until the cyclic GC runs.)
+        """
+        if isinstance(a, ast.Var):
+            if a.name != ANON:
+                if a.name in seen:
+                    self.error(
+                        "E206",
+                        f"variable '{a.name}' appears twice in the head of {_clause(d)}; "
+                        "use '_' for an argument you do not need",
+                        a.span,
+                    )
+                    bad[0] = True
+                seen.add(a.name)
+            return Hole(a.name)
+        if isinstance(a, ast.Num) and isinstance(a.value, int):
+            return a.value
+        if isinstance(a, ast.Call) and not a.args:
+            if a.name not in self.t.params:
+                return a.name
+            self.used_params.add(a.name)
+            self._ref(RefRecord("param", a.name, 0, a.name_span))
+            v = self.t.params[a.name]
+            if math.isfinite(v) and v == int(v):
+                return int(v)
             self.error(
                 "E302",
-                "a head argument must be an upper-case variable, an integer, an atom or a "
-                f"compound term of these, not {_describe(a)}",
+                f"parameter '{a.name}' = {_num(v)} is not an integer, so it cannot be a head "
+                "argument",
                 a.span,
             )
             return None
-
-        out = [pat(a) for a in head.args]
-        if not ok or any(p is None for p in out):
-            return None
-        return tuple(p for p in out if p is not None)
+        if isinstance(a, ast.Call):
+            parts = [self._pattern(x, d, seen, bad) for x in a.args]
+            if any(p is None for p in parts):
+                return None
+            return PTerm(a.name, tuple(p for p in parts if p is not None))
+        self.error(
+            "E302",
+            "a head argument must be an upper-case variable, an integer, an atom or a "
+            f"compound term of these, not {_describe(a)}",
+            a.span,
+        )
+        return None
 
     def _unused_head_vars(self, head: ast.Call, scope: frozenset[str]) -> None:
         for a in head.args:
@@ -1151,26 +1187,23 @@ class Checker(NodeVisitor):
 
     def _task_ref(self, call: ast.Call, scope: frozenset[str], src: Key | None) -> None:
         t = self.t
-        key = (call.name, call.arity)
+        arity = len(call.args)
+        key = (call.name, arity)
         if src is not None:
             self._listed_names.add(call.name)
         for a in call.args:
             self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
-            g = (
-                self._quiet_ground(call)
-                if len(t.tasks[key]) > 1 and not any(_mentions_var(a, None) for a in call.args)
-                else None
-            )
-            self._ref(RefRecord(kind, call.name, call.arity, call.name_span, g))
+            g = self._ground_key(call) if len(t.tasks[key]) > 1 else None
+            self._ref(RefRecord(kind, call.name, arity, call.name_span, g))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
         others = sorted(self._arities("task", call.name))
         if others:
             self.error(
-                "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {call.arity}", call.span
+                "E301", f"task '{call.name}' takes {_nargs(others[0])}, got {arity}", call.span
             )
             return
         self.error(
@@ -1194,10 +1227,10 @@ class Checker(NodeVisitor):
 
     def check_SchemaDecl(self, d: ast.SchemaDecl) -> None:
         """Pass 2: check a ``SchemaDecl``."""
-        key = (d.head.name, d.head.arity)
-        if not any(c is d for c in self.t.tasks.get(key, [])):
+        key = (d.head.name, len(d.head.args))
+        if id(d) not in self._kept:  # a duplicate clause (E206)
             return
-        scope = self._head(d.head, f"schema '{d.head.name}'")
+        scope = self._head(d.head)
         self._used_vars = set()
         self._task_edges.setdefault(key, [])
         for en in d.entries:
@@ -1231,10 +1264,9 @@ class Checker(NodeVisitor):
     def check_BehaviorDecl(self, d: ast.BehaviorDecl) -> None:
         """Pass 2: check a ``BehaviorDecl``."""
         t = self.t
-        key = (d.head.name, d.head.arity)
-        if not any(c is d for c in t.tasks.get(key, [])):
+        if id(d) not in self._kept:  # a duplicate clause (E206)
             return
-        scope = self._head(d.head, f"behavior '{d.head.name}'")
+        scope = self._head(d.head)
         self._used_vars = set()
         if d.plugin:
             self._plugin_behavior(d, scope)
@@ -1369,7 +1401,9 @@ class Checker(NodeVisitor):
 
     def _termination(self) -> None:
         edges = self._task_edges
-        for comp in cyclic_components(list(edges), lambda k: [e for e, _ in edges.get(k, [])]):
+        succ = {k: [e for e, _ in es] for k, es in edges.items()}
+        none: list[Key] = []
+        for comp in cyclic_components(list(edges), lambda k: succ.get(k, none)):
             cycle = [*comp, comp[0]]
             path = " -> ".join(show_key(k) for k in cycle)
             nxt = comp[1] if len(comp) > 1 else comp[0]
@@ -1549,6 +1583,11 @@ def _mentions_var(e: ast.Expr, names: frozenset[str] | None) -> bool:
             return True
         stack.extend(ast.children(x))
     return False
+
+
+def _clause(d: ast.SchemaDecl | ast.BehaviorDecl) -> str:
+    """``schema 'name'`` or ``behavior 'name'``, for a message about a clause."""
+    return f"{'schema' if isinstance(d, ast.SchemaDecl) else 'behavior'} '{d.head.name}'"
 
 
 def _is_constant(e: ast.Expr) -> bool:

@@ -25,20 +25,23 @@ non-terminating expansion.
 
 from __future__ import annotations
 
+import gc
 import math
 import re
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span, fast_frozen_init
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
-from hrcdsl.lang.printer import format_value, print_expr
+from hrcdsl.lang.printer import Template, format_value, print_expr, render, template
 from hrcdsl.lang.report import abbreviate_numbers
 from hrcdsl.lang.tables import (
     BUILTINS,
     KNOWN_PARAMS,
+    ClauseIndex,
     GVal,
     Key,
     Resolution,
@@ -48,7 +51,6 @@ from hrcdsl.lang.tables import (
     resolve,
     show_key,
 )
-from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
     And,
     AnyPrimitive,
@@ -100,6 +102,8 @@ _KEY_TOKEN = re.compile(r"\s*(?:(-?\d+)|([A-Za-z_][A-Za-z0-9_]*)|(.))")
 
 def parse_key(key: str) -> Term | int | str | None:
     """Parse a canonical key such as ``near(hole(2))`` back into a term (``None`` if malformed)."""
+    if len(key) > 10_000:
+        return None
     toks: list[tuple[str, str]] = []
     for m in _KEY_TOKEN.finditer(key):
         if m.group(1) is not None:
@@ -108,54 +112,56 @@ def parse_key(key: str) -> Term | int | str | None:
             toks.append(("name", m.group(2)))
         elif m.group(3) is not None and m.group(3).strip():
             toks.append(("p", m.group(3)))
-    pos = 0
-
-    def value() -> Term | int | str | None:
-        nonlocal pos
-        if pos >= len(toks):
-            return None
-        kind, text = toks[pos]
-        pos += 1
-        if kind == "int":
-            return int(text)
-        if kind != "name":
-            return None
-        if pos < len(toks) and toks[pos] == ("p", "("):
-            pos += 1
-            args: list[GVal] = []
-            while True:
-                v = value()
-                if v is None:
-                    return None
-                args.append(v)
-                if pos < len(toks) and toks[pos] == ("p", ","):
-                    pos += 1
-                    continue
-                if pos < len(toks) and toks[pos] == ("p", ")"):
-                    pos += 1
-                    return Term(text, tuple(args))
-                return None
-        return text
-
-    if len(key) > 10_000:
-        return None
-    out = value()
+    out, pos = _key_value(toks, 0)
     return out if pos == len(toks) else None
+
+
+def _key_value(toks: list[tuple[str, str]], pos: int) -> tuple[Term | int | str | None, int]:
+    """The value starting at token ``pos`` of a key, and the position after it.
+
+    (A module function, not a closure over ``pos``: a recursive closure is a reference
+    cycle, garbage only the cyclic GC frees, made on every call.)
+    """
+    if pos >= len(toks):
+        return None, pos
+    kind, text = toks[pos]
+    pos += 1
+    if kind == "int":
+        return int(text), pos
+    if kind != "name":
+        return None, pos
+    if pos < len(toks) and toks[pos] == ("p", "("):
+        pos += 1
+        args: list[GVal] = []
+        while True:
+            v, pos = _key_value(toks, pos)
+            if v is None:
+                return None, pos
+            args.append(v)
+            if pos < len(toks) and toks[pos] == ("p", ","):
+                pos += 1
+                continue
+            if pos < len(toks) and toks[pos] == ("p", ")"):
+                pos += 1
+                return Term(text, tuple(args)), pos
+            return None, pos
+    return text, pos
 
 
 @fast_frozen_init
 @dataclass(frozen=True, slots=True)
 class _GCond:
-    """A grounded condition not yet compiled (text printed on demand)."""
+    """A grounded condition not yet compiled.
+
+    Its text, printed when it is compiled, is ``text`` when ``src`` is ``None``, else
+    ``print_expr(src, env)`` (rendered from ``src``'s template, :meth:`CompiledLibrary._compile`).
+    """
 
     expr: Expr
     src: ast.Expr | None
     env: Mapping[str, GVal]
     span: Span | None
     text: str = ""
-
-    def source_text(self) -> str:
-        return self.text if self.src is None else print_expr(self.src, self.env)
 
 
 @fast_frozen_init
@@ -192,16 +198,15 @@ class CompiledLibrary:
     _depth: dict[Term, int] = field(default_factory=dict, repr=False)
     _derived_ground: dict[str, _GCond | None] = field(default_factory=dict, repr=False)
     _derived: dict[str, Condition] = field(default_factory=dict, repr=False)
-    _conditions: dict[tuple[Expr, str, Span | None], Condition] = field(
+    _conditions: dict[tuple[str, Span | None], list[Condition]] = field(
         default_factory=dict, repr=False
     )
+    _templates: dict[int, tuple[ast.Expr, Template]] = field(default_factory=dict, repr=False)
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
-    _grounder: _Grounder = field(init=False, repr=False)
+    _define_names: frozenset[str] | None = field(default=None, repr=False)
+    _clauses: dict[Key, ClauseIndex] = field(default_factory=dict, repr=False)
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
-
-    def __post_init__(self) -> None:
-        self._grounder = _Grounder(self)
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -214,6 +219,23 @@ class CompiledLibrary:
         inst = self._instances.get(term)
         if inst is not None:
             return inst
+        # the instance is a few dozen long-lived objects and no cycles: pausing the
+        # cyclic GC keeps a tree's allocation (one call per task) from triggering full
+        # passes over the whole program (freeze/unfreeze: they join the oldest generation
+        # without counting towards the next full pass; see hrcdsl.lang.parser.gc_paused)
+        paused = gc.isenabled()
+        if paused:
+            gc.disable()
+        try:
+            return self._instantiate(term)
+        finally:
+            if paused:
+                if gc.get_freeze_count() == 0:
+                    gc.freeze()
+                    gc.unfreeze()
+                gc.enable()
+
+    def _instantiate(self, term: Term) -> TaskInstance:
         g = self.ground_instance(term)
         c = self._compile
         behavior = None
@@ -272,11 +294,23 @@ class CompiledLibrary:
         """The grounded body of derived-predicate key ``key`` (``None`` if not derived)."""
         if key in self._derived_ground:
             return self._derived_ground[key]
+        names = self._define_names
+        if names is None:
+            names = self._define_names = frozenset(n for n, _a in self.tables.defines)
+        if key.partition("(")[0] not in names:  # a variable or robot fact: no parse needed
+            self._derived_ground[key] = None
+            return None
         parsed = parse_key(key)
         if isinstance(parsed, str):
             parsed = Term(parsed)
         if not isinstance(parsed, Term):
             return None
+        return self._ground_define(key, parsed)
+
+    def _ground_define(self, key: str, parsed: Term) -> _GCond | None:
+        """:meth:`derived_ground` of ``key``, the canonical key of term ``parsed``."""
+        if key in self._derived_ground:
+            return self._derived_ground[key]
         d = self.tables.defines.get((parsed.name, len(parsed.args)))
         if d is None:
             return None
@@ -292,26 +326,50 @@ class CompiledLibrary:
         return g
 
     def _compile(self, g: _GCond) -> Condition:
-        text = g.source_text()
-        key = (g.expr, text, g.span)
-        c = self._conditions.get(key)
-        if c is None:
-            c = Condition(g.expr, text, g.span)
-            self._conditions[key] = c
+        if g.src is None:
+            text = g.text
+        else:  # print_expr(g.src, g.env), from the source expression's template
+            tpl = self._templates.get(id(g.src))
+            if tpl is None or tpl[0] is not g.src:
+                tpl = self._templates[id(g.src)] = (g.src, template(g.src))
+            text = render(tpl[1], g.env)
+        # one Condition per (expression, text, span): looked up by text and span, the
+        # expression compared only on a hit (hashing every expression tree cost more)
+        same = self._conditions.get((text, g.span))
+        if same is None:
+            same = self._conditions[(text, g.span)] = []
+        for c in same:
+            if c.expr == g.expr:
+                return c
+        c = Condition(g.expr, text, g.span)
+        same.append(c)
         return c
 
     # --- matching -------------------------------------------------------------------
 
     def _match(self, term: Term) -> tuple[TaskDecl, dict[str, GVal]]:
         """The first clause (in source order) whose head matches ``term``, and its bindings."""
-        clauses = self.tables.tasks.get((term.name, len(term.args)))
-        if not clauses:
-            raise KeyError(str(term))
-        patterns = self.tables.patterns
-        for c in clauses:
+        key = (term.name, len(term.args))
+        index = self._clauses.get(key)
+        if index is None:
+            clauses = self.tables.tasks.get(key)
+            if not clauses:
+                raise KeyError(str(term))
+            index = self._clauses[key] = ClauseIndex()
+            patterns = self.tables.patterns
+            for c in clauses:
+                index.add(patterns[id(c)], c)
+        first = term.args[0] if term.args else None
+        if len(index.patterns) == 1:  # one clause: nothing to choose
+            positions: Iterable[int] = (0,)
+        elif isinstance(first, bool):  # not a GVal; matches like an int: try every clause
+            positions = range(len(index.patterns))
+        else:
+            positions = index.candidates(first)
+        for pos in positions:
             env: dict[str, GVal] = {}
-            if match(patterns[id(c)], term.args, env):
-                return c, env
+            if match(index.patterns[pos], term.args, env):
+                return index.clauses[pos], env
         raise KeyError(str(term))
 
     # --- building instances --------------------------------------------------------
@@ -454,7 +512,10 @@ class CompiledLibrary:
 
     def ground(self, e: ast.Expr, env: Mapping[str, GVal]) -> Expr:
         """The ground :mod:`hrcdsl.ltm` expression of ``e`` under ``env``."""
-        return self._grounder.visit(e, env)
+        rule = _GROUND.get(type(e))
+        if rule is None:
+            raise TypeError(f"not an expression: {e!r}")  # pragma: no cover
+        return rule(self, e, env)
 
     def _checked(self, e: ast.Expr, env: Mapping[str, GVal], op: str) -> Expr:
         x = self.ground(e, env)
@@ -476,23 +537,25 @@ class CompiledLibrary:
 
     def _call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
         t = self.tables
-        key: Key = (e.name, e.arity)
-        what = resolve(t, e.name, e.arity)
+        arity = len(e.args)
+        key: Key = (e.name, arity)
+        what = resolve(t, e.name, arity)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
             return Const(t.params[e.name])
         if what is Resolution.VARIABLE:
             return Ref(self._var_key(e, env), t.var_types[key])
         if what is Resolution.DERIVED:
-            k = str(self.term(e, env))
+            term = self.term(e, env)
+            k = str(term)
             ty = t.define_types.get(key, "any")
-            g = self.derived_ground(k)
+            g = self._ground_define(k, term)
             if g is None:  # pragma: no cover - the define exists
                 raise _fail("E203", f"undefined predicate '{k}'", e.span)
             dty = _expr_type(g.expr)
             vt: VarType = ty if ty in ("bool", "number", "atom") else dty  # type: ignore[assignment]
             return Ref(k, vt)
-        if what is Resolution.BUILTIN and e.arity == 1:
+        if what is Resolution.BUILTIN and arity == 1:
             target = self._target(e.args[0], env)
             return Ref(f"{e.name}({target})", BUILTINS[e.name])
         if what is Resolution.ATOM:
@@ -533,7 +596,8 @@ class CompiledLibrary:
 
     def term(self, e: ast.Call, env: Mapping[str, GVal]) -> Term:
         """The ground term of a call (``tappingTask(3)``, ``hole(1)``)."""
-        return Term(e.name, tuple(self.arg(a, env) for a in e.args))
+        arg = self.arg
+        return Term(e.name, tuple([arg(a, env) for a in e.args]))
 
     def _target(self, e: ast.Expr, env: Mapping[str, GVal]) -> Term:
         v = self.arg(e, env)
@@ -545,9 +609,13 @@ class CompiledLibrary:
         return term
 
     def _var_key(self, e: ast.Call, env: Mapping[str, GVal]) -> str:
-        key = str(self.term(e, env))
+        if e.args:  # str(self.term(e, env)) without the term
+            arg = self.arg
+            key = f"{e.name}({','.join([str(arg(a, env)) for a in e.args])})"
+        else:
+            key = e.name
         if key not in self.tables.variables:
-            fam = (e.name, e.arity)
+            fam = (e.name, len(e.args))
             decls = self.tables.var_families.get(fam) or [self.tables.var_decls[fam]]
             shown = ", ".join(f"'{_declared(d)}'" for d in decls[:8])
             more = f" and {len(decls) - 8} more" if len(decls) > 8 else ""
@@ -568,75 +636,85 @@ def _declared(d: ast.VarDecl) -> str:
     return f"{d.name.name}({idx})"
 
 
-class _Grounder(NodeVisitor):
-    """``visit_<Expr>``: the ground :mod:`hrcdsl.ltm` expression of an AST expression."""
+def _g_num(lib: CompiledLibrary, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
+    """A number is itself."""
+    return Const(e.value)
 
-    def __init__(self, lib: CompiledLibrary) -> None:
-        self.lib = lib
 
-    def visit_Num(self, e: ast.Num, env: Mapping[str, GVal]) -> Expr:
-        """A number is itself."""
-        return Const(e.value)
+def _g_bool(lib: CompiledLibrary, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
+    """``true``/``false`` are themselves."""
+    return Const(e.value)
 
-    def visit_Bool(self, e: ast.Bool, env: Mapping[str, GVal]) -> Expr:
-        """``true``/``false`` are themselves."""
-        return Const(e.value)
 
-    def visit_Var(self, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
-        """A bound variable's value (a target is not a value)."""
-        v = env.get(e.name)
-        if v is None:
-            raise _fail("E205", f"unbound variable '{e.name}'", e.span)
-        if isinstance(v, Term):
-            raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
-        return Const(v)
+def _g_var(lib: CompiledLibrary, e: ast.Var, env: Mapping[str, GVal]) -> Expr:
+    """A bound variable's value (a target is not a value)."""
+    v = env.get(e.name)
+    if v is None:
+        raise _fail("E205", f"unbound variable '{e.name}'", e.span)
+    if isinstance(v, Term):
+        raise _fail("E302", f"'{e.name}' is the target {v}, not a value", e.span)
+    return Const(v)
 
-    def visit_Call(self, e: ast.Call, env: Mapping[str, GVal]) -> Expr:
-        """A name, resolved by :func:`~hrcdsl.lang.tables.resolve`."""
-        return self.lib._call(e, env)
 
-    def visit_Not(self, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
-        """``not``, folded on a constant."""
-        x = self.visit(e.operand, env)
-        if isinstance(x, Const) and isinstance(x.value, bool):
-            return Const(not x.value)
-        return Not(x)
+def _g_not(lib: CompiledLibrary, e: ast.Not, env: Mapping[str, GVal]) -> Expr:
+    """``not``, folded on a constant."""
+    x = _GROUND[type(e.operand)](lib, e.operand, env)
+    if isinstance(x, Const) and isinstance(x.value, bool):
+        return Const(not x.value)
+    return Not(x)
 
-    def visit_BoolOp(self, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
-        """``and``/``or``."""
-        ops = tuple(self.visit(o, env) for o in e.operands)
-        return And(ops) if e.op == "and" else Or(ops)
 
-    def visit_Compare(self, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
-        """A comparison (ordering only between numbers)."""
-        lib = self.lib
-        return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
+def _g_boolop(lib: CompiledLibrary, e: ast.BoolOp, env: Mapping[str, GVal]) -> Expr:
+    """``and``/``or``."""
+    rules = _GROUND
+    ops = tuple([rules[type(o)](lib, o, env) for o in e.operands])
+    return And(ops) if e.op == "and" else Or(ops)
 
-    def visit_Arith(self, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
-        """``+ - * /``, folded on constants."""
-        a = self.lib._numeric(e.left, env, e.op)
-        b = self.lib._numeric(e.right, env, e.op)
-        if isinstance(a, Const) and isinstance(b, Const):
-            return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
-        return Arith(e.op, a, b)
 
-    def visit_Neg(self, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
-        """Unary minus, folded on a constant."""
-        x = self.lib._numeric(e.operand, env, "-")
-        if isinstance(x, Const):
-            return Const(-x.value)  # type: ignore[operator]
-        return Arith("-", Const(0), x)
+def _g_compare(lib: CompiledLibrary, e: ast.Compare, env: Mapping[str, GVal]) -> Expr:
+    """A comparison (ordering only between numbers)."""
+    return Compare(e.op, lib._checked(e.left, env, e.op), lib._checked(e.right, env, e.op))
 
-    def visit_Quant(self, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
-        """``all``/``any`` expanded into ``And``/``Or`` over the range."""
-        lo, hi = self.lib._range(e.range, env)
-        self.lib._spend(max(0, hi - lo + 1), e.span)
-        body = tuple(self.visit(e.body, {**env, e.var: i}) for i in range(lo, hi + 1))
-        return And(body) if e.kind == "all" else Or(body)
 
-    def generic_visit(self, node: object, *args: object) -> Expr:
-        """Not an expression."""
-        raise TypeError(f"not an expression: {node!r}")  # pragma: no cover
+def _g_arith(lib: CompiledLibrary, e: ast.Arith, env: Mapping[str, GVal]) -> Expr:
+    """``+ - * /``, folded on constants."""
+    a = lib._numeric(e.left, env, e.op)
+    b = lib._numeric(e.right, env, e.op)
+    if isinstance(a, Const) and isinstance(b, Const):
+        return Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+    return Arith(e.op, a, b)
+
+
+def _g_neg(lib: CompiledLibrary, e: ast.Neg, env: Mapping[str, GVal]) -> Expr:
+    """Unary minus, folded on a constant."""
+    x = lib._numeric(e.operand, env, "-")
+    if isinstance(x, Const):
+        return Const(-x.value)  # type: ignore[operator]
+    return Arith("-", Const(0), x)
+
+
+def _g_quant(lib: CompiledLibrary, e: ast.Quant, env: Mapping[str, GVal]) -> Expr:
+    """``all``/``any`` expanded into ``And``/``Or`` over the range."""
+    lo, hi = lib._range(e.range, env)
+    lib._spend(max(0, hi - lo + 1), e.span)
+    body = tuple([lib.ground(e.body, {**env, e.var: i}) for i in range(lo, hi + 1)])
+    return And(body) if e.kind == "all" else Or(body)
+
+
+_GROUND: dict[type, Callable[[CompiledLibrary, Any, Mapping[str, GVal]], Expr]] = {
+    ast.Num: _g_num,
+    ast.Bool: _g_bool,
+    ast.Var: _g_var,
+    ast.Call: CompiledLibrary._call,  # a name, resolved by tables.resolve
+    ast.Not: _g_not,
+    ast.BoolOp: _g_boolop,
+    ast.Compare: _g_compare,
+    ast.Arith: _g_arith,
+    ast.Neg: _g_neg,
+    ast.Quant: _g_quant,
+}
+"""The grounding rule of each AST expression class (a table, not a visitor object: the
+library holds no helper that points back at it, so it is freed without the cyclic GC)."""
 
 
 # --- check-time expansion ---------------------------------------------------------------
@@ -684,11 +762,11 @@ def expand(
         pending = list(expr_deps(c.expr))
         while pending:
             k = pending.pop()
+            if k in derived_done:  # read, its target and its definition noted already
+                continue
             usage.reads.add(k)
             if k.startswith(("reached(", "inside(", "distance(")):
                 usage.targets.add(k[k.index("(") + 1 : -1])
-            if k in derived_done:
-                continue
             try:
                 dc = lib.derived_ground(k)
             except GroundError as exc:
