@@ -42,8 +42,9 @@ a file's new text while redoing as little as it can prove it may skip:
    same and every declaration but re-parsed schemas and behaviors is the same
    object, the checker's state after ``_clauses`` of the previous check is
    restored (its containers copied two levels down), the new schema and
-   behavior objects put in place of the old ones in the tables and their head
-   patterns re-keyed. Programs with ``plugin`` lines always run pass 1.
+   behavior objects put in place of the old ones in the tables and everything
+   kept by clause id re-keyed (head patterns, shadowed clauses, the clauses
+   ``_clauses`` kept for pass 2). Programs with ``plugin`` lines always run pass 1.
 
 The 'did you mean' name indexes and the termination check (E306: reused
 while the task edges are the same in the same order; skipped while the last
@@ -290,6 +291,8 @@ class _ReusingChecker(Checker):
         kept_t = kept["t"]
         assert isinstance(kept_t, Tables)
         tasks, patterns, shadowed = kept_t.tasks, kept_t.patterns, kept_t.shadowed
+        kept_ids = kept["_kept"]  # the clauses _clauses kept (pass 2 checks only these)
+        assert isinstance(kept_ids, set)
         for old, new in zip(self._memo.decls, self._decls, strict=True):
             if old is not new:
                 assert isinstance(new, ast.SchemaDecl | ast.BehaviorDecl)  # by _collect
@@ -301,6 +304,9 @@ class _ReusingChecker(Checker):
                 if id(old) in shadowed:
                     shadowed.discard(id(old))
                     shadowed.add(id(new))
+                if id(old) in kept_ids:
+                    kept_ids.discard(id(old))
+                    kept_ids.add(id(new))
         _restore(self, kept)
         self._after_pass1 = kept
 

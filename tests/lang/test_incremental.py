@@ -225,3 +225,16 @@ def test_a_cycle_made_by_editing_one_schema_is_found():
     selfloop = text.replace("[(go1,", "[(task1,")
     for t in (text, selfloop, text):
         _same(cache, t, file)
+
+
+def test_an_edited_behavior_body_is_checked_when_pass_1_is_replayed():
+    # the kept pass-1 state names the clauses pass 2 checks (not duplicates) by id: the
+    # re-parsed behavior must be among them, or its new error goes unreported
+    text = generated(3)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache(results=0)
+    _same(cache, text, file)
+    edited = text.replace("behavior go1 reach t1", "behavior go1 reach basket")
+    _same(cache, edited, file)
+    assert cache.stats.pass1_replayed == 1
+    assert "E202" in [d.code for d in cache.check(edited, file).diagnostics]
