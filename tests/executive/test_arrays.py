@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from typing import Any
 
 import numpy as np
 import pytest
@@ -200,12 +201,17 @@ def test_array_program_equals_reference_at_every_tick(data) -> None:
                     assert v.mu == pytest.approx(ref_mu[v.id], abs=1e-12), v.id
 
 
-@SETTINGS
-@given(data=st.data())
-def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
-    program = data.draw(programs(effects=True))
-    seq = data.draw(st.lists(steps(), min_size=2, max_size=6))
+def _run_regimes(program: Program, seq: list[dict[str, Any]]) -> None:
+    """Every regime ticks ``seq`` (with its allocations and removals); all must agree.
+
+    Released / enabled are also checked against ``exec_support.reference``, but only
+    for the program's *own* nodes: the ids of its tree that no removal has touched.
+    A removed node allocated again under the same id (``allocate`` under the root)
+    is a new WM node whose releaser is ``true`` (docs/executive.md), not the
+    schema's releaser the reference evaluates.
+    """
     exes = _executives(program, seq[0]["sh"])
+    own = set(exes[0].node_ids())
     for k, s in enumerate(seq):
         ids = exes[0].node_ids()
         if s["alloc"] == "add":
@@ -221,6 +227,7 @@ def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
             victim = ids[-1]
             for ex in exes:
                 ex.remove(victim)
+            own = {i for i in own if i != victim and not i.startswith(victim + "/")}
         ids = exes[0].node_ids()
         done = frozenset(ids[i % len(ids)] for i in s["done"])
         snaps = []
@@ -234,7 +241,7 @@ def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
         assert snaps[1] == snaps[0]
         assert snaps[2] == snaps[0]
         assert newly[1] == newly[0] and newly[2] == newly[0]
-        # released / enabled of every node recomputed from scratch (exec_support.reference)
+        # released / enabled of every own node recomputed from scratch (exec_support.reference)
         # from the variables after this tick's effects; the incremental regime's world
         # never lags, and the others' was not read, so a stale one is not repaired here
         variables = {key: exes[0].world[key] for key in program.variables}
@@ -243,11 +250,52 @@ def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
         )
         for ex in exes:
             for v in ex.views():
-                rn = ref_nodes.get(v.id)
-                if rn is not None:  # nodes of the program's own tree (not allocated copies)
+                if v.id in own:
+                    rn = ref_nodes[v.id]
                     assert (v.released, v.enabled) == (rn.rel, rn.enabled), v.id
     worlds = [dict(ex.world) for ex in exes]
     assert worlds[1] == worlds[0] and worlds[2] == worlds[0]
+
+
+@SETTINGS
+@given(data=st.data())
+def test_regimes_agree_with_effects_latches_and_allocation(data) -> None:
+    program = data.draw(programs(effects=True))
+    seq = data.draw(st.lists(steps(), min_size=2, max_size=6))
+    _run_regimes(program, seq)
+
+
+def test_removed_node_allocated_again_is_a_new_node() -> None:
+    """Regression (hypothesis' stored example): ``root/n(4)`` (releaser ``x0``) is
+    removed, then ``allocate(n(4))`` puts a new node under the same id with releaser
+    ``true``. All regimes released it; the property compared it with the program's
+    ``root/n(4)`` (x0 false: not released) because the ids match."""
+    b = ProgramBuilder(T("root"))
+    b.resource("r0")
+    b.target(T("p0"), [0.0, 0.0, 0.0], 0.1, 0.3)
+    for i in range(3):
+        b.variable(f"x{i}", "bool", False)
+    b.variable("n0", "number", 0)
+    b.variable("n1", "number", 1.5)
+    b.variable("m", "atom", "a")
+    b.behavior(T("n", 2), "follow", None, ["r0"], None)
+    b.behavior(T("n", 3), "reach", T("p0"), ["r0"], None)
+    b.behavior(T("n", 4), "reach", T("p0"), ["r0"], None)
+    b.schema(T("n", 1), [(T("n", 2), cond(var("x0"))), (T("n", 3), cond(True))], None)
+    b.schema(T("root"), [(T("n", 1), cond(True)), (T("n", 4), cond(var("x0")))], None)
+    program = b.build(balance=0.0, params={"lambda": 0.3, "d_max": 1.0})
+    world = {"x0": False, "x1": False, "x2": False, "n0": 0, "n1": 0, "m": "a"}
+    step = {"vars": world, "ee": np.zeros(3), "sh": {"p0": 0.0}, "done": []}
+    # add: root/n(1)/n(4) (root/n(4) exists); remove root/n(4); add: root/n(4) again
+    seq = [step | {"alloc": a} for a in ("add", "remove", "add")]
+    _run_regimes(program, seq)
+    for ex in _executives(program, {"p0": 0.0}):
+        ex.remove("root/n(4)")
+        assert ex.allocate(T("n", 4)) == "root/n(4)"
+        ex.tick(obs(0.0, np.zeros(3)))
+        v = ex.view("root/n(4)")
+        assert v.releaser.text == "true" and v.released and v.enabled
+        assert ex.view("root/n(1)/n(2)").enabled is False  # x0 is false
 
 
 def test_auto_switches_regime_by_the_number_of_changed_inputs() -> None:
