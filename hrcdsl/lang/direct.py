@@ -43,27 +43,26 @@ from hrcdsl.diagnostics import Span
 from hrcdsl.lang import ast
 
 MAX_DEPTH = 64
-"""Deepest expression nesting taken here; deeper goes to the LALR parser, which reports it
-(kept equal to :data:`hrcdsl.lang.parser.MAX_DEPTH`)."""
+"""Deepest expression nesting accepted: deeper goes to the LALR parser, which reports it (also
+bounds Python's own parser in :mod:`hrcdsl.ltm`; :mod:`hrcdsl.lang.parser` re-exports it)."""
 
-DECL_WORDS = frozenset(
-    (
-        "robot",
-        "balance",
-        "mode",
-        "param",
-        "target",
-        "resource",
-        "var",
-        "define",
-        "schema",
-        "behavior",
-        "include",
-        "plugin",
-        "root",
-    )
+DECL_KEYWORDS = (
+    "robot",
+    "balance",
+    "mode",
+    "param",
+    "target",
+    "resource",
+    "var",
+    "define",
+    "schema",
+    "behavior",
+    "include",
+    "plugin",
+    "root",
 )
 """The words that start a declaration (the keywords lark accepts after a complete one)."""
+DECL_WORDS = frozenset(DECL_KEYWORDS)
 
 PRIMITIVES = frozenset(("reach", "tap", "hold", "follow", "monitor"))
 _CMP = frozenset(("==", "!=", "<=", ">=", "<", ">"))

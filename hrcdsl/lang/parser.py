@@ -43,11 +43,9 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.lang import ast
-from hrcdsl.lang.direct import parse_prefix
+from hrcdsl.lang.direct import DECL_KEYWORDS, MAX_DEPTH, PRIMITIVES, parse_prefix
 from hrcdsl.lang.lalr import ContextualLexer, Fallback, FastParser
 
-MAX_DEPTH = 64
-"""Deepest expression nesting accepted (also bounds Python's own parser in :mod:`hrcdsl.ltm`)."""
 MAX_SYNTAX_ERRORS = 20
 """Syntax errors reported per file before giving up."""
 MAX_FILE_CHARS = 20_000_000
@@ -87,21 +85,6 @@ KEYWORDS: tuple[str, ...] = (
 them in sync with the grammar); the language server, the SEED importer and the
 parser's recovery read this one list."""
 
-DECL_KEYWORDS = (
-    "robot",
-    "balance",
-    "mode",
-    "param",
-    "target",
-    "resource",
-    "var",
-    "define",
-    "schema",
-    "behavior",
-    "include",
-    "plugin",
-    "root",
-)
 _ITEM_START = re.compile(r"^[ \t]*(?:" + "|".join(DECL_KEYWORDS) + r")\b", re.MULTILINE)
 
 _READABLE: dict[str, str] = {
@@ -115,7 +98,7 @@ _READABLE: dict[str, str] = {
 _EXPR_START = frozenset({"NUMBER", "NAME", "VAR", "TRUE", "FALSE", "NOT", "LPAR", "MINUS"})
 _VALUE_START = frozenset({"NUMBER", "NAME", "VAR", "LPAR"})
 _DECL_TOKENS = frozenset({kw.upper() if kw != "var" else "VARKW" for kw in DECL_KEYWORDS})
-_PRIMITIVES = frozenset({"REACH", "TAP", "HOLD", "FOLLOW", "MONITOR"})
+_PRIMITIVES = frozenset(p.upper() for p in PRIMITIVES)
 _BINOPS = frozenset(
     {"AND", "OR", "EQ", "NE", "LE", "GE", "LT", "GT", "PLUS", "MINUS", "STAR", "SLASH"}
 )
@@ -570,7 +553,7 @@ def _hint(tok: Token, exp_set: set[str], text: str) -> str:
 
 _PLUGIN_BEFORE = re.compile(
     r"\bbehavior\s+[a-z][A-Za-z0-9_]*(?:\s*\([^()%]*\))?\s+([a-z][A-Za-z0-9_]*)\s*$")
-_BUILTIN_WORDS = frozenset(p.lower() for p in _PRIMITIVES)
+_BUILTIN_WORDS = PRIMITIVES
 
 
 def _plugin_slip(tok: Token, exp_set: set[str], text: str) -> str | None:
