@@ -43,7 +43,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrcdsl.errors import HrcError
-from hrcdsl.sim.operator import OperatorParams, OperatorState, SimulatedOperator, Vec
+from hrcdsl.sim.operator import (
+    OperatorParams,
+    OperatorState,
+    SimulatedOperator,
+    Vec,
+    check_params,
+)
 
 MINJERK_PEAK_RATIO = 1.875
 """Peak over mean speed of a minimum-jerk movement: ``max ds/dτ`` of ``10τ³ − 15τ⁴ + 6τ⁵``."""
@@ -122,18 +128,12 @@ class HumanParams(OperatorParams):
 
     def __post_init__(self) -> None:
         OperatorParams.__post_init__(self)
-        for name, v in (("reaction_cv", self.reaction_cv), ("fitts_a", self.fitts_a),
-                        ("fitts_b", self.fitts_b)):
-            if not (math.isfinite(v) and v >= 0):
-                raise HrcError(f"operator parameter {name} must be >= 0, got {v}")
-        if not (math.isfinite(self.peak_speed) and self.peak_speed > 0):
-            raise HrcError(f"operator parameter peak_speed must be > 0, got {self.peak_speed}")
+        check_params({"peak_speed": self.peak_speed, "correction_period": self.correction_period},
+                     {"reaction_cv": self.reaction_cv, "fitts_a": self.fitts_a,
+                      "fitts_b": self.fitts_b})
         if not (math.isfinite(self.homing_duty) and 0 < self.homing_duty <= 1):
             raise HrcError("operator parameter homing_duty must lie in (0, 1], "
                            f"got {self.homing_duty}")
-        if not (math.isfinite(self.correction_period) and self.correction_period > 0):
-            raise HrcError("operator parameter correction_period must be > 0 s, "
-                           f"got {self.correction_period}")
         if self.reaction_delay <= 0:
             raise HrcError("the motor model needs a mean reaction time > 0 s")
         object.__setattr__(self, "plan_time",

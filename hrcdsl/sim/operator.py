@@ -59,6 +59,16 @@ from hrcdsl.errors import HrcError
 Vec = npt.NDArray[np.float64]
 
 
+def check_params(positive: Mapping[str, float], nonneg: Mapping[str, float]) -> None:
+    """Raise :class:`HrcError` naming the first operator parameter not finite and > 0 / >= 0."""
+    for name, v in positive.items():
+        if not (math.isfinite(v) and v > 0):
+            raise HrcError(f"operator parameter {name} must be > 0, got {v}")
+    for name, v in nonneg.items():
+        if not (math.isfinite(v) and v >= 0):
+            raise HrcError(f"operator parameter {name} must be >= 0, got {v}")
+
+
 @dataclass(frozen=True, slots=True)
 class OperatorParams:
     """One person's parameters (SI units).
@@ -97,18 +107,13 @@ class OperatorParams:
             "plan_distance": self.plan_distance, "max_force": self.max_force,
             "noise_tau": self.noise_tau,
         }
-        for name, v in positive.items():
-            if not (math.isfinite(v) and v > 0):
-                raise HrcError(f"operator parameter {name} must be > 0, got {v}")
         nonneg = {
             "damping": self.damping, "min_plan_time": self.min_plan_time,
             "reaction_delay": self.reaction_delay, "noise_std": self.noise_std,
             "speed_on": self.speed_on, "speed_off": self.speed_off,
             "confirm_time": self.confirm_time,
         }
-        for name, v in nonneg.items():
-            if not (math.isfinite(v) and v >= 0):
-                raise HrcError(f"operator parameter {name} must be >= 0, got {v}")
+        check_params(positive, nonneg)
         if not (-1 <= self.heading_off <= self.heading_on <= 1):
             raise HrcError("operator needs -1 <= heading_off <= heading_on <= 1")
         if self.speed_off > self.speed_on:
