@@ -188,18 +188,16 @@ class MotorOperator(SimulatedOperator):
         self._homing = False
         self._fitts_end = 0.0
         self._home_t0: float | None = None
-        self._clock = 0.0
         self.corrections = 0
         """Corrective movements made after a movement ended outside the target radius."""
 
     def force(self, t: float, x: Vec, v: Vec, robot_tapping: bool = False,
               robot_goal: Vec | None = None) -> Vec:
         """The hand's force (N); see :meth:`SimulatedOperator.force` and the module docstring."""
-        dt = max(t - self._clock, 0.0)
-        self._clock = t
         paused = self._pausing(t)
-        if paused and self._plan_end is not None:
+        if paused and self._plan_end is not None and self._last_t is not None:
             # the plan's clock stands still while the person looks
+            dt = max(t - self._last_t, 0.0)
             self._plan_t0 += dt
             self._plan_end += dt
         key = self.target
@@ -281,8 +279,8 @@ class MotorOperator(SimulatedOperator):
         self._homing = False
         T = max(self._fitts_end - t, HOMING_MIN)
         p = self.human
-        self._plan(t, x, np.zeros(3), aim, T * p.homing_duty if p.homing_duty < 1 else T)
-        self._home_t0 = t if p.homing_duty < 1 else None
+        self._plan(t, x, np.zeros(3), aim, T * p.homing_duty)  # pushing time; pauses add the rest
+        self._home_t0 = t
 
     def _plan(self, t: float, x: Vec, v: Vec, aim: Vec, T: float) -> None:
         self._plan_t0 = t
