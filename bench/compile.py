@@ -10,24 +10,34 @@ derived releasers) it times
                 schema and behavior instance, every condition compiled),
 
 and prints the median of several runs per size and the growth per 10x
-(1.0 x 10 = linear). Goals (issue 14): 10 000 schemas under 1 s, 100 000 under 12 s, growth at most
+(1.0 x 10 = linear). Beside them, in the same run, the peer: lark's own LALR
+parser (``Lark(grammar, parser="lalr", lexer="contextual")``, building lark's
+parse tree, with the cyclic GC paused as ``check_source`` pauses it) parsing
+the same text with the same grammar, and the ratio ``check / lark parse``: the
+whole front end against parsing alone with the library it is built on, a
+figure that does not depend much on how fast the (shared) machine is today.
+
+Goals (issue 14): 10 000 schemas under 1 s, 100 000 under 12 s, growth at most
 x11 per 10x; ``--undefined N`` (default 30 000) also checks N distinct one-line
 schemas that each use an undefined task (about 1.3 MB, every line a 'did you
 mean' lookup), goal under 3 s.
 
     .venv/bin/python bench/compile.py [--runs 5] [--sizes 100 1000 10000] [--undefined 30000]
+                                      [--no-peer]
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import importlib.resources
 import itertools
 import statistics
 import time
+from collections.abc import Callable
 
 from hrcdsl.lang import check_source
-from hrcdsl.lang.parser import parse
+from hrcdsl.lang.parser import gc_paused, parse
 
 
 def program(n: int) -> str:
@@ -66,7 +76,7 @@ def undefined_program(n: int) -> str:
     return "".join(f"schema(task{i}, [(aproach{i}, true)], done).\n" for i in range(n))
 
 
-def median_time(fn, runs: int) -> tuple[float, float]:
+def median_time(fn: Callable[[], object], runs: int) -> tuple[float, float]:
     """Median wall-clock and CPU (process) seconds of ``fn()`` over ``runs`` runs."""
     wall, cpu = [], []
     for _ in range(runs):
@@ -75,6 +85,20 @@ def median_time(fn, runs: int) -> tuple[float, float]:
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return statistics.median(wall), statistics.median(cpu)
+
+
+def lark_parser() -> Callable[[str], object]:
+    """The peer: lark's LALR parser of hrcdsl's grammar, building lark's tree (GC paused)."""
+    from lark import Lark
+
+    grammar = (importlib.resources.files("hrcdsl") / "grammar" / "hrc.lark").read_text("utf-8")
+    lark = Lark(grammar, parser="lalr", lexer="contextual", maybe_placeholders=False)
+
+    def run(text: str) -> object:
+        with gc_paused():
+            return lark.parse(text)
+
+    return run
 
 
 def instantiate_all(text: str) -> int:
@@ -109,12 +133,16 @@ def main() -> None:
     ap.add_argument(
         "--no-instantiate", action="store_true", help="skip the check+instantiate column"
     )
+    ap.add_argument(
+        "--no-peer", action="store_true", help="skip the lark column (the peer, slowest part)"
+    )
     args = ap.parse_args()
     parse("schema(a, [(b, true)], true).\n")  # build the parser once (cached)
+    peer = None if args.no_peer else lark_parser()
     print("median seconds, wall (cpu = process time; the machine may be shared)")
     print(
         f"{'schemas':>8} {'KiB':>6} {'parse':>14} {'check':>14} {'check+instantiate':>18}"
-        f" {'instances':>9}"
+        f" {'instances':>9} {'lark parse (peer)':>18} {'check/lark':>10}"
     )
     rows = []
     for n in args.sizes:
@@ -133,8 +161,14 @@ def main() -> None:
         def fmt(t: tuple[float, float]) -> str:
             return f"{t[0]:.3f} ({t[1]:.3f})"
 
+        if peer is not None:
+            tl = median_time(functools.partial(peer, text), max(1, args.runs // 2))
+            peer_cols = f" {fmt(tl):>18} {tc[1] / tl[1]:>10.2f}"
+        else:
+            peer_cols = ""
         print(
             f"{n:>8} {len(text) / 1024:>6.0f} {fmt(tp):>14} {fmt(tc):>14} {fmt(ti):>18} {inst:>9}"
+            + peer_cols
         )
     for (n0, p0, c0, i0), (n1, p1, c1, i1) in itertools.pairwise(rows):
         f = n1 / n0
