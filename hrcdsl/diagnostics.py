@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 _C = TypeVar("_C", bound=type)
 
@@ -64,10 +64,19 @@ class Severity(StrEnum):
     """Extra information attached to another diagnostic."""
 
 
-@fast_frozen_init
-@dataclass(frozen=True, slots=True)
-class Span:
-    """A region of one source file (1-based lines and columns, end exclusive)."""
+class Span(NamedTuple):
+    """A region of one source file (1-based lines and columns, end exclusive).
+
+    A named tuple rather than a dataclass because the parser makes one for
+    nearly every token (about 25 per schema): ``tuple.__new__(Span, (file,
+    line, column, end_line, end_column))`` costs about 40 % of a slotted
+    dataclass's ``__init__``. Constructor, attribute names, ``repr``,
+    equality, hashing (the hash of the fields' tuple, as the frozen dataclass
+    had) and pickling are the dataclass's. Code that walks AST fields
+    generically must test ``isinstance(x, Span)`` before ``isinstance(x,
+    tuple)`` (a span is not a tuple of child nodes); spans are never ordered
+    (diagnostics sort by explicit keys).
+    """
 
     file: str
     line: int
@@ -78,7 +87,12 @@ class Span:
     @staticmethod
     def point(file: str, line: int, column: int) -> Span:
         """A one-character span at ``line:column``."""
-        return Span(file, line, column, line, column + 1)
+        return _new_span(Span, (file, line, column, line, column + 1))
+
+
+_new_span = tuple.__new__
+"""``_new_span(Span, (file, line, column, end_line, end_column))``: a span without the
+generated ``__new__``'s Python frame (the parser's hot paths bind it)."""
 
 
 @fast_frozen_init

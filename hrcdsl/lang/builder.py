@@ -152,9 +152,11 @@ def _site() -> Span:
 
 def _stamp(node: Any, site: Span) -> Any:
     """``node`` with every unset span (built, or parsed from argument text) set to ``site``."""
+    if isinstance(node, Span):  # a tuple, but not one of child nodes
+        return node
     if isinstance(node, tuple):
         return tuple(_stamp(n, site) for n in node)
-    if isinstance(node, Span) or not dataclasses.is_dataclass(node) or isinstance(node, type):
+    if not dataclasses.is_dataclass(node) or isinstance(node, type):
         return node
     changes: dict[str, Any] = {}
     for f in dataclasses.fields(node):

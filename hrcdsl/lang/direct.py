@@ -142,6 +142,7 @@ def parse_prefix(
     k = 0  # the current token
     dep = 1  # nesting depth of the expression just built
     SpanC = Span
+    new = tuple.__new__
     Call, Num, BoolOp, Compare, Arith = ast.Call, ast.Num, ast.BoolOp, ast.Compare, ast.Arith
 
     def tok_span() -> Span:
@@ -150,7 +151,7 @@ def parse_prefix(
         j = bis(LS, p) - 1
         col = p - LS[j] + 1
         ln = first_line + j
-        return SpanC(f, ln, col, ln, col + len(V[k]))
+        return new(SpanC, (f, ln, col, ln, col + len(V[k])))
 
     def at() -> tuple[int, int]:
         """``(line, column)`` of token ``k``."""
@@ -184,7 +185,7 @@ def parse_prefix(
         j = bis(LS, p) - 1
         col = p - LS[j] + 1
         ln = first_line + j
-        nspan = SpanC(f, ln, col, ln, col + len(w))
+        nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
         k += 1
         if V[k] != "(":
             dep = 1
@@ -206,7 +207,7 @@ def parse_prefix(
         if d > MAX_DEPTH:
             raise _Decline
         dep = d
-        return Call(w, tuple(args), SpanC(f, ln, col, first_line + j, q - LS[j] + 2), nspan)
+        return Call(w, tuple(args), new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2)), nspan)
 
     def rng() -> ast.Range:
         """``range: expr ".." expr``."""
@@ -222,7 +223,7 @@ def parse_prefix(
             raise _Decline
         dep = d
         a, b = lo.span, hi.span
-        return ast.Range(lo, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column))
+        return ast.Range(lo, hi, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)))
 
     def quantifier() -> ast.Quant:
         """``(ALL | ANY) VAR IN range ":" expr``."""
@@ -247,7 +248,7 @@ def parse_prefix(
             raise _Decline
         dep = d
         b = body.span
-        span = SpanC(f, sl, sc, b.end_line, b.end_column)
+        span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
         return ast.Quant(kind, var, r, body, span, var_span)  # type: ignore[arg-type]
 
     def climb(minl: int) -> Any:
@@ -277,7 +278,7 @@ def parse_prefix(
                     raise _Decline
                 dep = d
                 b = x.span
-                left = ast.Not(x, SpanC(f, sl, sc, b.end_line, b.end_column))
+                left = ast.Not(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
             elif w == "all" or w == "any":
                 if minl != _EXPR:  # a name here for lark (no quantifier can start)
                     raise _Decline
@@ -287,7 +288,7 @@ def parse_prefix(
                 j = bis(LS, p) - 1
                 col = p - LS[j] + 1
                 ln = first_line + j
-                nspan = SpanC(f, ln, col, ln, col + len(w))
+                nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
                 left = Call(w, (), nspan, nspan)
                 k += 1
                 dep = 1
@@ -300,7 +301,7 @@ def parse_prefix(
             ln = first_line + j
             # an integer literal longer than Python converts exactly is a float (inf)
             value: int | float = int(w) if w.isdigit() and len(w) <= 4000 else float(w)
-            left = Num(value, SpanC(f, ln, col, ln, col + len(w)))
+            left = Num(value, new(SpanC, (f, ln, col, ln, col + len(w))))
             k += 1
             dep = 1
         elif "A" <= c <= "Z" or c == "_":
@@ -322,7 +323,7 @@ def parse_prefix(
                 raise _Decline
             dep = d
             b = x.span
-            left = ast.Neg(x, SpanC(f, sl, sc, b.end_line, b.end_column))
+            left = ast.Neg(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
         else:
             raise _Decline
         # --- the binary operators after it
@@ -343,7 +344,7 @@ def parse_prefix(
                 a, b = left.span, right.span
                 left = BoolOp(
                     op,  # type: ignore[arg-type]
-                    tuple(operands), SpanC(f, a.line, a.column, b.end_line, b.end_column),
+                    tuple(operands), new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)),
                 )
             else:
                 k += 1
@@ -356,12 +357,12 @@ def parse_prefix(
                         raise _Decline
                     left = Compare(
                         op,  # type: ignore[arg-type]
-                        left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column),
+                        left, right, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)),
                     )
                 else:
                     left = Arith(
                         op,  # type: ignore[arg-type]
-                        left, right, SpanC(f, a.line, a.column, b.end_line, b.end_column),
+                        left, right, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)),
                     )
             d += 1
             if d > MAX_DEPTH:
@@ -390,7 +391,7 @@ def parse_prefix(
         j = bis(LS, q) - 1
         k += 1
         return ast.Subtask(
-            task, releaser, weight, SpanC(f, ln, col, first_line + j, q - LS[j] + 2)
+            task, releaser, weight, new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2))
         )
 
     def entry() -> ast.Subtask | ast.ForEach:
@@ -415,7 +416,7 @@ def parse_prefix(
         sub = subtask()
         b = sub.span
         return ast.ForEach(
-            ident, r, sub, SpanC(f, sl, sc, b.end_line, b.end_column)
+            ident, r, sub, new(SpanC, (f, sl, sc, b.end_line, b.end_column))
         )
 
     def decl() -> Any:
@@ -449,7 +450,7 @@ def parse_prefix(
             k += 1
             return ast.SchemaDecl(
                 head, tuple(entries), post,
-                SpanC(f, sl, sc, stop.end_line, stop.end_column),
+                new(SpanC, (f, sl, sc, stop.end_line, stop.end_column)),
             )
         if w == "behavior":
             return behavior(sl, sc)
@@ -470,7 +471,7 @@ def parse_prefix(
                                 raise _Decline
                             a, b = x.span, hi.span
                             x = ast.Range(
-                                x, hi, SpanC(f, a.line, a.column, b.end_line, b.end_column)
+                                x, hi, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column))
                             )
                         indices.append(x)
                     else:  # a parameter: VAR
@@ -486,7 +487,7 @@ def parse_prefix(
             expect("=")
             value = climb(_EXPR)
             b = value.span
-            span = SpanC(f, sl, sc, b.end_line, b.end_column)
+            span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             if w == "var":
                 return ast.VarDecl(ast.Ident(name, nspan), tuple(indices), value, span)
             return ast.DefineDecl(ast.Ident(name, nspan), tuple(indices), value, span)
@@ -497,13 +498,13 @@ def parse_prefix(
             b = value.span
             return ast.ParamDecl(
                 ast.Ident(name, nspan), value,
-                SpanC(f, sl, sc, b.end_line, b.end_column),
+                new(SpanC, (f, sl, sc, b.end_line, b.end_column)),
             )
         if w == "balance":
             value = climb(_EXPR)
             b = value.span
             return ast.BalanceDecl(
-                value, SpanC(f, sl, sc, b.end_line, b.end_column)
+                value, new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             )
         if w == "target":
             t = term()
@@ -525,7 +526,7 @@ def parse_prefix(
             b = last.span
             return ast.TargetDecl(
                 t, (e1, e2, e3), radius, area,
-                SpanC(f, sl, sc, b.end_line, b.end_column),
+                new(SpanC, (f, sl, sc, b.end_line, b.end_column)),
             )
         if w == "resource" or w == "mode":
             names = [ast.Ident(*name_tok())]
@@ -533,14 +534,14 @@ def parse_prefix(
                 k += 1
                 names.append(ast.Ident(*name_tok()))
             b = names[-1].span
-            span = SpanC(f, sl, sc, b.end_line, b.end_column)
+            span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             if w == "mode":
                 return ast.ModeDecl(names[0], span)
             return ast.ResourceDecl(tuple(names), span)
         if w == "root":
             t = term()
             b = t.span
-            return ast.RootDecl(t, SpanC(f, sl, sc, b.end_line, b.end_column))
+            return ast.RootDecl(t, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
         # robot, include, plugin: a file name (robot: or a name)
         v = V[k]
         is_str = v[:1] == '"' and len(v) >= 2
@@ -548,7 +549,7 @@ def parse_prefix(
             raise _Decline
         b = tok_span()
         k += 1
-        span = SpanC(f, sl, sc, b.end_line, b.end_column)
+        span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
         if w == "robot":
             return ast.RobotDecl(ast.Ident(v[1:-1] if is_str else v, b), is_str, span)
         if w == "include":
@@ -593,16 +594,15 @@ def parse_prefix(
                 expect(":=")
                 value = climb(_EXPR)
                 a, b = t.span, value.span
-                effects.append(
-                    ast.Effect(t, value, SpanC(f, a.line, a.column, b.end_line, b.end_column))
-                )
+                span = new(SpanC, (f, a.line, a.column, b.end_line, b.end_column))
+                effects.append(ast.Effect(t, value, span))
                 if V[k] != ",":
                     break
                 k += 1
             last = effects[-1].span
         return ast.BehaviorDecl(
             head, prim, target, tuple(resources), until, tuple(effects),
-            SpanC(f, sl, sc, last.end_line, last.end_column), prim_span,
+            new(SpanC, (f, sl, sc, last.end_line, last.end_column)), prim_span,
         )
 
     items: list[Any] = []
