@@ -69,18 +69,24 @@ _CMP = frozenset(("==", "!=", "<=", ">=", "<", ">"))
 _PUNCT = ("..", ":=", "==", "!=", "<=", ">=", "(", ")", "[", "]", ",", ".", ":", "=",
           "<", ">", "+", "-", "*", "/")
 _BLANK = " \t\f\r\n"
+_ARG_END = frozenset((",", ")"))
+_OPERAND_WORDS = frozenset(("true", "false", "not", "all", "any"))
+"""The keywords that can start an operand (every other word there is a name)."""
 
 _TOKEN = (
-    r"[a-z][A-Za-z0-9_]*"  # NAME (or a keyword)
+    r"[a-z][A-Za-z0-9_]*+"  # NAME (or a keyword)
     r"|\.\.|[:=!<>]=|[()\[\],.:=<>+\-*/]"  # punctuation, the two-character ones first
     r"|[0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?"  # NUMBER
-    r"|[A-Z_][A-Za-z0-9_]*"  # VAR
-    r'|"[^"\n]*"'  # STRING
+    r"|[A-Z_][A-Za-z0-9_]*+"  # VAR
+    r'|"[^"\n]*+"'  # STRING
     r"|(?s:.)"  # anything else: one character (never taken)
 )
 """A token: the lexer's alternatives (they start with different characters, so their order,
-chosen for speed, does not matter, but for the punctuation's: longest first)."""
-_LEX = re.compile(r"(?:" + _TOKEN + r")[ \t\f\r\n]*(?:%[^\n]*[ \t\f\r\n]*)*")
+chosen for speed, does not matter, but for the punctuation's: longest first). The possessive
+``*+`` (nothing after a run of these characters can match one of them, so giving one back
+never helps) spares the regular-expression engine its backtracking records: about 20 % of
+the scan."""
+_LEX = re.compile(r"(?:" + _TOKEN + r")[ \t\f\r\n]*+(?:%[^\n]*+[ \t\f\r\n]*+)*+")
 """One lexeme: a token with the blanks and comments after it."""
 _TOKEN_RE = re.compile(_TOKEN)
 _LEADING = re.compile(r"(?:[ \t\f\r\n]+|%[^\n]*)*")
@@ -191,13 +197,25 @@ def parse_prefix(
             dep = 1
             return Call(w, (), nspan, nspan)
         k += 1
-        args = [climb(_EXPR)]
-        d = dep
-        while V[k] == ",":
+        args = []
+        d = 1
+        while True:
+            a = V[k]
+            if "0" <= a[:1] <= "9" and V[k + 1] in _ARG_END:  # a number alone: as climb() reads it
+                p = P[k]
+                j = bis(LS, p) - 1
+                c = p - LS[j] + 1
+                n = first_line + j
+                value = int(a) if a.isdigit() and len(a) <= 4000 else float(a)
+                args.append(Num(value, new(SpanC, (f, n, c, n, c + len(a)))))
+                k += 1
+            else:
+                args.append(climb(_EXPR))
+                if dep > d:
+                    d = dep
+            if V[k] != ",":
+                break
             k += 1
-            args.append(climb(_EXPR))
-            if dep > d:
-                d = dep
         if V[k] != ")":
             raise _Decline
         q = P[k]
@@ -261,10 +279,23 @@ def parse_prefix(
         nonlocal k, dep
         w = V[k]
         c = w[:1]
+        left: Any
         # --- the operand (with its prefix operators)
         if "a" <= c <= "z":
-            if w == "true" or w == "false":
-                left: Any = ast.Bool(w == "true", tok_span())
+            if w not in _OPERAND_WORDS:
+                if V[k + 1] != "(":  # a bare name: the most common operand
+                    p = P[k]
+                    j = bis(LS, p) - 1
+                    col = p - LS[j] + 1
+                    ln = first_line + j
+                    nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
+                    left = Call(w, (), nspan, nspan)
+                    k += 1
+                    dep = 1
+                else:
+                    left = term()
+            elif w == "true" or w == "false":
+                left = ast.Bool(w == "true", tok_span())
                 k += 1
                 dep = 1
             elif w == "not":
@@ -279,21 +310,10 @@ def parse_prefix(
                 dep = d
                 b = x.span
                 left = ast.Not(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
-            elif w == "all" or w == "any":
+            else:  # all, any
                 if minl != _EXPR:  # a name here for lark (no quantifier can start)
                     raise _Decline
                 return quantifier()  # its body takes every operator after it
-            elif V[k + 1] != "(":  # a bare name: the most common operand
-                p = P[k]
-                j = bis(LS, p) - 1
-                col = p - LS[j] + 1
-                ln = first_line + j
-                nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
-                left = Call(w, (), nspan, nspan)
-                k += 1
-                dep = 1
-            else:
-                left = term()
         elif "0" <= c <= "9":
             p = P[k]
             j = bis(LS, p) - 1
