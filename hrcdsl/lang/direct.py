@@ -197,7 +197,7 @@ def parse_prefix(
             dep = 1
             return Call(w, (), nspan, nspan)
         k += 1
-        args = []
+        args: tuple[Any, ...] = ()  # mostly one argument: one tuple, no list
         d = 1
         while True:
             a = V[k]
@@ -207,10 +207,10 @@ def parse_prefix(
                 c = p - LS[j] + 1
                 n = first_line + j
                 value = int(a) if a.isdigit() and len(a) <= 4000 else float(a)
-                args.append(Num(value, new(SpanC, (f, n, c, n, c + len(a)))))
+                args += (Num(value, new(SpanC, (f, n, c, n, c + len(a)))),)
                 k += 1
             else:
-                args.append(climb(_EXPR))
+                args += (climb(_EXPR),)
                 if dep > d:
                     d = dep
             if V[k] != ",":
@@ -225,7 +225,7 @@ def parse_prefix(
         if d > MAX_DEPTH:
             raise _Decline
         dep = d
-        return Call(w, tuple(args), new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2)), nspan)
+        return Call(w, args, new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2)), nspan)
 
     def rng() -> ast.Range:
         """``range: expr ".." expr``."""

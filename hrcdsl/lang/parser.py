@@ -150,6 +150,10 @@ def _parser() -> tuple[Lark, dict[str, str], _Builder]:
 
 _PARSE_LOCK = threading.Lock()
 
+_new = tuple.__new__
+"""``_new(Span, (file, line, column, end_line, end_column))``: a span without the Python frame
+of ``Span.__new__`` (the builder's leaves run once per token)."""
+
 
 class _TooDeep(Exception):
     def __init__(self, span: Span) -> None:
@@ -168,7 +172,7 @@ def _tok_span(file: str, t: Token) -> Span:
     col = t.column or 1
     end_line = t.end_line or line
     end_col = t.end_column or col + max(1, len(t))
-    return Span(file, line, col, end_line, end_col)
+    return _new(Span, (file, line, col, end_line, end_col))
 
 
 def _span_of(file: str, items: Sequence[object]) -> Span:
@@ -194,7 +198,7 @@ def _span_of(file: str, items: Sequence[object]) -> Span:
     else:
         sp = last.span  # type: ignore[attr-defined]
         end_line, end_col = sp.end_line, sp.end_column
-    return Span(file, line, col, end_line, end_col)
+    return _new(Span, (file, line, col, end_line, end_col))
 
 
 def _sem(children: Sequence[object]) -> list[Any]:
@@ -237,7 +241,7 @@ class _Builder(Transformer[Token, Any]):
         s: str = t.value
         # an integer literal longer than Python converts exactly is a float (inf)
         value: int | float = int(s) if s.isdigit() and len(s) <= _MAX_INT_DIGITS else float(s)
-        return ast.Num(value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
+        return ast.Num(value, _new(Span, (self.file, t.line, t.column, t.end_line, t.end_column)))
 
     def true(self, c: list[Any]) -> ast.Bool:
         return ast.Bool(True, _tok_span(self.file, c[0]))
@@ -247,19 +251,19 @@ class _Builder(Transformer[Token, Any]):
 
     def var(self, c: list[Any]) -> ast.Var:
         t = c[0]
-        return ast.Var(t.value, Span(self.file, t.line, t.column, t.end_line, t.end_column))
+        return ast.Var(t.value, _new(Span, (self.file, t.line, t.column, t.end_line, t.end_column)))
 
     def term(self, c: list[Any]) -> ast.Call:
         f = self.file
         name = c[0]
-        nspan = Span(f, name.line, name.column, name.end_line, name.end_column)
+        nspan = _new(Span, (f, name.line, name.column, name.end_line, name.end_column))
         n = len(c)
         if n == 1:  # a bare name: the most common node (depth 1 by default)
             return ast.Call(name.value, (), nspan, nspan)
         if n == 4:  # NAME ( expr ): one argument, the next most common
             arg = c[2]
             last = c[3]
-            span = Span(f, name.line, name.column, last.end_line, last.end_column)
+            span = _new(Span, (f, name.line, name.column, last.end_line, last.end_column))
             node = ast.Call(name.value, (arg,), span, nspan)
             d = self.depth.get(id(arg), 1) + 1
             if d > MAX_DEPTH:
