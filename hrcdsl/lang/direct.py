@@ -16,9 +16,11 @@ complete declaration is that of a fresh text (the grammar is ``item*``; the
 
 Why it is faster than the LALR loop (``bench/compile.py``): no token objects
 (the scan gives each token's text and start offset; a line and column are
-computed with a bisection only where a span needs them), no parser stacks
-and no rule callbacks (a node is built where its last token is read), one
-function per precedence level only where an operator is actually met.
+computed only where a span needs them, from a cursor on the current line),
+no parser stacks and no rule callbacks (a node is built where its last token
+is read), one function per precedence level only where an operator is
+actually met, spans made with ``tuple.__new__`` (:class:`Span` is a named
+tuple).
 
 Contextual keywords (lark's ``lexer="contextual"``): a word is a keyword only
 where the LALR state accepts that keyword. Here a word is read as a keyword
@@ -143,7 +145,19 @@ def parse_prefix(
     while nl >= 0:  # line starts (one C call per line)
         LS.append(nl + 1)
         nl = text.find("\n", nl + 1, end)
+    LS.append(end + 1)  # a sentinel past every offset (bisect_right gives the same lines)
     bis: Callable[[list[int], int], int] = bisect.bisect_right
+    # The line cursor: cl is the number of the line from offset cs (its start) to cn (the
+    # next line's start). Positions are only looked up for the current token k, and k
+    # only grows, so the cursor only moves forward, once per line (by a bisection: blank
+    # and comment lines are skipped at once); a bisection per lookup was 12 % of a parse.
+    cl, cs, cn = first_line, LS[0], LS[1]
+
+    def to_line(p: int) -> None:
+        """Move the cursor to the line of offset ``p``."""
+        nonlocal cl, cs, cn
+        j = bis(LS, p) - 1
+        cl, cs, cn = first_line + j, LS[j], LS[j + 1]
     f = file
     k = 0  # the current token
     dep = 1  # nesting depth of the expression just built
@@ -154,16 +168,17 @@ def parse_prefix(
     def tok_span() -> Span:
         """The span of token ``k`` (tokens never span lines)."""
         p = P[k]
-        j = bis(LS, p) - 1
-        col = p - LS[j] + 1
-        ln = first_line + j
-        return new(SpanC, (f, ln, col, ln, col + len(V[k])))
+        if p >= cn:
+            to_line(p)
+        col = p - cs + 1
+        return new(SpanC, (f, cl, col, cl, col + len(V[k])))
 
     def at() -> tuple[int, int]:
         """``(line, column)`` of token ``k``."""
         p = P[k]
-        j = bis(LS, p) - 1
-        return first_line + j, p - LS[j] + 1
+        if p >= cn:
+            to_line(p)
+        return cl, p - cs + 1
 
     def expect(t: str) -> None:
         nonlocal k
@@ -188,9 +203,10 @@ def parse_prefix(
         if not ("a" <= w[:1] <= "z"):
             raise _Decline
         p = P[k]
-        j = bis(LS, p) - 1
-        col = p - LS[j] + 1
-        ln = first_line + j
+        if p >= cn:
+            to_line(p)
+        col = p - cs + 1
+        ln = cl
         nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
         k += 1
         if V[k] != "(":
@@ -203,11 +219,11 @@ def parse_prefix(
             a = V[k]
             if "0" <= a[:1] <= "9" and V[k + 1] in _ARG_END:  # a number alone: as climb() reads it
                 p = P[k]
-                j = bis(LS, p) - 1
-                c = p - LS[j] + 1
-                n = first_line + j
+                if p >= cn:
+                    to_line(p)
+                c = p - cs + 1
                 value = int(a) if a.isdigit() and len(a) <= 4000 else float(a)
-                args += (Num(value, new(SpanC, (f, n, c, n, c + len(a)))),)
+                args += (Num(value, new(SpanC, (f, cl, c, cl, c + len(a)))),)
                 k += 1
             else:
                 args += (climb(_EXPR),)
@@ -219,13 +235,14 @@ def parse_prefix(
         if V[k] != ")":
             raise _Decline
         q = P[k]
-        j = bis(LS, q) - 1
+        if q >= cn:
+            to_line(q)
         k += 1
         d += 1
         if d > MAX_DEPTH:
             raise _Decline
         dep = d
-        return Call(w, args, new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2)), nspan)
+        return Call(w, args, new(SpanC, (f, ln, col, cl, q - cs + 2)), nspan)
 
     def rng() -> ast.Range:
         """``range: expr ".." expr``."""
@@ -285,10 +302,10 @@ def parse_prefix(
             if w not in _OPERAND_WORDS:
                 if V[k + 1] != "(":  # a bare name: the most common operand
                     p = P[k]
-                    j = bis(LS, p) - 1
-                    col = p - LS[j] + 1
-                    ln = first_line + j
-                    nspan = new(SpanC, (f, ln, col, ln, col + len(w)))
+                    if p >= cn:
+                        to_line(p)
+                    col = p - cs + 1
+                    nspan = new(SpanC, (f, cl, col, cl, col + len(w)))
                     left = Call(w, (), nspan, nspan)
                     k += 1
                     dep = 1
@@ -316,12 +333,12 @@ def parse_prefix(
                 return quantifier()  # its body takes every operator after it
         elif "0" <= c <= "9":
             p = P[k]
-            j = bis(LS, p) - 1
-            col = p - LS[j] + 1
-            ln = first_line + j
+            if p >= cn:
+                to_line(p)
+            col = p - cs + 1
             # an integer literal longer than Python converts exactly is a float (inf)
             value: int | float = int(w) if w.isdigit() and len(w) <= 4000 else float(w)
-            left = Num(value, new(SpanC, (f, ln, col, ln, col + len(w))))
+            left = Num(value, new(SpanC, (f, cl, col, cl, col + len(w))))
             k += 1
             dep = 1
         elif "A" <= c <= "Z" or c == "_":
@@ -393,8 +410,9 @@ def parse_prefix(
         """``LPAR term "," expr ["," expr] RPAR``."""
         nonlocal k
         p = P[k]  # the "("
-        j = bis(LS, p) - 1
-        ln, col = first_line + j, p - LS[j] + 1
+        if p >= cn:
+            to_line(p)
+        ln, col = cl, p - cs + 1
         k += 1
         task = term()
         if V[k] != ",":
@@ -408,11 +426,10 @@ def parse_prefix(
         if V[k] != ")":
             raise _Decline
         q = P[k]
-        j = bis(LS, q) - 1
+        if q >= cn:
+            to_line(q)
         k += 1
-        return ast.Subtask(
-            task, releaser, weight, new(SpanC, (f, ln, col, first_line + j, q - LS[j] + 2))
-        )
+        return ast.Subtask(task, releaser, weight, new(SpanC, (f, ln, col, cl, q - cs + 2)))
 
     def entry() -> ast.Subtask | ast.ForEach:
         nonlocal k

@@ -148,6 +148,23 @@ def keyword_programs(draw: st.DrawFn) -> str:
     return text
 
 
+def test_spans_across_blank_and_comment_lines_and_after_a_recovered_error():
+    # the line cursor skips several lines at once, and the parse after the error starts at an
+    # offset inside the text (parse_prefix(text, pos, ...) with pos > 0)
+    body = (
+        "schema(s,\n\n  [ % c\n%c2\n\n (b,\n  p\n  >\n 1)],\n\n\n done(0)\n )\n.\n"
+        "behavior b reach t on arm\n\n\n until done(1)   then done(0)\n:=\ntrue\n"
+    )
+    text = "param p = 1\nschema(x, [(, true)], true).\n" + body * 3 + "var done(0..1) = false\n"
+    same_as_lalr(text)
+    module, diags = parse(text, "t.hrc")
+    assert [d.code for d in diags] == ["E100"] and module is not None
+    assert len(module.items) == 8
+    clean = "param p = 1\n" + body * 2
+    assert taken(clean) == (5, None)
+    assert direct_items(clean) == lark_items(clean)
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(keyword_programs())
 def test_direct_path_equals_lalr_on_programs_with_keyword_like_words(text):
