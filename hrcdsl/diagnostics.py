@@ -21,7 +21,7 @@ def fast_frozen_init(cls: _C) -> _C:
 
     The generated ``__init__`` of a frozen dataclass calls ``object.__setattr__``
     by name for every field; this one stores through the slots' own descriptors
-    (bound once), about 40 % faster, which matters for the spans and AST nodes a
+    (bound once), about 40 % faster, which matters for the AST nodes and terms a
     large check makes (hundreds of thousands). Fields, defaults, equality,
     hashing, ``repr`` and immutability are unchanged; a class with a
     ``default_factory``, ``__post_init__`` or ``InitVar`` keeps its own ``__init__``.
