@@ -24,7 +24,14 @@ from hrcdsl.diagnostics import Diagnostic, Severity, Span
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
 from hrcdsl.lang.checker import Checker
-from hrcdsl.lang.compiler import CompiledLibrary, StaticUses, expand, parse_key, usage_warnings
+from hrcdsl.lang.compiler import (
+    CompiledLibrary,
+    Expansion,
+    StaticUses,
+    expand,
+    parse_key,
+    usage_warnings,
+)
 from hrcdsl.lang.loader import (
     FileTooLarge,
     Loaded,
@@ -141,9 +148,13 @@ def _checked(
     file: str,
     make_checker: Callable[..., Checker] = Checker,
     make_library: Callable[[Tables], CompiledLibrary] = CompiledLibrary,
+    expander: Callable[
+        [CompiledLibrary, Term, Span | None], tuple[Expansion, list[Diagnostic]]
+    ] = expand,
 ) -> CheckResult:
-    """The check of loaded modules; ``make_checker`` builds the :class:`Checker` and
-    ``make_library`` the :class:`CompiledLibrary` of the ground expansion.
+    """The check of loaded modules; ``make_checker`` builds the :class:`Checker`,
+    ``make_library`` the :class:`CompiledLibrary` of the ground expansion and
+    ``expander`` runs that expansion (:func:`~hrcdsl.lang.compiler.expand`).
 
     (The incremental re-check, :mod:`hrcdsl.lang.incremental`, passes ones that reuse results.)
     """
@@ -163,7 +174,7 @@ def _checked(
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
         lib = make_library(t)
         root_span = t.root.term.span if t.root is not None else None
-        usage, ground = expand(lib, checker.root_term, root_span)
+        usage, ground = expander(lib, checker.root_term, root_span)
         diags.extend(ground)
         if not any(d.is_error for d in diags):
             static = StaticUses(

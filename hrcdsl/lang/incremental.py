@@ -61,20 +61,29 @@ import copy
 import importlib.resources
 import os
 import threading
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import CheckResult, _checked, ast
 from hrcdsl.lang.checker import Checker, RefRecord
-from hrcdsl.lang.compiler import MAX_EXPANSION_DEPTH, CompiledLibrary, _GInst
+from hrcdsl.lang.compiler import (
+    MAX_EXPANSION_DEPTH,
+    MAX_INSTANCES,
+    CompiledLibrary,
+    Expansion,
+    GroundError,
+    _GInst,
+    _plugin_keys,
+    expand,
+)
 from hrcdsl.lang.loader import load_program, read_disk
 from hrcdsl.lang.parser import ParseCache, gc_paused
 from hrcdsl.lang.report import Reporter
 from hrcdsl.lang.suggest import NameIndex
 from hrcdsl.lang.tables import GVal, Tables, TaskDecl
-from hrcdsl.ltm import Term
+from hrcdsl.ltm import PluginPrimitive, Term, expr_deps
 from hrcdsl.robotmodel import Workspace, robot_file_path
 
 Key = tuple[str, int]
@@ -111,6 +120,11 @@ class _Memo:
         None
     )
     """The task edges of the last termination check (E306) and what it reported."""
+    uses: dict[int, _Uses] = field(default_factory=dict)
+    """What each instance of the last expansion adds to its usage, by ``id()`` of the
+    instance (:func:`_expand`)."""
+    postconditions: _Post | None = None
+    """The declarations the last W607 check read, and what it reported."""
 
 
 _INPUTS = frozenset({"modules", "suggest", "external_writes"})
@@ -217,6 +231,40 @@ def _identical(a: object, b: object) -> bool:
     return all(_identical(getattr(a, n), getattr(b, n)) for n in names)
 
 
+@dataclass(frozen=True, slots=True)
+class _Post:
+    """The inputs of one W607 check (:mod:`hrcdsl.lang.postconditions`) and its findings."""
+
+    decls: tuple[ast.Decl, ...]
+    writes: frozenset[str]
+    external: frozenset[str]
+    diags: tuple[Diagnostic, ...]
+
+
+def _same_postconditions(old: Sequence[ast.Decl], new: Sequence[ast.Decl]) -> bool:
+    """Whether the W607 check reads the same from ``new`` as from ``old`` (same tables):
+    the same schema heads and postconditions and behavior effects, with spans, in order.
+    """
+    if len(old) != len(new):
+        return False
+    for a, b in zip(old, new, strict=True):
+        if a is b:
+            continue
+        if type(a) is not type(b):
+            return False
+        if isinstance(a, ast.SchemaDecl):
+            assert isinstance(b, ast.SchemaDecl)
+            if not (_identical(a.head, b.head) and _identical(a.postcondition, b.postcondition)):
+                return False
+        elif isinstance(a, ast.BehaviorDecl):
+            assert isinstance(b, ast.BehaviorDecl)
+            if not _identical(a.effects, b.effects):
+                return False
+        elif not _identical(a, b):
+            return False
+    return True
+
+
 def _table_sizes(c: Checker) -> tuple[object, ...]:
     """A cheap fingerprint of the tables: every field's size (or the object itself)."""
     return tuple(
@@ -252,6 +300,33 @@ class _ReusingChecker(Checker):
         self._memo.name_indexes = dict(self._indexes)
         if not self._reuse:  # the instances kept were grounded with other tables
             self._memo.instances = {}
+            self._memo.uses = {}
+            self._memo.postconditions = None
+
+    def postcondition_warnings(self) -> list[Diagnostic]:
+        """W607, reused while the tables are the same and every schema's head and
+        postcondition and every behavior's effects are unchanged (with spans).
+        """
+        decls = [d for m in self.modules for d in m.items]
+        writes = frozenset(w.name for s in self.t.sensors for w in s.signature.writes) | {
+            w.name for p in self.t.plugins.values() for w in p.signature.effects
+        }
+        kept = self._memo.postconditions
+        if (
+            self._reuse
+            and kept is not None
+            and kept.writes == writes
+            and kept.external == self.external_writes
+            and _same_postconditions(kept.decls, decls)
+        ):
+            self._stats.postconditions_reused += 1
+            diags = list(kept.diags)
+        else:
+            diags = super().postcondition_warnings()
+        self._memo.postconditions = _Post(
+            tuple(decls), writes, frozenset(self.external_writes), tuple(diags)
+        )
+        return diags
 
     def _collect(self, d: ast.Decl) -> None:
         """Pass 1, unless the state it and ``_clauses`` left last time can be restored."""
@@ -449,12 +524,19 @@ class _ReusingLibrary(CompiledLibrary):
     of :meth:`CompiledLibrary.ground_instance` is done as there.
     """
 
-    def __init__(self, tables: Tables, seed: dict[Term, _Ground], stats: CheckStats) -> None:
+    def __init__(
+        self, tables: Tables, seed: dict[Term, _Ground], stats: CheckStats,
+        kept_uses: dict[int, _Uses] | None = None,
+    ) -> None:
         super().__init__(tables)
         self.seed = seed
         self.grounded: dict[Term, _Ground] = {}
         """This expansion's instances (the next check's seed)."""
         self._stats = stats
+        self.kept_uses: dict[int, _Uses] = kept_uses if kept_uses is not None else {}
+        """The previous expansion's :class:`_Uses` (by instance id; same tables only)."""
+        self.uses: dict[int, _Uses] = {}
+        """This expansion's (the next check's ``kept_uses``)."""
 
     def ground_instance(self, term: Term) -> _GInst:
         """:meth:`CompiledLibrary.ground_instance`, reusing a seeded instance when it may.
@@ -497,6 +579,142 @@ class _ReusingLibrary(CompiledLibrary):
         return g
 
 
+@dataclass(frozen=True, slots=True)
+class _Uses:
+    """What one grounded instance adds to the expansion's usage (the body of
+    :func:`~hrcdsl.lang.compiler.expand`'s loop), computed once per instance object.
+    """
+
+    inst: _GInst
+    task: Key
+    keys: tuple[str, ...]
+    """The world keys its conditions read, as ``expand`` meets them: its stack of
+    pending keys holds the postcondition's on top, then the completion's, then each
+    releaser's in order (so: the releasers' in reverse, then completion, then post)."""
+    target: str | None
+    resources: tuple[str, ...]
+    writes: tuple[str, ...]
+    subtasks: tuple[Term, ...]
+
+
+def _uses(g: _GInst) -> _Uses | None:
+    """:class:`_Uses` of ``g``; ``None`` for a plugin behavior (not kept)."""
+    blocks: list[frozenset[str]] = []
+    if g.post is not None:
+        blocks.append(expr_deps(g.post.expr))
+    target = None
+    resources: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+    if g.behavior is not None:
+        prim, tgt, res, completion, effects, _args = g.behavior
+        if isinstance(prim, PluginPrimitive):
+            return None
+        if completion is not None:
+            blocks.append(expr_deps(completion.expr))
+        target = None if tgt is None else str(tgt)
+        resources = tuple(res)
+        writes = tuple(e.key for e in effects)
+    for _sub, releaser, _w, _span in g.subtasks:
+        if releaser is not None:
+            blocks.append(expr_deps(releaser.expr))
+    keys = tuple(k for b in reversed(blocks) for k in b)
+    return _Uses(
+        g, (g.term.name, len(g.term.args)), keys, target, resources, writes,
+        tuple(st[0] for st in g.subtasks),
+    )
+
+
+class _Found(Exception):
+    """The expansion found something to report: :func:`_expand` hands over to ``expand``."""
+
+
+def _expand(
+    lib: _ReusingLibrary, root: Term, root_span: Span | None
+) -> tuple[Expansion, list[Diagnostic]]:
+    """Exactly :func:`~hrcdsl.lang.compiler.expand` ``(lib, root, root_span)``.
+
+    The same breadth-first walk, grounding the same terms in the same order, with
+    what each instance adds to the usage taken from the :class:`_Uses` of the
+    previous expansion while the instance is the same object (a reused one). A
+    walk that meets anything to report (a term no clause matches, a grounding
+    error, too many tasks, a plugin behavior) starts again as ``expand`` itself,
+    on the library reset to its state before the walk, so every diagnostic and
+    its order are ``expand``'s.
+    """
+    stats = lib._stats
+    counts = (stats.instances_reused, stats.instances_built)
+    try:
+        usage = _walk(lib, root)
+    except _Found:
+        stats.instances_reused, stats.instances_built = counts
+        stats.expansions_full += 1
+        lib.__init__(lib.tables, lib.seed, stats, lib.kept_uses)  # type: ignore[misc]
+        return expand(lib, root, root_span)
+    stats.expansions_replayed += 1
+    return usage, []
+
+
+def _walk(lib: _ReusingLibrary, root: Term) -> Expansion:
+    usage = Expansion()
+    for sensor in lib.tables.sensors:  # a sensor writes its variables every tick
+        usage.writes.update(_plugin_keys(lib.tables, sensor.signature.writes))
+    reads, targets, writes = usage.reads, usage.targets, usage.writes
+    resources, tasks, clauses = usage.resources, usage.tasks, usage.clauses
+    kept = lib.kept_uses
+    uses = lib.uses
+    queue: deque[Term] = deque([root])
+    queued: set[Term] = {root}
+    derived_done: set[str] = set()
+    ground = lib.ground_instance
+    derived = lib.derived_ground
+    facts = ("reached(", "inside(", "distance(")
+    n = 0
+    while queue:
+        term = queue.popleft()
+        n += 1
+        if n > MAX_INSTANCES:
+            raise _Found
+        try:
+            g = ground(term)
+        except (KeyError, GroundError):
+            raise _Found from None
+        u = kept.get(id(g))
+        if u is None or u.inst is not g:
+            u = _uses(g)
+            if u is None:
+                raise _Found
+        uses[id(g)] = u
+        tasks.add(u.task)
+        clauses.add(g.clause)
+        pending = [k for k in u.keys if k not in derived_done]
+        while pending:
+            k = pending.pop()
+            if k in derived_done:
+                continue
+            reads.add(k)
+            if k.startswith(facts):
+                targets.add(k[k.index("(") + 1 : -1])
+            try:
+                dc = derived(k)
+            except GroundError:
+                raise _Found from None
+            derived_done.add(k)
+            if dc is not None:
+                pending.extend(expr_deps(dc.expr))
+        if u.target is not None:
+            targets.add(u.target)
+        if u.resources:
+            resources.update(u.resources)
+        if u.writes:
+            writes.update(u.writes)
+        for sub in u.subtasks:
+            if sub not in queued:
+                queued.add(sub)
+                queue.append(sub)
+    usage.instances = n
+    return usage
+
+
 @dataclass
 class CheckStats:
     """Counters of what the re-checks reused (for tests and ``bench/lsp.py``)."""
@@ -518,6 +736,12 @@ class CheckStats:
     """Task instances of the ground expansion taken from the previous check."""
     instances_built: int = 0
     """Task instances grounded anew."""
+    expansions_replayed: int = 0
+    """Expansions walked with each instance's usage taken from the previous one."""
+    expansions_full: int = 0
+    """Expansions that ran :func:`~hrcdsl.lang.compiler.expand` itself (one had a finding)."""
+    postconditions_reused: int = 0
+    """Checks that reused the previous W607 findings."""
 
 
 _Outcome = tuple[str, str]
@@ -591,13 +815,21 @@ class CheckCache:
 
             def library(tables: Tables) -> CompiledLibrary:
                 checker = made[-1]
-                seed = checker._memo.instances if checker._reuse else {}
-                libs.append(_ReusingLibrary(tables, seed, self.stats))
+                memo = checker._memo
+                seed, uses = (memo.instances, memo.uses) if checker._reuse else ({}, {})
+                libs.append(_ReusingLibrary(tables, seed, self.stats, uses))
                 return libs[-1]
 
-            result = _checked(loaded, file, make, library)
+            def expander(
+                lib: CompiledLibrary, root: Term, span: Span | None
+            ) -> tuple[Expansion, list[Diagnostic]]:
+                assert isinstance(lib, _ReusingLibrary)
+                return _expand(lib, root, span)
+
+            result = _checked(loaded, file, make, library, expander)
             if libs:  # the expansion ran: its instances seed the next one
                 made[-1]._memo.instances = libs[-1].grounded
+                made[-1]._memo.uses = libs[-1].uses
             if self._keep > 0 and _self_contained(result):
                 self._results[(file, text)] = (result, tuple(reads))
                 self._results.move_to_end((file, text))

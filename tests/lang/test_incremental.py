@@ -62,7 +62,7 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
     """One editor change of ``text``: what a user might type, delete, or undo."""
     kind = draw(
         st.sampled_from(["insert", "delete", "line", "dup", "rename", "rename", "swap", "swap",
-                         "undo", "dot"])
+                         "undo", "dot", "flip", "flip"])
     )
     n = len(text)
     if kind == "insert":
@@ -100,6 +100,12 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
             other = draw(st.sampled_from(similar or words))
             at = draw(st.sampled_from([m.start() for m in _WORD.finditer(text) if m[0] == w]))
             return text[:at] + other + text[at + len(w) :]
+    if kind == "flip":  # a postcondition or an effect nothing / something can make true (W607)
+        flips = [m for m in _FLIP.finditer(text)]
+        if flips:
+            m = draw(st.sampled_from(flips))
+            new = _FLIPPED[m[0]] if m[0] in _FLIPPED else draw(st.sampled_from(_FLIP_TO))
+            return text[: m.start()] + new + text[m.end() :]
     if kind == "undo" and history:
         return draw(st.sampled_from(history))
     if kind == "dot" and "." in text:
@@ -109,6 +115,9 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
 
 
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_FLIPPED = {":= true": ":= false", ":= false": ":= true", "tool == zz).": "done0)."}
+_FLIP = re.compile(r":= true|:= false|tool == zz\)\.|\w+\)\.$", re.MULTILINE)
+_FLIP_TO = ["tool == zz).", "not done0).", "tool == tap)."]
 
 
 def _words(text: str) -> list[str]:
