@@ -123,6 +123,8 @@ class _Memo:
     uses: dict[int, _Uses] = field(default_factory=dict)
     """What each instance of the last expansion adds to its usage, by ``id()`` of the
     instance (:func:`_expand`)."""
+    walked: _Walked | None = None
+    """The last expansion, when it found nothing to report (:func:`_patched`)."""
     postconditions: _Post | None = None
     """The declarations the last W607 check read, and what it reported."""
 
@@ -301,6 +303,7 @@ class _ReusingChecker(Checker):
         if not self._reuse:  # the instances kept were grounded with other tables
             self._memo.instances = {}
             self._memo.uses = {}
+            self._memo.walked = None
             self._memo.postconditions = None
 
     def postcondition_warnings(self) -> list[Diagnostic]:
@@ -510,6 +513,7 @@ class _Ground:
     clause: ast.Decl
     inst: _GInst
     used_params: frozenset[str]
+    """Every parameter its conditions and arguments read."""
     budget_before: int
     budget_after: int
 
@@ -526,7 +530,8 @@ class _ReusingLibrary(CompiledLibrary):
 
     def __init__(
         self, tables: Tables, seed: dict[Term, _Ground], stats: CheckStats,
-        kept_uses: dict[int, _Uses] | None = None,
+        kept_uses: dict[int, _Uses] | None = None, previous: _Walked | None = None,
+        decls: tuple[ast.Decl, ...] = (),
     ) -> None:
         super().__init__(tables)
         self.seed = seed
@@ -537,6 +542,12 @@ class _ReusingLibrary(CompiledLibrary):
         """The previous expansion's :class:`_Uses` (by instance id; same tables only)."""
         self.uses: dict[int, _Uses] = {}
         """This expansion's (the next check's ``kept_uses``)."""
+        self.previous = previous
+        """The previous expansion, when it found nothing and had the same tables."""
+        self.decls = decls
+        """The declarations of this check."""
+        self.walked: _Walked | None = None
+        """This expansion, when it found nothing (the next check's ``previous``)."""
 
     def ground_instance(self, term: Term) -> _GInst:
         """:meth:`CompiledLibrary.ground_instance`, reusing a seeded instance when it may.
@@ -568,15 +579,28 @@ class _ReusingLibrary(CompiledLibrary):
         return super().ground_instance(term)
 
     def _build(self, term: Term, clause: TaskDecl, env: dict[str, GVal]) -> _GInst:
-        params = set(self.used_params)
         budget = self._budget
-        g = super()._build(term, clause, env)
+        g, params = _built(self, term, clause, env)
         if not (isinstance(clause, ast.BehaviorDecl) and clause.plugin):
-            self.grounded[term] = _Ground(
-                clause, g, frozenset(self.used_params - params), budget, self._budget
-            )
+            self.grounded[term] = _Ground(clause, g, params, budget, self._budget)
         self._stats.instances_built += 1
         return g
+
+
+def _built(
+    lib: CompiledLibrary, term: Term, clause: TaskDecl, env: dict[str, GVal]
+) -> tuple[_GInst, frozenset[str]]:
+    """:meth:`CompiledLibrary._build` of ``term``, and the parameters that instance reads
+    (all of them, also those read before: a reused instance adds them again).
+    """
+    union = lib.used_params
+    lib.used_params = set()
+    try:
+        g = CompiledLibrary._build(lib, term, clause, env)
+    finally:
+        own, lib.used_params = lib.used_params, union
+        union.update(own)
+    return g, frozenset(own)
 
 
 @dataclass(frozen=True, slots=True)
@@ -628,30 +652,133 @@ class _Found(Exception):
     """The expansion found something to report: :func:`_expand` hands over to ``expand``."""
 
 
+@dataclass(frozen=True, slots=True)
+class _Walked:
+    """An expansion that found nothing to report: its library after the walk, its usage,
+    and the declarations and root it was made from (what :func:`_patched` starts from).
+    """
+
+    lib: _ReusingLibrary
+    usage: Expansion
+    decls: tuple[ast.Decl, ...]
+    root: Term
+
+
 def _expand(
     lib: _ReusingLibrary, root: Term, root_span: Span | None
 ) -> tuple[Expansion, list[Diagnostic]]:
     """Exactly :func:`~hrcdsl.lang.compiler.expand` ``(lib, root, root_span)``.
 
-    The same breadth-first walk, grounding the same terms in the same order, with
-    what each instance adds to the usage taken from the :class:`_Uses` of the
-    previous expansion while the instance is the same object (a reused one). A
-    walk that meets anything to report (a term no clause matches, a grounding
-    error, too many tasks, a plugin behavior) starts again as ``expand`` itself,
-    on the library reset to its state before the walk, so every diagnostic and
-    its order are ``expand``'s.
+    Three ways, the first that applies: :func:`_patched` (the previous walk with
+    only the instances of edited clauses grounded anew, when each grounds to what
+    the walk reads from the old one); :func:`_walk` (the same breadth-first walk
+    as ``expand``, grounding the same terms in the same order, with what each
+    instance adds to the usage taken from the previous expansion's :class:`_Uses`
+    while the instance is the same object); ``expand`` itself, when the walk meets
+    anything to report (a term no clause matches, a grounding error, too many
+    tasks, a plugin behavior), on the library reset to its state before the walk,
+    so every diagnostic and its order are ``expand``'s.
     """
     stats = lib._stats
     counts = (stats.instances_reused, stats.instances_built)
+    if lib.previous is not None and lib.previous.root == root:
+        usage = _patched(lib, lib.previous)
+        if usage is not None:
+            stats.expansions_patched += 1
+            lib.walked = _Walked(lib, usage, lib.decls, root)
+            return usage, []
+        stats.instances_reused, stats.instances_built = counts
+        lib.__init__(  # type: ignore[misc]
+            lib.tables, lib.seed, stats, lib.kept_uses, lib.previous, lib.decls
+        )
     try:
         usage = _walk(lib, root)
     except _Found:
         stats.instances_reused, stats.instances_built = counts
         stats.expansions_full += 1
-        lib.__init__(lib.tables, lib.seed, stats, lib.kept_uses)  # type: ignore[misc]
+        lib.__init__(  # type: ignore[misc]
+            lib.tables, lib.seed, stats, lib.kept_uses, None, lib.decls
+        )
         return expand(lib, root, root_span)
     stats.expansions_replayed += 1
+    lib.walked = _Walked(lib, usage, lib.decls, root)
     return usage, []
+
+
+def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
+    """The walk of ``prev`` again, with the instances of edited clauses grounded anew;
+    ``None`` (``lib`` then needs a reset) unless each of those grounds to an instance
+    that adds the same to the usage, leaves the same condition budget and reads the
+    same parameters as the one it replaces: then every other instance, the order of
+    the walk and its usage are the same as in ``prev`` (the tables are the same, and
+    every instance after a re-grounded one starts from the same budget), so ``lib``
+    takes ``prev.lib``'s state, patched.
+    """
+    old_decls, new_decls = prev.decls, lib.decls
+    if len(old_decls) != len(new_decls):
+        return None
+    edited: dict[int, ast.Decl] = {}
+    for a, b in zip(old_decls, new_decls, strict=True):
+        if a is not b:
+            if not (_is_task(a) and _is_task(b)):
+                return None
+            edited[id(a)] = a
+    old = prev.lib
+    redo = [(t, g) for t, g in old.grounded.items() if id(g.clause) in edited] if edited else []
+    if len(redo) > 64:  # many instances of one edited clause: the walk is as cheap
+        return None
+    # every field of the old library (caches of the same tables), containers copied
+    for name in CompiledLibrary.__dataclass_fields__:
+        if name != "tables":
+            v = getattr(old, name)
+            setattr(lib, name, v.copy() if isinstance(v, dict | set | list) else v)
+    keys = {(d.head.name, d.head.arity) for d in edited.values()}  # type: ignore[attr-defined]
+    for k in keys:  # the clause indexes of edited tasks hold the old clause objects
+        lib._clauses.pop(k, None)
+    lib.grounded = old.grounded.copy()
+    lib.uses = old.uses.copy()
+    usage = copy.copy(prev.usage)
+    usage.reads = set(prev.usage.reads)
+    usage.writes = set(prev.usage.writes)
+    usage.targets = set(prev.usage.targets)
+    usage.resources = set(prev.usage.resources)
+    usage.tasks = set(prev.usage.tasks)
+    usage.clauses = set(prev.usage.clauses)
+    built = 0
+    for term, was in redo:
+        lib._budget = was.budget_before
+        try:
+            clause, env = lib._match(term)
+        except KeyError:
+            return None
+        if lib._depth.get(term, 0) > MAX_EXPANSION_DEPTH:
+            return None
+        try:
+            g, params = _built(lib, term, clause, env)
+        except GroundError:
+            return None
+        built += 1
+        now = _Ground(clause, g, params, was.budget_before, lib._budget)
+        u = _uses(g)
+        w = old.uses.get(id(was.inst))
+        if (
+            u is None
+            or w is None
+            or params != was.used_params
+            or now.budget_after != was.budget_after
+            or (u.task, u.keys, u.target, u.resources, u.writes, u.subtasks)
+            != (w.task, w.keys, w.target, w.resources, w.writes, w.subtasks)
+        ):
+            return None
+        lib._ground[term] = g
+        lib.grounded[term] = now
+        del lib.uses[id(was.inst)]
+        lib.uses[id(g)] = u
+        usage.clauses.discard(id(was.clause))
+        usage.clauses.add(g.clause)
+    lib._stats.instances_built += built
+    lib._stats.instances_reused += len(lib.grounded) - built
+    return usage
 
 
 def _walk(lib: _ReusingLibrary, root: Term) -> Expansion:
@@ -738,6 +865,8 @@ class CheckStats:
     """Task instances grounded anew."""
     expansions_replayed: int = 0
     """Expansions walked with each instance's usage taken from the previous one."""
+    expansions_patched: int = 0
+    """Expansions taken from the previous one with edited clauses' instances re-grounded."""
     expansions_full: int = 0
     """Expansions that ran :func:`~hrcdsl.lang.compiler.expand` itself (one had a finding)."""
     postconditions_reused: int = 0
@@ -816,8 +945,13 @@ class CheckCache:
             def library(tables: Tables) -> CompiledLibrary:
                 checker = made[-1]
                 memo = checker._memo
-                seed, uses = (memo.instances, memo.uses) if checker._reuse else ({}, {})
-                libs.append(_ReusingLibrary(tables, seed, self.stats, uses))
+                if checker._reuse:
+                    seed, uses, walked = memo.instances, memo.uses, memo.walked
+                else:
+                    seed, uses, walked = {}, {}, None
+                libs.append(
+                    _ReusingLibrary(tables, seed, self.stats, uses, walked, tuple(checker._decls))
+                )
                 return libs[-1]
 
             def expander(
@@ -830,6 +964,7 @@ class CheckCache:
             if libs:  # the expansion ran: its instances seed the next one
                 made[-1]._memo.instances = libs[-1].grounded
                 made[-1]._memo.uses = libs[-1].uses
+                made[-1]._memo.walked = libs[-1].walked
             if self._keep > 0 and _self_contained(result):
                 self._results[(file, text)] = (result, tuple(reads))
                 self._results.move_to_end((file, text))

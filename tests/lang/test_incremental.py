@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hrcdsl.lang import check_source
+from hrcdsl.lang.compiler import CompiledLibrary, _GInst
 from hrcdsl.lang.incremental import CheckCache
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -52,6 +53,29 @@ def _same(cache: CheckCache, text: str, file: str) -> None:
     assert (got.program is None) == (fresh.program is None)
     assert got.symbols == fresh.symbols
     assert sorted(got.plugins) == sorted(fresh.plugins)
+    if got.program is not None and fresh.program is not None:
+        assert _grounded(got.program.library) == _grounded(fresh.program.library)
+
+
+def _grounded(lib: CompiledLibrary) -> object:
+    """What the check-time expansion left in the library (clause ids aside), comparable."""
+
+    def cond(c: object) -> object:
+        return None if c is None else (c.expr, c.span)  # type: ignore[attr-defined]
+
+    def inst(g: _GInst) -> object:
+        b = g.behavior
+        behavior = None if b is None else (b[0], b[1], b[2], cond(b[3]), b[4], b[5])
+        subtasks = tuple((t, cond(r), w, sp) for t, r, w, sp in g.subtasks)
+        return (g.term, g.span, subtasks, cond(g.post), behavior)
+
+    return (
+        {t: inst(g) for t, g in lib._ground.items()},
+        list(lib._ground),
+        lib._depth,
+        lib.used_params,
+        {k: cond(v) for k, v in lib._derived_ground.items()},
+    )
 
 
 _CHARS = st.sampled_from([*'ax_1 \n(),.:=%"', "x", "go", " and ", "schema", "var "])
@@ -247,3 +271,20 @@ def test_an_edited_behavior_body_is_checked_when_pass_1_is_replayed():
     _same(cache, edited, file)
     assert cache.stats.pass1_replayed == 1
     assert "E202" in [d.code for d in cache.check(edited, file).diagnostics]
+
+
+def test_a_parameter_still_read_by_a_reused_instance_stays_used():
+    # ta and tb both read p; the edit stops ta reading it: tb (reused) still does, no W601
+    a = (
+        "resource arm\nparam p = 1\nvar k(1..2) = false\n"
+        "schema(main, [(ta, true), (tb, true)], true).\n"
+        "schema(ta, [(go, not k(p))], true).\nschema(tb, [(go, not k(p))], true).\n"
+        "behavior go monitor on arm\n"
+    )
+    b = a.replace("schema(ta, [(go, not k(p))]", "schema(ta, [(go, not k(1))]")
+    c = b.replace("schema(tb, [(go, not k(p))]", "schema(tb, [(go, not k(1))]")
+    cache = CheckCache(results=0)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    for text in (a, b, a, c, b):
+        _same(cache, text, file)
+    assert [d.code for d in cache.check(c, file).diagnostics] == ["W601"]
