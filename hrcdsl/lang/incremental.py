@@ -717,10 +717,11 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
     old_decls, new_decls = prev.decls, lib.decls
     if len(old_decls) != len(new_decls):
         return None
-    edited: dict[int, ast.Decl] = {}
+    edited: dict[int, ast.SchemaDecl | ast.BehaviorDecl] = {}
     for a, b in zip(old_decls, new_decls, strict=True):
         if a is not b:
-            if not (_is_task(a) and _is_task(b)):
+            task = isinstance(a, ast.SchemaDecl | ast.BehaviorDecl) and _is_task(a)
+            if not (task and _is_task(b)):
                 return None
             edited[id(a)] = a
     old = prev.lib
@@ -732,7 +733,7 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
         if name != "tables":
             v = getattr(old, name)
             setattr(lib, name, v.copy() if isinstance(v, dict | set | list) else v)
-    keys = {(d.head.name, d.head.arity) for d in edited.values()}  # type: ignore[attr-defined]
+    keys = {(d.head.name, d.head.arity) for d in edited.values()}
     for k in keys:  # the clause indexes of edited tasks hold the old clause objects
         lib._clauses.pop(k, None)
     lib.grounded = old.grounded.copy()
