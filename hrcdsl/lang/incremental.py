@@ -720,8 +720,9 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
     edited: dict[int, ast.SchemaDecl | ast.BehaviorDecl] = {}
     for a, b in zip(old_decls, new_decls, strict=True):
         if a is not b:
-            task = isinstance(a, ast.SchemaDecl | ast.BehaviorDecl) and _is_task(a)
-            if not (task and _is_task(b)):
+            if not (isinstance(a, ast.SchemaDecl | ast.BehaviorDecl) and _is_task(b)):
+                return None
+            if not _is_task(a):
                 return None
             edited[id(a)] = a
     old = prev.lib
