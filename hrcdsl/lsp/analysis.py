@@ -171,6 +171,7 @@ def analyze(
     read_file: Callable[[str], str] = read_disk,
     cache: ParseCache | None = None,
     checks: CheckCache | None = None,
+    index: LineIndex | None = None,
 ) -> Analysis:
     """Check ``text`` (the buffer of ``uri``, standing for file ``path``).
 
@@ -186,7 +187,9 @@ def analyze(
     an edit parse only the declarations that changed; ``checks`` (a
     :class:`~hrcdsl.lang.incremental.CheckCache`, which has its own parse
     cache) also reuses the checker's per-declaration work and the results of
-    texts seen before. Diagnostics are the same as without either.
+    texts seen before. Diagnostics are the same as without either. ``index``: a
+    line index of ``text`` already built (the open document's), used for the
+    document's spans when it indexes the checked text in ``encoding``.
     """
     texts: dict[str, str] = {path_key(path): text}
     uris: dict[str, str] = {k: u for k, (u, _) in open_buffers.items()}
@@ -211,7 +214,12 @@ def analyze(
 
         result = None
         error = "".join(traceback.format_exception(exc))
-    return Analysis(uri, path, version, encoding, result, texts, uris, error)
+    an = Analysis(uri, path, version, encoding, result, texts, uris, error)
+    if index is not None and index.encoding == encoding:
+        own = an.checker_file
+        if index.text is texts.get(path_key(own)):
+            an._indexes[own] = index
+    return an
 
 
 # --- diagnostics -----------------------------------------------------------------
@@ -308,8 +316,47 @@ def to_lsp_diagnostic(an: Analysis, d: Diagnostic) -> lsp.Diagnostic:
     )
 
 
-def diagnostics(an: Analysis) -> list[lsp.Diagnostic]:
-    """Every diagnostic of the snapshot, converted, in the checker's order."""
+@dataclass
+class Converted:
+    """The diagnostics of one publish, converted, for :func:`diagnostics` to reuse."""
+
+    an: Analysis
+    by_diag: dict[Diagnostic, lsp.Diagnostic] = field(default_factory=dict)
+
+
+def _lines_of(d: Diagnostic, self_file: str) -> list[int] | None:
+    """The lines the LSP range of ``d`` and of its notes are computed from (the first
+    and last of each span); ``None`` when a span is in another file (or none).
+    """
+    lines = [d.span.line, d.span.end_line]
+    if d.span.file != self_file:
+        return None
+    for _msg, s in d.notes:
+        if s is not None:
+            if s.file != self_file:
+                return None
+            lines += (s.line, s.end_line)
+    return lines
+
+
+def _same_lines(a: LineIndex, b: LineIndex, lines: list[int]) -> bool:
+    """Whether every 1-based line in ``lines`` has the same text in both (and exists)."""
+    for n in lines:
+        if not (1 <= n <= a.hrc_line_count and n <= b.hrc_line_count):
+            return False
+        if a.hrc_line(n) != b.hrc_line(n):
+            return False
+    return True
+
+
+def diagnostics(an: Analysis, previous: Converted | None = None) -> list[lsp.Diagnostic]:
+    r"""Every diagnostic of the snapshot, converted, in the checker's order.
+
+    ``previous``: what an earlier publish of the same document converted; an equal
+    diagnostic is taken from it when its ranges come out the same: every span in
+    this document, on lines with the same text as there (neither text has a ``\r``,
+    so LSP lines are hrcdsl lines). ``previous`` then holds this publish's.
+    """
     if an.internal_error is not None:
         last = an.internal_error.strip().splitlines()[-1]
         return [
@@ -324,7 +371,35 @@ def diagnostics(an: Analysis) -> list[lsp.Diagnostic]:
     diags = an.result.diagnostics if an.result is not None else ()
     if an.root_uri is not None:  # a view: only what the root's check found in this file
         diags = tuple(d for d in diags if an.is_self(d.span.file))
-    return [to_lsp_diagnostic(an, d) for d in diags]
+    if previous is None:
+        return [to_lsp_diagnostic(an, d) for d in diags]
+    old = previous.an
+    kept = previous.by_diag
+    reusable = (
+        old.uri == an.uri
+        and old.encoding == an.encoding
+        and old.root_uri == an.root_uri
+        and old.checker_file == an.checker_file
+    )
+    if reusable:
+        file = an.checker_file
+        new_index, old_index = an.index(file), old.index(file)
+        reusable = not (new_index.has_cr or old_index.has_cr)
+    out: list[lsp.Diagnostic] = []
+    now: dict[Diagnostic, lsp.Diagnostic] = {}
+    for d in diags:
+        got = kept.get(d) if reusable else None
+        if got is not None:
+            lines = _lines_of(d, file)
+            if lines is None or not _same_lines(old_index, new_index, lines):
+                got = None
+        if got is None:
+            got = to_lsp_diagnostic(an, d)
+        now[d] = got
+        out.append(got)
+    previous.an = an
+    previous.by_diag = now
+    return out
 
 
 def view_as(root: Analysis, uri: str, path: str, version: int | None) -> Analysis:

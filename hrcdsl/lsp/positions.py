@@ -66,13 +66,14 @@ class LineIndex:
     conversion then costs a binary search plus the length of one line.
     """
 
-    __slots__ = ("_ends", "_hrc_starts", "_lsp_starts", "encoding", "text")
+    __slots__ = ("_ends", "_hrc_starts", "_lsp_starts", "encoding", "has_cr", "text")
 
     def __init__(self, text: str, encoding: Encoding = "utf-16") -> None:
         self.text = text
         self.encoding: Encoding = encoding
         self._hrc_starts = [0, *(m.end() for m in _HRC_BREAK.finditer(text))]
-        if "\r" in text:
+        self.has_cr = "\r" in text  # then LSP lines differ from hrcdsl lines
+        if self.has_cr:
             starts = [0]
             ends = []
             for m in _LSP_BREAK.finditer(text):
@@ -89,6 +90,17 @@ class LineIndex:
     def line_count(self) -> int:
         """Number of LSP lines (a text ending in a line break has an empty last line)."""
         return len(self._lsp_starts)
+
+    @property
+    def hrc_line_count(self) -> int:
+        r"""Number of hrcdsl lines (``"\n"``-separated)."""
+        return len(self._hrc_starts)
+
+    def hrc_line(self, line: int) -> str:
+        r"""The text of hrcdsl's 1-based line ``line`` (without its ``"\n"``)."""
+        starts = self._hrc_starts
+        end = starts[line] - 1 if line < len(starts) else len(self.text)
+        return self.text[starts[line - 1] : end]
 
     # --- hrcdsl (1-based, code points, "\n" lines) <-> offset -------------------
 

@@ -142,6 +142,8 @@ class HrcLanguageServer(LanguageServer):
         self.checks = CheckCache(self.parse_cache)
         """Per-declaration checker work and recent results: the incremental re-check."""
         self._dirty: dict[str, None] = {}
+        self._converted: dict[str, analysis.Converted] = {}
+        """The diagnostics last published for each document, converted (reused when equal)."""
         self.shut_down = False
         """Set by the ``shutdown`` request; ``exit`` without it is an unclean end (code 1)."""
         self._drain_task: asyncio.Task[None] | None = None
@@ -221,6 +223,7 @@ class HrcLanguageServer(LanguageServer):
                     self._dirty[includer] = None
                 continue
             text, version = doc.text, doc.version  # a snapshot: the buffer may change meanwhile
+            index = doc.index  # built here once: the next edit and the publish use it too
             buffers = {
                 path_key(d.path): (d.uri, d.text) for d in self.documents.all() if d.uri != uri
             }
@@ -233,6 +236,7 @@ class HrcLanguageServer(LanguageServer):
                 buffers,
                 self.encoding,
                 checks=self.checks,
+                index=index,
             )
             try:
                 an = await _in_daemon_thread(loop, job)
@@ -266,10 +270,14 @@ class HrcLanguageServer(LanguageServer):
                 self.schedule(uri)
 
     def _publish(self, an: Analysis) -> None:
+        converted = self._converted.get(an.uri)
+        if converted is None:
+            converted = self._converted[an.uri] = analysis.Converted(an)
         try:
-            diags = analysis.diagnostics(an)
+            diags = analysis.diagnostics(an, converted)
         except Exception:
             logger.exception("converting diagnostics of %s failed", an.uri)
+            self._converted.pop(an.uri, None)
             diags = []
         self.text_document_publish_diagnostics(
             lsp.PublishDiagnosticsParams(uri=an.uri, diagnostics=diags, version=an.version)
@@ -341,6 +349,7 @@ def build_server(*, debounce: float = 0.0) -> HrcLanguageServer:
         doc = ls.documents.close(uri)
         ls.analyses.pop(uri, None)
         ls._dirty.pop(uri, None)
+        ls._converted.pop(uri, None)
         if doc is not None:
             ls.checks.clear(doc.path)
         ls.text_document_publish_diagnostics(lsp.PublishDiagnosticsParams(uri=uri, diagnostics=[]))

@@ -83,3 +83,52 @@ def test_the_server_keeps_one_parse_cache_and_drops_a_closed_file():
     assert PATH in server.parse_cache._files
     server.parse_cache.clear(PATH)
     assert PATH not in server.parse_cache._files
+
+
+def test_converted_diagnostics_are_reused_only_where_they_come_out_the_same():
+    broken = PROGRAM.replace("(go", "(og")  # one E201 per block
+    texts = [
+        broken,
+        broken.replace("[(og7,", "[(og7x,"),  # one diagnostic changes
+        broken.replace("[(og7,", "[(og7 ,"),
+        broken.replace("schema(task3,", "\nschema(task3,"),  # every line below moves
+        broken.replace("schema(task3,", "\nschema(task3, "),
+        broken.replace("[(og5,", "[(og5, 'é😋' ,").replace("[(og9,", "[😋(og9,"),
+        broken.replace("\n", "\r\n"),  # LSP lines differ from hrcdsl lines: converted anew
+        broken,
+    ]
+    cache = ParseCache()
+    converted = None
+    for version, text in enumerate(texts, start=1):
+        an = _an(text, cache, version)
+        if converted is None:
+            converted = analysis.Converted(an)
+        before = dict(converted.by_diag)
+        got = analysis.diagnostics(an, converted)
+        assert got == analysis.diagnostics(_an(text)), version
+        kept = [d for d in got if any(d is x for x in before.values())]
+        if version in (2, 3, 5):
+            assert len(kept) >= len(got) - 2  # only the edited block's converted anew
+        if version == 7:
+            assert not kept
+
+
+def test_an_equal_diagnostic_on_a_changed_line_is_converted_anew():
+    # the same span (code points) on a line whose UTF-16 units before it changed, and
+    # one past the end of a line that got longer (clamped before, not now)
+    from hrcdsl.diagnostics import Diagnostic, Severity, Span
+    from hrcdsl.lang import CheckResult
+
+    span = Span(PATH, 1, 4, 1, 7)
+    tail = Span(PATH, 2, 3, 2, 9)
+    diags = tuple(Diagnostic("E201", Severity.ERROR, "x", s) for s in (span, tail))
+
+    def an(text):
+        result = CheckResult(diags, None, {})
+        return analysis.Analysis("file://" + PATH, PATH, 1, "utf-16", result, {PATH: text}, {})
+
+    old, new = an("ab xyz\nq\n"), an("😋b xyz\nqrstuvwxyz\n")
+    converted = analysis.Converted(old)
+    analysis.diagnostics(old, converted)
+    assert analysis.diagnostics(new, converted) == analysis.diagnostics(new)
+    assert analysis.diagnostics(new, converted)[0].range.start.character == 4
