@@ -111,7 +111,7 @@ class _Memo:
     records: dict[int, _Pass2] = field(default_factory=dict)
     robot: _Robot | None = None
     instances: dict[Term, _Ground] = field(default_factory=dict)
-    after_pass1: dict[str, object] | None = None
+    after_pass1: _Snapshot | None = None
     """The checker's state after pass 1 and the clause patterns of :attr:`decls` (none for
     programs with plugins)."""
     name_indexes: dict[str, NameIndex] = field(default_factory=dict)
@@ -132,25 +132,26 @@ class _Memo:
 _INPUTS = frozenset({"modules", "suggest", "external_writes"})
 """Checker attributes set from its arguments: never restored from another check."""
 _OWN = frozenset({"_memo", "_stats", "_reuse", "_fresh", "_robot_kept", "_decls", "_replay",
-                  "_after_pass1"})
+                  "_after_pass1", "_pending", "_reused"})
 
 
-def _copied(v: object) -> object:
+def _nested(v: object) -> bool:
+    """Whether ``v`` is a dict with containers among its values."""
+    return isinstance(v, dict) and any(isinstance(x, list | dict | set) for x in v.values())
+
+
+def _copied(v: object, nested: bool) -> object:
     """``v`` with its own containers two levels down (the later passes change some in place:
-    ``_clauses`` drops duplicate clauses from ``t.tasks``' lists).
+    ``_clauses`` drops duplicate clauses from ``t.tasks``' lists); ``nested``: whether ``v``
+    is a dict with containers among its values (:func:`_nested`, found once per snapshot).
     """
-    if isinstance(v, Tables):
-        t = copy.copy(v)
-        for f in v.__dataclass_fields__:
-            setattr(t, f, _copied(getattr(v, f)))
-        return t
     if isinstance(v, Reporter):
         assert not v.is_quiet
         rep = Reporter()
         rep.diags = list(v.diags)
         return rep
     if isinstance(v, dict):
-        if not any(isinstance(x, list | dict | set) for x in v.values()):
+        if not nested:
             return v.copy()
         return {k: x.copy() if isinstance(x, list | dict | set) else x for k, x in v.items()}
     if isinstance(v, list | set):
@@ -158,14 +159,38 @@ def _copied(v: object) -> object:
     return v
 
 
-def _snapshot(c: Checker) -> dict[str, object]:
+_Snapshot = tuple[dict[str, object], dict[str, object], frozenset[str]]
+"""The checker's attributes but ``t``, the fields of its tables, and the names of those
+that are dicts holding containers (``"t."`` and the field name for a table's)."""
+
+
+def _snapshot(c: Checker) -> _Snapshot:
     """The checker's state (after pass 1), copied so that later passes leave it alone."""
-    return {k: _copied(v) for k, v in vars(c).items() if k not in _INPUTS and k not in _OWN}
+    attrs = {k: v for k, v in vars(c).items() if k not in _INPUTS and k not in _OWN and k != "t"}
+    fields = {f: getattr(c.t, f) for f in c.t.__dataclass_fields__}
+    nested = frozenset(
+        [k for k, v in attrs.items() if _nested(v)]
+        + ["t." + f for f, v in fields.items() if _nested(v)]
+    )
+    state: _Snapshot = ({}, {}, nested)
+    _fill(state, attrs, fields)
+    return state
 
 
-def _restore(c: Checker, state: dict[str, object]) -> None:
-    for k, v in state.items():
-        setattr(c, k, _copied(v))
+def _fill(state: _Snapshot, attrs: dict[str, object], fields: dict[str, object]) -> None:
+    nested = state[2]
+    state[0].update({k: _copied(v, k in nested) for k, v in attrs.items()})
+    state[1].update({f: _copied(v, "t." + f in nested) for f, v in fields.items()})
+
+
+def _restore(c: Checker, state: _Snapshot) -> None:
+    nested = state[2]
+    for k, v in state[0].items():
+        setattr(c, k, _copied(v, k in nested))
+    t = copy.copy(c.t)
+    for f, v in state[1].items():
+        setattr(t, f, _copied(v, "t." + f in nested))
+    c.t = t
 
 
 @dataclass(frozen=True, slots=True)
@@ -289,11 +314,14 @@ class _ReusingChecker(Checker):
         self._robot_kept: _Robot | None = None
         self._decls = [d for m in modules for d in m.items]
         self._replay: bool | None = None
-        self._after_pass1: dict[str, object] | None = None
+        self._after_pass1: _Snapshot | None = None
+        self._pending: list[_Pass2] = []
+        self._reused = 0
 
     def run(self) -> None:
         """:meth:`Checker.run`, then keep this check's pass-2 records for the next one."""
         super().run()
+        self._merged()
         self._memo.decls = self._decls
         self._memo.after_pass1 = self._after_pass1
         self._memo.flags = self._flags()
@@ -366,10 +394,10 @@ class _ReusingChecker(Checker):
         # a schema or behavior with a new body is the new object in the tables, its
         # patterns under its new id (the kept state is patched: it always holds the
         # objects of the latest check)
-        kept_t = kept["t"]
-        assert isinstance(kept_t, Tables)
-        tasks, patterns, shadowed = kept_t.tasks, kept_t.patterns, kept_t.shadowed
-        kept_ids = kept["_kept"]  # the clauses _clauses kept (pass 2 checks only these)
+        tasks, patterns, shadowed = kept[1]["tasks"], kept[1]["patterns"], kept[1]["shadowed"]
+        assert isinstance(tasks, dict) and isinstance(patterns, dict)
+        assert isinstance(shadowed, set)
+        kept_ids = kept[0]["_kept"]  # the clauses _clauses kept (pass 2 checks only these)
         assert isinstance(kept_ids, set)
         for old, new in zip(self._memo.decls, self._decls, strict=True):
             if old is not new:
@@ -392,6 +420,7 @@ class _ReusingChecker(Checker):
         """E306 (schema cycles): reused while the task edges are the same, in the same order;
         skipped while the last check found no cycle and no changed task reaches itself.
         """
+        self._merged()  # pass 2 is over (run() calls this next)
         edges = [(k, list(v)) for k, v in self._task_edges.items()]
         kept = self._memo.termination
         if self._reuse and kept is not None:
@@ -425,8 +454,13 @@ class _ReusingChecker(Checker):
                     stack.extend(e for e, _ in edges.get(k, []))
         return False
 
+    def _find_root(self, decls: Sequence[ast.Decl]) -> None:
+        self._merged()
+        super()._find_root(decls)
+
     def _robot(self) -> None:
         """The robot check, reused while the declarations and the robot's file are unchanged."""
+        self._merged()
         decl = self.t.robot
         file = _robot_file(decl) if decl is not None else None
         kept = self._memo.robot
@@ -445,6 +479,10 @@ class _ReusingChecker(Checker):
         return (self.suggest, self.external_writes, self._plugin_failed)
 
     def _check_decl(self, d: ast.Decl) -> None:
+        """Pass 2 of ``d``, or its record from the last check; the records are merged
+        into the checker's state, in declaration order, by :meth:`_merged` (pass 2 of
+        one declaration reads none of what another's wrote: each runs on its own copy).
+        """
         if self._reuse is None:  # first call: pass 1 is done, the environment is known
             memo = self._memo
             decls = [x for m in self.modules for x in m.items]
@@ -455,14 +493,39 @@ class _ReusingChecker(Checker):
                     self._indexes.setdefault(kind, index)
         rec = self._memo.records.get(id(d)) if self._reuse else None
         if rec is not None and rec.decl is d:
-            self._stats.reused += 1
-            self._fresh[id(d)] = rec
+            self._reused += 1
         else:
             self._stats.rechecked += 1
             rec, keep = self._alone(d)
-            if keep:
-                self._fresh[id(d)] = rec
-        self._merge(rec)
+            if not keep:
+                self._pending.append(rec)
+                return
+        self._fresh[id(d)] = rec
+        self._pending.append(rec)
+
+    def _merged(self) -> None:
+        """Merge the pass-2 records of :meth:`_check_decl`, as running each here would have."""
+        recs, self._pending = self._pending, []
+        self._stats.reused += self._reused
+        self._reused = 0
+        if not recs:
+            return
+        diags = [x for r in recs if r.diags for x in r.diags]
+        if diags:
+            self.rep.diags.extend(diags)
+        self.refs.extend([x for r in recs if r.refs for x in r.refs])
+        params = [r.used_params for r in recs if r.used_params]
+        if params:
+            self.used_params.update(*params)
+        self._used_vars = set(recs[-1].used_vars)
+        edges = self._task_edges
+        for r in recs:
+            if r.edges:
+                for k, v in r.edges:
+                    edges.setdefault(k, []).extend(v)
+        listed = [r.listed for r in recs if r.listed]
+        if listed:
+            self._listed_names.update(*listed)
 
     def _alone(self, d: ast.Decl) -> tuple[_Pass2, bool]:
         """Pass 2 of ``d`` on a copy of this checker with empty outputs; whether to keep it."""
@@ -488,22 +551,6 @@ class _ReusingChecker(Checker):
             frozenset(sub._listed_names),
         )
         return rec, keep
-
-    def _merge(self, rec: _Pass2) -> None:
-        """Add one declaration's pass-2 outputs, as running it here would have."""
-        if rec.diags:
-            self.rep.diags.extend(rec.diags)
-        if rec.refs:
-            self.refs.extend(rec.refs)
-        if rec.used_params:
-            self.used_params.update(rec.used_params)
-        self._used_vars = set(rec.used_vars)
-        if rec.edges:
-            edges = self._task_edges
-            for k, v in rec.edges:
-                edges.setdefault(k, []).extend(v)
-        if rec.listed:
-            self._listed_names.update(rec.listed)
 
 
 @dataclass(frozen=True, slots=True)
