@@ -9,7 +9,8 @@ Measurements, all medians over several edits:
   introducing an error (``go7`` -> ``go7x``, E201) and fixing it; "new
   texts" fixes it by turning the ``x`` into a space, so no text repeats and
   nothing is answered from the results kept by text; "undo" deletes the
-  ``x``, back to a text checked before;
+  ``x``, back to a text checked before; "line breaks" types Enter at the
+  start of that line, again and again (every line below moves down one);
 * a burst: edits sent every 5 ms, faster than checks: the time from the
   last edit to the diagnostics of its version, and how many versions were
   checked (stale ones are skipped, never published);
@@ -72,13 +73,14 @@ def edited(text: str, k: int, fresh: bool) -> str:
 
 
 async def end_to_end(
-    text: str, edits: int, *, fresh: bool = True, burst: int = 0
+    text: str, edits: int, *, fresh: bool = True, burst: int = 0, newline: bool = False
 ) -> tuple[list[float], list[int], int]:
     """Seconds from didChange to its diagnostics, the number of diagnostics each time,
     and the number of versions published.
 
     ``fresh``: the fix turns the ``x`` into a space (every text new); else it deletes it.
     ``burst``: instead, send that many edits 5 ms apart and time only the last one.
+    ``newline``: instead, each edit inserts a line break at the start of the line.
     """
     client = LanguageClient("hrcdsl-bench", "1")
     got: dict[int | None, asyncio.Future[int]] = {}
@@ -113,7 +115,10 @@ async def end_to_end(
         n = burst or edits
         for k in range(n):
             version = k + 2
-            if k % 2 == 0:  # go7 -> go7x (E201)
+            if newline:  # Enter at the start of the line: it and all below move down
+                rng = lsp.Range(lsp.Position(line + k, 0), lsp.Position(line + k, 0))
+                new = "\n"
+            elif k % 2 == 0:  # go7 -> go7x (E201)
                 rng = lsp.Range(lsp.Position(line, col), lsp.Position(line, col))
                 new = "x"
             else:  # the x becomes a space (fresh) or goes
@@ -149,14 +154,20 @@ def in_process(text: str, runs: int) -> tuple[list[float], list[float]]:
     return wall, cpu
 
 
+def line_broken(text: str, k: int) -> str:
+    """The text after edits 0..k of :func:`end_to_end` with ``newline``."""
+    at = text.index("       [(go7,")
+    return text[:at] + "\n" * (k + 1) + text[at:]
+
+
 def in_process_cached(
-    text: str, runs: int, *, incremental: bool, fresh: bool = True
+    text: str, runs: int, *, incremental: bool, fresh: bool | None = True
 ) -> tuple[list[float], list[float]]:
     """Wall and CPU seconds of a re-check per edit (the edits of :func:`end_to_end`).
 
     ``incremental``: the server's :class:`CheckCache` (with ``fresh`` every text
-    is new: nothing is answered from the results kept by text); else
-    ``check_source`` with a ``ParseCache``.
+    is new: nothing is answered from the results kept by text; ``None``: the
+    line-break edits); else ``check_source`` with a ``ParseCache``.
     """
     path = "/tmp/hrcdsl-bench-big.hrc"
     cache = ParseCache()
@@ -170,7 +181,7 @@ def in_process_cached(
     check(text)
     wall, cpu = [], []
     for k in range(runs):
-        t = edited(text, k, fresh)
+        t = edited(text, k, fresh) if fresh is not None else line_broken(text, k)
         c0, t0 = time.process_time(), time.perf_counter()
         check(t)
         wall.append(time.perf_counter() - t0)
@@ -194,7 +205,13 @@ def server_own(text: str, runs: int) -> dict[str, list[float]]:
     last_use = max(i for i, s in enumerate(lines) if s.startswith("       [(go"))
     pos = lsp.Position(last_use, 10)
     good = analysis.analyze("file://" + path, path, 1, text, {})
-    out: dict[str, list[float]] = {"edit": [], f"convert {n_diags} diagnostics": [], "hover": []}
+    again = analysis.analyze(
+        "file://" + path, path, 2, broken.replace("[(og7,", "[(og7x,"), {}
+    )
+    out: dict[str, list[float]] = {
+        "edit": [], f"convert {n_diags} diagnostics": [], "same, after an edit (reused)": [],
+        "hover": [],
+    }
     for _ in range(runs):
         doc = Document("file://" + path, path, 1, text)
         c0 = time.process_time()
@@ -202,14 +219,18 @@ def server_own(text: str, runs: int) -> dict[str, list[float]]:
         _ = doc.index
         c1 = time.process_time()
         fresh = analysis.Analysis(an.uri, an.path, 1, "utf-16", an.result, an.texts, {})
-        analysis.diagnostics(fresh)
+        converted = analysis.Converted(fresh)
+        analysis.diagnostics(fresh, converted)
         c2 = time.process_time()
+        analysis.diagnostics(again, converted)
+        c3 = time.process_time()
         analysis.hover(good, pos)
         analysis.definition(good, pos)
-        c3 = time.process_time()
+        c4 = time.process_time()
         out["edit"].append(c1 - c0)
         out[f"convert {n_diags} diagnostics"].append(c2 - c1)
-        out["hover"].append(c3 - c2)
+        out["same, after an edit (reused)"].append(c3 - c2)
+        out["hover"].append(c4 - c3)
     return out
 
 
@@ -229,10 +250,13 @@ def main() -> None:
     parsed, _ = in_process_cached(text, args.edits, incremental=False)
     inc, inc_cpu = in_process_cached(text, args.edits, incremental=True)
     undo, _ = in_process_cached(text, args.edits, incremental=True, fresh=False)
+    breaks, _ = in_process_cached(text, args.edits, incremental=True, fresh=None)
     own = server_own(text, runs)
     e2e, counts, _ = asyncio.run(end_to_end(text, args.edits))
     assert counts[::2] == [1] * len(counts[::2]) and not any(counts[1::2]), counts
     e2e_undo, _, _ = asyncio.run(end_to_end(text, args.edits, fresh=False))
+    e2e_breaks, counts, _ = asyncio.run(end_to_end(text, args.edits, newline=True))
+    assert not any(counts), counts
     bursts = [asyncio.run(end_to_end(text, 0, burst=10)) for _ in range(3)]
     e2e_burst = [b[0][0] for b in bursts]
     small = program(100)  # the edited line is in the 8th block
@@ -246,6 +270,7 @@ def main() -> None:
     print(f"end to end  of which the E201 edits         {ms(e2e[::2])}")
     print(f"end to end  of which the fixes (valid)       {ms(e2e[1::2])}")
     print(f"end to end  same, undo (texts seen before)  {ms(e2e_undo)}")
+    print(f"end to end  same, line breaks (Enter)       {ms(e2e_breaks)}")
     print(f"end to end  same, {small.count(chr(10))}-line file           {ms(e2e_small)}")
     print(f"end to end  last of 10 edits 5 ms apart      {ms(e2e_burst)}  "
           f"({statistics.median(b[2] for b in bursts):.0f} of 10 versions published)")
@@ -257,6 +282,7 @@ def main() -> None:
     print(f"in process  CheckCache, CPU, E201 edits     {ms(inc_cpu[::2])}")
     print(f"in process  CheckCache, CPU, fixes (valid)  {ms(inc_cpu[1::2])}")
     print(f"in process  CheckCache, undo                {ms(undo)}")
+    print(f"in process  CheckCache, line breaks         {ms(breaks)}")
     for name, xs in own.items():
         print(f"server only {name + ' CPU':32s}{ms(xs)}")
     share = statistics.median(inc) / statistics.median(e2e)

@@ -1,7 +1,8 @@
 """The incremental re-check (hrcdsl.lang.incremental) gives exactly a fresh check's result.
 
-Random edit sequences (characters and lines inserted and deleted, names
-broken and fixed, edits undone) on the examples and on generated programs:
+Random edit sequences (characters and lines inserted and deleted, lines
+broken and joined, names broken and fixed, postconditions and effects
+flipped, edits undone) on the examples and on generated programs:
 after every edit the reused result must equal ``check_source`` on the new
 text from scratch, diagnostics and symbol index alike.
 """
@@ -86,7 +87,7 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
     """One editor change of ``text``: what a user might type, delete, or undo."""
     kind = draw(
         st.sampled_from(["insert", "delete", "line", "dup", "rename", "rename", "swap", "swap",
-                         "undo", "dot", "flip", "flip"])
+                         "undo", "dot", "flip", "flip", "enter", "join", "split"])
     )
     n = len(text)
     if kind == "insert":
@@ -130,6 +131,17 @@ def _edit(draw: st.DrawFn, text: str, history: list[str]) -> str:
             m = draw(st.sampled_from(flips))
             new = _FLIPPED[m[0]] if m[0] in _FLIPPED else draw(st.sampled_from(_FLIP_TO))
             return text[: m.start()] + new + text[m.end() :]
+    if kind == "enter":  # a blank line: every line below moves down
+        at = draw(st.sampled_from([0, *(i + 1 for i, c in enumerate(text) if c == "\n")]))
+        return text[:at] + "\n" + text[at:]
+    if kind == "join" and "\n" in text:  # a line joined to the next (space kept or not)
+        at = draw(st.sampled_from([i for i, c in enumerate(text) if c == "\n"]))
+        return text[:at] + draw(st.sampled_from(["", " "])) + text[at + 1 :]
+    if kind == "split":  # a line broken at a space (inside a declaration, often)
+        spaces = [i for i, c in enumerate(text) if c == " "]
+        if spaces:
+            at = draw(st.sampled_from(spaces))
+            return text[:at] + "\n" + text[at + 1 :]
     if kind == "undo" and history:
         return draw(st.sampled_from(history))
     if kind == "dot" and "." in text:
