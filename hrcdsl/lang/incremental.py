@@ -62,7 +62,7 @@ import importlib.resources
 import os
 import threading
 from collections import OrderedDict, deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Sequence, Sized
 from dataclasses import dataclass, field
 
 from hrcdsl.diagnostics import Diagnostic, Span
@@ -132,7 +132,7 @@ class _Memo:
 _INPUTS = frozenset({"modules", "suggest", "external_writes"})
 """Checker attributes set from its arguments: never restored from another check."""
 _OWN = frozenset({"_memo", "_stats", "_reuse", "_fresh", "_robot_kept", "_decls", "_replay",
-                  "_after_pass1", "_pending", "_reused"})
+                  "_after_pass1", "_pending", "_reused", "_sizes"})
 
 
 def _nested(v: object) -> bool:
@@ -292,11 +292,21 @@ def _same_postconditions(old: Sequence[ast.Decl], new: Sequence[ast.Decl]) -> bo
     return True
 
 
-def _table_sizes(c: Checker) -> tuple[object, ...]:
-    """A cheap fingerprint of the tables: every field's size (or the object itself)."""
-    return tuple(
-        len(v) if hasattr(v, "__len__") else id(v) for v in vars(c.t).values()
-    )
+def _table_sizes(c: Checker, last: _Sizes | None = None) -> _Sizes:
+    """A cheap fingerprint of the tables: every field's object and the sizes of those
+    that are containers (found again only when a field holds another object than in
+    ``last``).
+    """
+    values = vars(c.t).values()
+    ids = tuple(map(id, values))
+    if last is not None and last[0] == ids:
+        containers = last[2]
+    else:
+        containers = [v for v in values if isinstance(v, dict | list | set)]
+    return ids, tuple(map(len, containers)), containers
+
+
+_Sizes = tuple[tuple[int, ...], tuple[int, ...], list[Sized]]
 
 
 class _ReusingChecker(Checker):
@@ -317,6 +327,8 @@ class _ReusingChecker(Checker):
         self._after_pass1: _Snapshot | None = None
         self._pending: list[_Pass2] = []
         self._reused = 0
+        self._sizes: _Sizes | None = None
+        """:func:`_table_sizes` after the last declaration :meth:`_alone` checked."""
 
     def run(self) -> None:
         """:meth:`Checker.run`, then keep this check's pass-2 records for the next one."""
@@ -528,27 +540,41 @@ class _ReusingChecker(Checker):
             self._listed_names.update(*listed)
 
     def _alone(self, d: ast.Decl) -> tuple[_Pass2, bool]:
-        """Pass 2 of ``d`` on a copy of this checker with empty outputs; whether to keep it."""
-        sub = copy.copy(self)
-        sub.rep = Reporter()
-        sub.refs = []
-        sub.used_params = set()
-        sub._used_vars = set()
-        sub._task_edges = {}
-        sub._listed_names = set()
-        before = _table_sizes(self)
-        Checker._check_decl(sub, d)
-        keep = _table_sizes(self) == before and not (
-            isinstance(d, ast.BehaviorDecl) and d.plugin
+        """Pass 2 of ``d`` into empty outputs (put back afterwards); whether to keep it."""
+        outputs = (
+            self.rep, self.refs, self.used_params, self._used_vars, self._task_edges,
+            self._listed_names,
         )
+        rep = self.rep = Reporter()
+        refs: list[RefRecord] = []
+        self.refs = refs
+        params: set[str] = set()
+        self.used_params = params
+        self._used_vars = set()
+        edges: dict[Key, list[tuple[Key, Span]]] = {}
+        self._task_edges = edges
+        listed: set[str] = set()
+        self._listed_names = listed
+        before = self._sizes if self._sizes is not None else _table_sizes(self)
+        last = before
+        try:
+            Checker._check_decl(self, d)
+            used_vars = self._used_vars
+        finally:
+            (
+                self.rep, self.refs, self.used_params, self._used_vars, self._task_edges,
+                self._listed_names,
+            ) = outputs
+        self._sizes = _table_sizes(self, last)
+        keep = self._sizes[:2] == before[:2] and not (isinstance(d, ast.BehaviorDecl) and d.plugin)
         rec = _Pass2(
             d,
-            tuple(sub.rep.diags),
-            tuple(sub.refs),
-            frozenset(sub.used_params),
-            frozenset(sub._used_vars),
-            tuple((k, tuple(v)) for k, v in sub._task_edges.items()),
-            frozenset(sub._listed_names),
+            tuple(rep.diags),
+            tuple(refs),
+            frozenset(params),
+            frozenset(used_vars),
+            tuple((k, tuple(v)) for k, v in edges.items()),
+            frozenset(listed),
         )
         return rec, keep
 
