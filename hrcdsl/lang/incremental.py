@@ -59,8 +59,10 @@ from __future__ import annotations
 
 import copy
 import importlib.resources
+import itertools
 import os
 import threading
+from bisect import bisect_left, bisect_right
 from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence, Sized
 from dataclasses import dataclass, field
@@ -79,7 +81,13 @@ from hrcdsl.lang.compiler import (
     expand,
 )
 from hrcdsl.lang.loader import load_program, read_disk
-from hrcdsl.lang.parser import ParseCache, gc_paused
+from hrcdsl.lang.parser import (
+    _ITEM_START,
+    MAX_FILE_CHARS,
+    ParseCache,
+    _parse_chunk,
+    gc_paused,
+)
 from hrcdsl.lang.report import Reporter
 from hrcdsl.lang.suggest import NameIndex
 from hrcdsl.lang.tables import GVal, Tables, TaskDecl
@@ -948,6 +956,160 @@ class CheckStats:
     """Checks that reused the previous W607 findings."""
 
 
+@dataclass(frozen=True, slots=True)
+class _Chunked:
+    """A file's text that parsed without error, cut as :class:`ParseCache` cuts it
+    (before every line that starts a declaration), with each chunk's declarations.
+    """
+
+    text: str
+    starts: list[int]
+    """Offset of each chunk (the first is 0)."""
+    lines: list[int]
+    """First line of each chunk."""
+    decls: list[tuple[ast.Decl, ...]]
+
+
+def _chunked(text: str, module: ast.Module) -> _Chunked | None:
+    """``text`` cut into chunks, ``module``'s declarations put in theirs; ``None`` when a
+    declaration reaches past its chunk (the parser then read the text as a whole).
+    """
+    starts = [m.start() for m in _ITEM_START.finditer(text)]
+    if not starts or starts[0] != 0:
+        starts.insert(0, 0)
+    starts = [a for a, b in zip(starts, [*starts[1:], len(text) + 1], strict=True) if a < b]
+    lines = [1]
+    for a, b in itertools.pairwise(starts):
+        lines.append(lines[-1] + text.count("\n", a, b))
+    decls: list[list[ast.Decl]] = [[] for _ in starts]
+    i = 0
+    for d in module.items:
+        while i + 1 < len(lines) and d.span.line >= lines[i + 1]:
+            i += 1
+        if i + 1 < len(lines) and d.span.end_line >= lines[i + 1]:
+            return None
+        decls[i].append(d)
+    return _Chunked(text, starts, lines, [tuple(x) for x in decls])
+
+
+def _common_prefix(a: str, b: str, limit: int) -> int:
+    """The length of the longest common prefix of ``a`` and ``b``, at most ``limit``."""
+    lo, hi = 0, limit  # a[:lo] == b[:lo]; the answer is at most hi
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if a[lo:mid] == b[lo:mid]:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def _common_suffix(a: str, b: str, limit: int) -> int:
+    """The length of the longest common suffix of ``a`` and ``b``, at most ``limit``."""
+    na, nb = len(a), len(b)
+    lo, hi = 0, limit
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if a[na - mid : na - lo] == b[nb - mid : nb - lo]:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def _spliced(last: _Chunked, text: str, file: str) -> tuple[ast.Module, _Chunked] | None:
+    """:meth:`ParseCache.parse` of ``text``, from the chunks of the file's previous
+    text ``last``, for an edit that keeps the number of lines: the chunks before and
+    after the edited lines are ``last``'s (the cuts depend only on the line they are
+    on); only the chunks around the edit are cut again and parsed (or taken from
+    ``last`` when unchanged). ``None`` (parse as usual) when the number of lines
+    changes or a chunk does not parse on its own.
+    """
+    old = last.text
+    if len(text) > MAX_FILE_CHARS:
+        return None
+    p = _common_prefix(old, text, min(len(old), len(text)))
+    s = _common_suffix(old, text, min(len(old), len(text)) - p)
+    q = len(old) - s  # old[p:q] became text[p:len(text) - s]
+    if old.count("\n", p, q) != text.count("\n", p, len(text) - s):
+        return None
+    delta = len(text) - len(old)
+    starts, lines, decls = last.starts, last.lines, last.decls
+    line_start = old.rfind("\n", 0, p) + 1
+    n = len(starts)
+    i0 = bisect_left(starts, line_start) - 1  # chunks [0, i0) end before the edited line
+    i0 = max(i0, 0)
+    j0 = bisect_right(starts, q)  # chunks [j0, n) start after the edit (and its line break)
+    j0 = max(j0, i0)
+    m0 = starts[i0]
+    m1 = starts[j0] + delta if j0 < n else len(text)
+    cuts = [m0, *(m.start() for m in _ITEM_START.finditer(text, m0, m1) if m.start() > m0), m1]
+    kept = {(old[a:b], ln): ds for a, b, ln, ds in zip(
+        starts[i0:j0], [*starts[i0 + 1 : j0 + 1], len(old)][: j0 - i0], lines[i0:j0],
+        decls[i0:j0], strict=True)}
+    mid_starts: list[int] = []
+    mid_lines: list[int] = []
+    mid_decls: list[tuple[ast.Decl, ...]] = []
+    line = lines[i0]
+    for a, b in itertools.pairwise(cuts):
+        if a == b:
+            continue
+        chunk = text[a:b]
+        got = kept.get((chunk, line))
+        if got is None:
+            got = _parse_chunk(chunk, file, line)
+            if got is None:
+                return None
+        mid_starts.append(a)
+        mid_lines.append(line)
+        mid_decls.append(got)
+        line += chunk.count("\n")
+    new = _Chunked(
+        text,
+        starts[:i0] + mid_starts + [x + delta for x in starts[j0:]],
+        lines[:i0] + mid_lines + lines[j0:],
+        decls[:i0] + mid_decls + decls[j0:],
+    )
+    items = tuple(d for ds in new.decls for d in ds)
+    return ast.Module(file, items, Span(file, 1, 1, 1, 1)), new
+
+
+class _SplicingParse(ParseCache):
+    """A :class:`ParseCache` (``inner``, which does the parsing) that answers an edit
+    keeping the number of lines by :func:`_spliced`: no work per unchanged chunk.
+    """
+
+    def __init__(self, inner: ParseCache) -> None:  # no state of its own but _last
+        self.inner = inner
+        self._last: dict[str, _Chunked] = {}
+        self.spliced = 0
+        """Parses answered by splicing (for tests and benchmarks)."""
+
+    def clear(self, file: str | None = None) -> None:
+        """Forget ``file``'s chunks (every file's when ``None``)."""
+        self.inner.clear(file)
+        if file is None:
+            self._last.clear()
+        else:
+            self._last.pop(file, None)
+
+    def parse(self, text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
+        """Exactly :meth:`ParseCache.parse` ``(text, file)``."""
+        last = self._last.pop(file, None)
+        if last is not None and last.text is not text:
+            got = _spliced(last, text, file) if last.text != text else None
+            if got is not None:
+                self.spliced += 1
+                self._last[file] = got[1]
+                return got[0], []
+        module, diags = self.inner.parse(text, file)
+        if module is not None and not diags:
+            chunked = _chunked(text, module)
+            if chunked is not None:
+                self._last[file] = chunked
+        return module, diags
+
+
 _Outcome = tuple[str, str]
 """How reading an included file went: ``("text", text)`` or ``("error", repr)``."""
 
@@ -965,6 +1127,7 @@ class CheckCache:
 
     def __init__(self, parse_cache: ParseCache | None = None, *, results: int = 3) -> None:
         self.parse_cache = parse_cache if parse_cache is not None else ParseCache()
+        self._splicing = _SplicingParse(self.parse_cache)
         self.stats = CheckStats()
         self._keep = results
         self._memos: dict[tuple[str, bool], _Memo] = {}
@@ -976,7 +1139,7 @@ class CheckCache:
     def clear(self, file: str | None = None) -> None:
         """Forget what was kept for root file ``file`` (for every file when ``None``)."""
         with self._lock:
-            self.parse_cache.clear(file)
+            self._splicing.clear(file)
             if file is None:
                 self._memos.clear()
                 self._results.clear()
@@ -1008,7 +1171,7 @@ class CheckCache:
                 reads.append((path, ("text", got)))
                 return got
 
-            loaded = load_program(text, file, recording, cache=self.parse_cache)
+            loaded = load_program(text, file, recording, cache=self._splicing)
             made: list[_ReusingChecker] = []
             libs: list[_ReusingLibrary] = []
 

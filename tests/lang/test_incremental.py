@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from hrcdsl.lang import check_source
 from hrcdsl.lang.compiler import CompiledLibrary, _GInst
-from hrcdsl.lang.incremental import CheckCache
+from hrcdsl.lang.incremental import CheckCache, _identical
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted(
@@ -54,6 +54,9 @@ def _same(cache: CheckCache, text: str, file: str) -> None:
     assert (got.program is None) == (fresh.program is None)
     assert got.symbols == fresh.symbols
     assert sorted(got.plugins) == sorted(fresh.plugins)
+    assert got.modules.keys() == fresh.modules.keys()
+    for name, module in got.modules.items():  # the same declarations, spans and all
+        assert _identical(module.items, fresh.modules[name].items)
     if got.program is not None and fresh.program is not None:
         assert _grounded(got.program.library) == _grounded(fresh.program.library)
 
@@ -300,3 +303,26 @@ def test_a_parameter_still_read_by_a_reused_instance_stays_used():
     for text in (a, b, a, c, b):
         _same(cache, text, file)
     assert [d.code for d in cache.check(c, file).diagnostics] == ["W601"]
+
+
+def test_every_one_character_edit_of_a_small_program_checks_as_from_scratch():
+    # an "x" typed at, and a character deleted from, every offset: every chunk boundary,
+    # keyword, line start and line break of the file (spliced parses, line counts kept)
+    text = generated(2, params=False)
+    file = "/tmp/hrcdsl-incremental.hrc"
+    cache = CheckCache(results=0)
+    _same(cache, text, file)
+    for at in range(len(text) + 1):
+        for edit in (text[:at] + "x" + text[at:], text[:at] + text[at + 1 :]):
+            _same(cache, edit, file)
+            _same(cache, text, file)
+    # valid edits far from the previous one: a tab before a line, from the last line
+    # back to the first, then forward
+    now = text
+    before = cache._splicing.spliced
+    n = text.count("\n")
+    for k in [*range(n - 1, -1, -2), *range(0, n, 3)]:
+        at = [0, *(i + 1 for i, c in enumerate(now) if c == "\n")][k]
+        now = now[:at] + "\t" + now[at:]
+        _same(cache, now, file)
+    assert cache._splicing.spliced - before == len(range(n - 1, -1, -2)) + len(range(0, n, 3))
