@@ -11,7 +11,11 @@ a file's new text while redoing as little as it can prove it may skip:
    kept.
 2. **Parsing** goes through the :class:`~hrcdsl.lang.parser.ParseCache`:
    only the edited top-level declarations are parsed again; every other
-   declaration is the *same object* as in the previous check.
+   declaration is the *same object* as in the previous check. An edit that
+   keeps the number of lines is answered by :func:`_spliced`: the previous
+   text's chunks before and after the edited lines are kept as they are (no
+   cutting, hashing or lookup per chunk); only those around the edit are cut
+   again and parsed.
 3. **Pass 2 of the checker per declaration.** The checker's second pass
    (``Checker._check_decl``: names, arity, types of one declaration) reads
    the declaration and the tables pass 1 built, and writes only diagnostics,
@@ -35,8 +39,12 @@ a file's new text while redoing as little as it can prove it may skip:
    (the same tables): an instance is taken again when its term chooses the
    same clause object (so an unchanged body) and starts from the same
    condition budget; only the instances of edited clauses are grounded anew.
-   The breadth-first walk itself, its dependency closure and the usage
-   warnings still run over the whole tree.
+   When each of those grounds to an instance that adds the same to the usage
+   (world keys read, subtasks, target, resources, effects), reads the same
+   parameters and leaves the same budget, the previous expansion is taken,
+   patched (:func:`_patched`, no walk); otherwise the breadth-first walk runs
+   with each reused instance's usage kept (:func:`_walk`), and ``expand``
+   itself when the walk meets anything to report. The usage warnings run.
 6. **Pass 1 and the clause patterns** (collecting the declarations into the
    tables; ``_clauses``: E206, W606) are replayed: when the environment is the
    same and every declaration but re-parsed schemas and behaviors is the same
@@ -46,13 +54,20 @@ a file's new text while redoing as little as it can prove it may skip:
    kept by clause id re-keyed (head patterns, shadowed clauses, the clauses
    ``_clauses`` kept for pass 2). Programs with ``plugin`` lines always run pass 1.
 
+The postcondition warnings (W607) are reused while the tables are the same and
+every schema head and postcondition and every behavior's effects are unchanged.
 The 'did you mean' name indexes and the termination check (E306: reused
 while the task edges are the same in the same order; skipped while the last
 check found no cycle and no task whose edges changed reaches itself) are kept
 too. The root check, the breadth-first walk of the expansion and the
 warnings after it run in full every time.
 ``tests/lang/test_incremental.py`` checks that random edit sequences give
-the diagnostics of a fresh check after every edit.
+the diagnostics, symbols, declarations (with spans) and grounded instances of
+a fresh check after every edit.
+
+A line break typed or deleted still re-checks everything: spans are absolute,
+so every declaration below it is parsed again and is a new object, and the
+tables (which hold declarations and spans) differ.
 """
 
 from __future__ import annotations
