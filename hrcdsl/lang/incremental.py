@@ -784,21 +784,33 @@ def _expand(
             lib.walked = _Walked(lib, usage, lib.decls, root)
             return usage, []
         stats.instances_reused, stats.instances_built = counts
-        lib.__init__(  # type: ignore[misc]
-            lib.tables, lib.seed, stats, lib.kept_uses, lib.previous, lib.decls
-        )
+        _reset(lib, lib.previous)
     try:
         usage = _walk(lib, root)
     except _Found:
         stats.instances_reused, stats.instances_built = counts
         stats.expansions_full += 1
-        lib.__init__(  # type: ignore[misc]
-            lib.tables, lib.seed, stats, lib.kept_uses, None, lib.decls
-        )
+        _reset(lib, None)
         return expand(lib, root, root_span)
     stats.expansions_replayed += 1
     lib.walked = _Walked(lib, usage, lib.decls, root)
     return usage, []
+
+
+_GIVEN = frozenset({"tables", "pre_ground"})
+"""Library fields set by its maker for this check (the tables; what the checker's type
+walk grounded already, where the checker does that): neither reset nor taken from the
+previous expansion's library."""
+
+
+def _reset(lib: _ReusingLibrary, previous: _Walked | None) -> None:
+    """``lib`` as it was made, before an expansion began."""
+    given = {k: v for k, v in vars(lib).items() if k in _GIVEN}
+    lib.__init__(  # type: ignore[misc]
+        lib.tables, lib.seed, lib._stats, lib.kept_uses, previous, lib.decls
+    )
+    for k, v in given.items():
+        setattr(lib, k, v)
 
 
 def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
@@ -827,7 +839,7 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
         return None
     # every field of the old library (caches of the same tables), containers copied
     for name in CompiledLibrary.__dataclass_fields__:
-        if name != "tables":
+        if name not in _GIVEN:
             v = getattr(old, name)
             setattr(lib, name, v.copy() if isinstance(v, dict | set | list) else v)
     keys = {(d.head.name, d.head.arity) for d in edited.values()}
