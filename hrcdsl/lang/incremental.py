@@ -785,6 +785,12 @@ def _expand(
             return usage, []
         stats.instances_reused, stats.instances_built = counts
         _reset(lib, lib.previous)
+    if not lib.seed:  # nothing to reuse (the tables changed): expand itself is the cheapest
+        stats.expansions_full += 1
+        usage, diags = expand(lib, root, root_span)
+        if not diags and len(lib.grounded) == len(lib._ground):  # every instance kept
+            lib.walked = _Walked(lib, usage, lib.decls, root)
+        return usage, diags
     try:
         usage = _walk(lib, root)
     except _Found:
@@ -870,7 +876,7 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
         built += 1
         now = _Ground(clause, g, params, was.budget_before, lib._budget)
         u = _uses(g)
-        w = old.uses.get(id(was.inst))
+        w = old.uses.get(id(was.inst)) or _uses(was.inst)
         if (
             u is None
             or w is None
@@ -882,7 +888,7 @@ def _patched(lib: _ReusingLibrary, prev: _Walked) -> Expansion | None:
             return None
         lib._ground[term] = g
         lib.grounded[term] = now
-        del lib.uses[id(was.inst)]
+        lib.uses.pop(id(was.inst), None)
         lib.uses[id(g)] = u
         usage.clauses.discard(id(was.clause))
         usage.clauses.add(g.clause)
@@ -1108,7 +1114,9 @@ class _SplicingParse(ParseCache):
 
     def __init__(self, inner: ParseCache) -> None:  # no state of its own but _last
         self.inner = inner
-        self._last: dict[str, _Chunked] = {}
+        self._last: dict[str, tuple[str, _Chunked | ast.Module]] = {}
+        """Per file: the text of its last parse without error, and its chunks (or its
+        module, to cut into chunks when an edit of the text comes that may splice)."""
         self.spliced = 0
         """Parses answered by splicing (for tests and benchmarks)."""
 
@@ -1123,17 +1131,18 @@ class _SplicingParse(ParseCache):
     def parse(self, text: str, file: str) -> tuple[ast.Module | None, list[Diagnostic]]:
         """Exactly :meth:`ParseCache.parse` ``(text, file)``."""
         last = self._last.pop(file, None)
-        if last is not None and last.text is not text:
-            got = _spliced(last, text, file) if last.text != text else None
-            if got is not None:
-                self.spliced += 1
-                self._last[file] = got[1]
-                return got[0], []
+        if last is not None and last[0] is not text and last[0] != text:
+            old, found = last
+            if old.count("\n") == text.count("\n"):  # else no splice: not worth cutting
+                chunked = found if isinstance(found, _Chunked) else _chunked(old, found)
+                got = _spliced(chunked, text, file) if chunked is not None else None
+                if got is not None:
+                    self.spliced += 1
+                    self._last[file] = (text, got[1])
+                    return got[0], []
         module, diags = self.inner.parse(text, file)
-        if module is not None and not diags:
-            chunked = _chunked(text, module)
-            if chunked is not None:
-                self._last[file] = chunked
+        if module is not None and not diags:  # cut into chunks when the next text needs it
+            self._last[file] = (text, module)
         return module, diags
 
 
