@@ -162,6 +162,9 @@ class _GCond:
     env: Mapping[str, GVal]
     span: Span | None
     text: str = ""
+    deps: tuple[str, ...] | None = None
+    """The world keys ``expr`` reads, in grounding order, repeats kept (``None``: not
+    recorded; :func:`~hrcdsl.ltm.expr_deps` gives them)."""
 
 
 @fast_frozen_init
@@ -205,6 +208,8 @@ class CompiledLibrary:
     _budget: int = field(default=MAX_CONDITION_SIZE, repr=False)
     _define_names: frozenset[str] | None = field(default=None, repr=False)
     _clauses: dict[Key, ClauseIndex] = field(default_factory=dict, repr=False)
+    _reads: list[str] = field(default_factory=list, repr=False)
+    """The world keys the condition being grounded reads so far (its :attr:`_GCond.deps`)."""
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
 
@@ -315,13 +320,14 @@ class CompiledLibrary:
         if d is None:
             return None
         env: dict[str, GVal] = {p.name: a for p, a in zip(d.params, parsed.args, strict=True)}
-        saved = self._budget
+        saved, reads = self._budget, self._reads
         self._budget = MAX_CONDITION_SIZE
+        self._reads = []
         try:
             expr = self.ground(d.body, env)
+            g = _GCond(expr, d.body, env, d.body.span, "", tuple(self._reads))
         finally:
-            self._budget = saved
-        g = _GCond(expr, d.body, env, d.body.span)
+            self._budget, self._reads = saved, reads
         self._derived_ground[key] = g
         return g
 
@@ -355,6 +361,12 @@ class CompiledLibrary:
             clauses = self.tables.tasks.get(key)
             if not clauses:
                 raise KeyError(str(term))
+            if len(clauses) == 1:  # one clause: nothing to choose, no index to build
+                only = clauses[0]
+                env: dict[str, GVal] = {}
+                if not term.args or match(self.tables.patterns[id(only)], term.args, env):
+                    return only, env
+                raise KeyError(str(term))
             index = self._clauses[key] = ClauseIndex()
             patterns = self.tables.patterns
             for c in clauses:
@@ -367,7 +379,7 @@ class CompiledLibrary:
         else:
             positions = index.candidates(first)
         for pos in positions:
-            env: dict[str, GVal] = {}
+            env = {}
             if match(index.patterns[pos], term.args, env):
                 return index.clauses[pos], env
         raise KeyError(str(term))
@@ -415,7 +427,7 @@ class CompiledLibrary:
         elif b.primitive == Primitive.REACH and target is not None:
             key = f"reached({target})"
             span = b.target.span if b.target is not None else b.span
-            completion = _GCond(Ref(key, "bool"), None, {}, span, key)
+            completion = _GCond(Ref(key, "bool"), None, {}, span, key, (key,))
         effects = self._effects(b, env)
         resources = tuple(r.name for r in b.resources)
         return (Primitive(b.primitive), target, resources, completion, effects, ())
@@ -464,7 +476,8 @@ class CompiledLibrary:
 
     def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> _GCond:
         self._budget = MAX_CONDITION_SIZE
-        return _GCond(self.ground(e, env), e, env, e.span)
+        reads = self._reads = []
+        return _GCond(self.ground(e, env), e, env, e.span, "", tuple(reads))
 
     def _spend(self, n: int, span: Span) -> None:
         """Charge ``n`` nodes to the grounding budget of the current condition."""
@@ -544,10 +557,13 @@ class CompiledLibrary:
             self.used_params.add(e.name)
             return Const(t.params[e.name])
         if what is Resolution.VARIABLE:
-            return Ref(self._var_key(e, env), t.var_types[key])
+            k = self._var_key(e, env)
+            self._reads.append(k)
+            return Ref(k, t.var_types[key])
         if what is Resolution.DERIVED:
             term = self.term(e, env)
             k = str(term)
+            self._reads.append(k)
             ty = t.define_types.get(key, "any")
             g = self._ground_define(k, term)
             if g is None:  # pragma: no cover - the define exists
@@ -557,7 +573,9 @@ class CompiledLibrary:
             return Ref(k, vt)
         if what is Resolution.BUILTIN and arity == 1:
             target = self._target(e.args[0], env)
-            return Ref(f"{e.name}({target})", BUILTINS[e.name])
+            k = f"{e.name}({target})"
+            self._reads.append(k)
+            return Ref(k, BUILTINS[e.name])
         if what is Resolution.ATOM:
             return Const(e.name)
         raise _fail("E203", f"undefined predicate or variable '{show_key(key)}'", e.name_span)
@@ -759,7 +777,7 @@ def expand(
     def deps(c: _GCond | None) -> None:
         if c is None:
             return
-        pending = list(expr_deps(c.expr))
+        pending = list(expr_deps(c.expr) if c.deps is None else c.deps)
         while pending:
             k = pending.pop()
             if k in derived_done:  # read, its target and its definition noted already
@@ -775,7 +793,7 @@ def expand(
                 continue
             derived_done.add(k)
             if dc is not None:
-                pending.extend(expr_deps(dc.expr))
+                pending.extend(expr_deps(dc.expr) if dc.deps is None else dc.deps)
 
     while queue:
         term, span = queue.popleft()
