@@ -173,6 +173,7 @@ def _checked(
     t = checker.t
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
         lib = make_library(t)
+        lib.pre_ground = checker.pre_ground  # the conditions the type walk grounded
         root_span = t.root.term.span if t.root is not None else None
         usage, ground = expander(lib, checker.root_term, root_span)
         diags.extend(ground)

@@ -29,11 +29,13 @@ import itertools
 import math
 from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
 from hrcdsl.diagnostics import Diagnostic, Span, fast_frozen_init
 from hrcdsl.lang import ast
+from hrcdsl.lang.compiler import PreGround, _arith, _is_num
 from hrcdsl.lang.graphs import cyclic_components, topological_order
 from hrcdsl.lang.parser import KEYWORDS
 from hrcdsl.lang.postconditions import check_postconditions
@@ -61,10 +63,18 @@ from hrcdsl.lang.visitor import NodeVisitor
 from hrcdsl.ltm import (
     DEFAULT_LAMBDA,
     MODES,
+    And,
+    Arith,
+    Compare,
+    Const,
+    Expr,
     Mode,
+    Not,
+    Or,
     PluginPrimitive,
     PluginSensor,
     Primitive,
+    Ref,
     ResourceDef,
     TargetDef,
     Term,
@@ -135,6 +145,19 @@ class Checker(NodeVisitor):
         """``id()`` of every clause kept by :meth:`_clauses` (not a duplicate)."""
         self.decl_params: frozenset[str] = frozenset()
         """Parameters used by declarations (pass 1), as opposed to schemas and behaviors."""
+        self.pre_ground: dict[int, PreGround] = {}
+        """``id(condition)`` -> its ground expression, for the conditions (releasers,
+        postconditions, completions) without variables that the type walk could ground
+        (:class:`~hrcdsl.lang.compiler.PreGround`; the library takes them, one walk not two)."""
+        self._g: Expr | None = None
+        """The ground expression of the expression just typed (``None``: none; see
+        :meth:`_expect_cond`). Every ``visit_`` method sets it on each path without an error."""
+        self._g_reads: list[str] = []
+        self._g_params: list[str] = []
+        self._g_derived: list[tuple[str, Term]] = []
+        self._g_ops: list[Expr] | None = None
+        self._gk_simple = False
+        """Whether the last :meth:`_ground_key` read only integer and atom arguments."""
 
     # --- reporting -----------------------------------------------------------------
 
@@ -689,6 +712,28 @@ class Checker(NodeVisitor):
                 e.span,
             )
 
+    def _expect_cond(self, e: ast.Expr, scope: frozenset[str], what: str) -> None:
+        """:meth:`expect` a condition of type bool, keeping its ground expression when the
+        walk could build it (no variable, no quantifier; :attr:`pre_ground`).
+
+        The ground expression equals what :meth:`CompiledLibrary.ground
+        <hrcdsl.lang.compiler.CompiledLibrary.ground>` builds, under any binding: each
+        ``visit_`` method builds it only where grounding cannot fail (else ``None``, and the
+        library grounds the condition itself, reporting what it finds).
+        """
+        reads, params, derived = self._g_reads, self._g_params, self._g_derived
+        nr, np_, nd = len(reads), len(params), len(derived)  # each walk appends its own
+        self.expect(e, scope, "bool", what)
+        g = self._g
+        if g is not None:
+            self.pre_ground[id(e)] = PreGround(
+                e,
+                g,
+                tuple(reads[nr:]),
+                tuple(params[np_:]) if len(params) > np_ else (),
+                tuple(derived[nd:]) if len(derived) > nd else (),
+            )
+
     def _type(self, e: ast.Expr, scope: frozenset[str]) -> Type | None:
         """The static type of ``e`` in ``scope``, reporting what is wrong (``None``: error)."""
         fn = self._visits.get(type(e))
@@ -698,14 +743,17 @@ class Checker(NodeVisitor):
 
     def visit_Num(self, e: ast.Num, scope: frozenset[str]) -> Type | None:
         """The type of a ``Num``."""
+        self._g = Const(e.value)
         return "number"
 
     def visit_Bool(self, e: ast.Bool, scope: frozenset[str]) -> Type | None:
         """The type of a ``Bool``."""
+        self._g = Const(e.value)
         return "bool"
 
     def visit_Var(self, e: ast.Var, scope: frozenset[str]) -> Type | None:
         """The type of a ``Var``."""
+        self._g = None
         if e.name not in scope:
             self._unbound(e)
             return None
@@ -716,18 +764,38 @@ class Checker(NodeVisitor):
     def visit_Not(self, e: ast.Not, scope: frozenset[str]) -> Type | None:
         """The type of a ``Not``."""
         self.expect(e.operand, scope, "bool", "the operand of 'not'")
+        x = self._g
+        if x is not None:  # as the compiler grounds it: folded on a constant
+            self._g = Const(not x.value) if isinstance(x, Const) and isinstance(
+                x.value, bool) else Not(x)
         return "bool"
 
     def visit_BoolOp(self, e: ast.BoolOp, scope: frozenset[str]) -> Type | None:
         """The type of a ``BoolOp``."""
+        ops: list[Expr] | None = []
         for o in e.operands:
             self.expect(o, scope, "bool", f"an operand of '{e.op}'")
+            g = self._g
+            if g is None:
+                ops = None
+            elif ops is not None:
+                ops.append(g)
+        self._g = None if ops is None else And(tuple(ops)) if e.op == "and" else Or(tuple(ops))
         return "bool"
 
     def visit_Compare(self, e: ast.Compare, scope: frozenset[str]) -> Type | None:
         """The type of a ``Compare``."""
         lt = self._type(e.left, scope)
+        lg = self._g
         rt = self._type(e.right, scope)
+        rg = self._g
+        if lg is None or rg is None or (e.op not in ("==", "!=") and (
+            (isinstance(lg, Const) and not _is_num(lg.value))
+            or (isinstance(rg, Const) and not _is_num(rg.value))
+        )):
+            self._g = None  # grounding reports the ordering of a non-number
+        else:
+            self._g = Compare(e.op, lg, rg)
         if e.op in ("==", "!="):
             if lt and rt and "any" not in (lt, rt) and lt != rt:
                 self.error(
@@ -749,23 +817,54 @@ class Checker(NodeVisitor):
     def _numeric_operands(
         self, op: str, operands: Sequence[ast.Expr], scope: frozenset[str]
     ) -> Type:
+        """``number``, checking each operand; :attr:`_g_ops`: the operands' ground expressions
+        (``None`` where one has none or grounding would reject it as not a number).
+        """
+        gs: list[Expr] | None = []
         for o in operands:
             ty = self._type(o, scope)
+            g = self._g
+            if g is None or (isinstance(g, Const) and not _is_num(g.value)) or (
+                isinstance(g, Ref) and g.type != "number"
+            ):
+                gs = None
+            elif gs is not None:
+                gs.append(g)
             if ty and ty not in ("number", "any"):
                 self.error(
                     "E302",
                     f"'{op}' needs numbers, but {_describe(o)} is {_article(ty)}",
                     o.span,
                 )
+        self._g_ops = gs
         return "number"
 
     def visit_Arith(self, e: ast.Arith, scope: frozenset[str]) -> Type | None:
         """The type of a ``Arith``."""
-        return self._numeric_operands(e.op, (e.left, e.right), scope)
+        ty = self._numeric_operands(e.op, (e.left, e.right), scope)
+        gs = self._g_ops
+        if gs is None:
+            self._g = None
+        else:  # as the compiler grounds it: folded on constants
+            a, b = gs
+            self._g = (
+                Const(_arith(e.op, a.value, b.value))  # type: ignore[arg-type]
+                if isinstance(a, Const) and isinstance(b, Const)
+                else Arith(e.op, a, b)
+            )
+        return ty
 
     def visit_Neg(self, e: ast.Neg, scope: frozenset[str]) -> Type | None:
         """The type of a ``Neg``."""
-        return self._numeric_operands("-", (e.operand,), scope)
+        ty = self._numeric_operands("-", (e.operand,), scope)
+        gs = self._g_ops
+        if gs is None:
+            self._g = None
+        else:
+            x = gs[0]
+            self._g = Const(-x.value) if isinstance(x, Const) else Arith(  # type: ignore[operator]
+                "-", Const(0), x)
+        return ty
 
     def visit_Quant(self, e: ast.Quant, scope: frozenset[str]) -> Type | None:
         """The type of a ``Quant``."""
@@ -777,6 +876,7 @@ class Checker(NodeVisitor):
                 e.var_span,
             )
         self.expect(e.body, scope | {e.var}, "bool", f"the body of '{e.kind}'")
+        self._g = None  # the library expands the range
         return "bool"
 
     def _range(self, r: ast.Range, scope: frozenset[str], what: str) -> None:
@@ -820,18 +920,34 @@ class Checker(NodeVisitor):
         arity = len(e.args)
         key = (e.name, arity)
         what = resolve(t, e.name, arity)
+        # self._g: the ground expression where grounding cannot fail (as CompiledLibrary._call)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
             self._ref(RefRecord("param", e.name, 0, e.name_span))
+            self._g = Const(t.params[e.name])
+            self._g_params.append(e.name)
             return "number"
         if what is Resolution.VARIABLE:
             g = self._args(e, scope)
             self._ref(RefRecord("variable", e.name, arity, e.name_span, g))
-            return t.var_types[key]
+            vty = t.var_types[key]
+            if g is not None and self._gk_simple and g in t.variables:
+                self._g = Ref(g, vty)
+                self._g_reads.append(g)
+            else:  # a variable argument, or a key outside the declared range (E503)
+                self._g = None
+            return vty
         if what is Resolution.DERIVED:
             g = self._args(e, scope)
             self._ref(RefRecord("derived", e.name, arity, e.name_span, g))
-            return t.define_types.get(key, "any")
+            dty = t.define_types.get(key, "any")
+            if g is not None and self._gk_simple and dty in ("bool", "number", "atom"):
+                self._g = Ref(g, cast(VarType, dty))
+                self._g_reads.append(g)
+                self._g_derived.append((g, _simple_term(e)))
+            else:
+                self._g = None
+            return dty
         if what is Resolution.BUILTIN:
             if arity != 1:
                 self.error(
@@ -843,6 +959,13 @@ class Checker(NodeVisitor):
                     self._arg(a, scope)
                 return BUILTINS[e.name]
             self._target_arg(e.args[0], scope, e.name)
+            tk = self._simple_target(e.args[0])
+            if tk is not None and tk in t.targets:
+                k = f"{e.name}({tk})"
+                self._g = Ref(k, BUILTINS[e.name])
+                self._g_reads.append(k)
+            else:  # a variable, or an undeclared ground target (E202)
+                self._g = None
             return BUILTINS[e.name]
         if what is Resolution.ATOM:
             if (e.name, 0) in t.target_families:
@@ -853,6 +976,7 @@ class Checker(NodeVisitor):
                     e.span,
                 )
                 return None
+            self._g = Const(e.name)
             return "atom"
         # an unknown name with arguments
         others = sorted(
@@ -899,13 +1023,37 @@ class Checker(NodeVisitor):
     """The type of a ``Call``."""
 
     def _args(self, e: ast.Call, scope: frozenset[str]) -> str | None:
+        """:meth:`_arg` on each argument of ``e``, then its :meth:`_ground_key` (``None``
+        after an error). Integers and atoms (the common arguments) are taken here, as those
+        two would take them, without a call per argument.
+        """
+        t = self.t
+        params, var_types, families = t.params, t.var_types, t.target_families
+        parts: list[str] | None = []
         ok = True
         for a in e.args:
+            if isinstance(a, ast.Num):
+                v = a.value
+                if type(v) is int and -_EXACT < v < _EXACT:
+                    if parts is not None:
+                        parts.append(str(v))
+                    continue
+            elif (isinstance(a, ast.Call) and not a.args and a.name not in params
+                  and (a.name, 0) not in var_types):
+                if (a.name, 0) in families:
+                    self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
+                if parts is not None:
+                    parts.append(a.name)
+                continue
+            parts = None
             if not self._arg(a, scope):
                 ok = False
-        if ok:
+        if not ok:
+            return None
+        if parts is None:
             return self._ground_key(e)
-        return None
+        self._gk_simple = True
+        return f"{e.name}({','.join(parts)})" if parts else e.name
 
     def _ground_key(self, e: ast.Call) -> str | None:
         """The ground key of a term whose arguments ``_arg`` accepted (``None``: it has a
@@ -922,10 +1070,23 @@ class Checker(NodeVisitor):
             elif isinstance(a, ast.Call) and not a.args and a.name not in params:
                 parts.append(a.name)
                 continue
+            self._gk_simple = False
             if any(_mentions_var(x, None) for x in e.args):
                 return None
             return self._quiet_ground(e)
+        self._gk_simple = True
         return f"{e.name}({','.join(parts)})" if parts else e.name
+
+    def _simple_target(self, a: ast.Expr) -> str | None:
+        """The key of a target argument of integers and atoms (``t(3)``, ``home``), as
+        grounding names it; ``None`` for anything else (a variable, a parameter, a term).
+        """
+        if not isinstance(a, ast.Call) or (not a.args and a.name in self.t.params):
+            return None
+        if not a.args:
+            return a.name
+        g = self._ground_key(a)
+        return g if self._gk_simple else None
 
     def _quiet_ground(self, e: ast.Call) -> str | None:
         with self.rep.quiet():  # what is wrong with the arguments was reported by _arg()
@@ -1246,7 +1407,7 @@ class Checker(NodeVisitor):
                 sub = en.subtask
             assert isinstance(sub, ast.Subtask)
             self._task_ref(sub.task, sub_scope, key)
-            self.expect(sub.releaser, sub_scope, "bool", "a releaser")
+            self._expect_cond(sub.releaser, sub_scope, "a releaser")
             if sub.weight is not None:
                 self.expect(sub.weight, sub_scope, "number", "an edge weight")
                 if not _mentions_var(sub.weight, None):
@@ -1258,7 +1419,7 @@ class Checker(NodeVisitor):
                             f"edge weight {w:g} must be a finite number >= 0 (default 1)",
                             sub.weight.span,
                         )
-        self.expect(d.postcondition, scope, "bool", "a postcondition")
+        self._expect_cond(d.postcondition, scope, "a postcondition")
         self._unused_head_vars(d.head, scope)
 
     def check_BehaviorDecl(self, d: ast.BehaviorDecl) -> None:
@@ -1298,7 +1459,7 @@ class Checker(NodeVisitor):
                 d.head.span,
             )
         if d.until is not None:
-            self.expect(d.until, scope, "bool", "a completion condition ('until')")
+            self._expect_cond(d.until, scope, "a completion condition ('until')")
         for ef in d.effects:
             self._effect(ef, scope)
         # a behavior's arguments name its instances (monitorTapping(3)), so an
@@ -1315,7 +1476,7 @@ class Checker(NodeVisitor):
                 self.error("E204", f"undefined resource '{r.name}'; declare it with 'resource "
                            f"{r.name}'" + self._suggest_kind("resource", r.name), r.span)
         if d.until is not None:
-            self.expect(d.until, scope, "bool", "a completion condition ('until')")
+            self._expect_cond(d.until, scope, "a completion condition ('until')")
         for ef in d.effects:
             self._effect(ef, scope)
         if prim is None:
@@ -1583,6 +1744,14 @@ def _mentions_var(e: ast.Expr, names: frozenset[str] | None) -> bool:
             return True
         stack.extend(ast.children(x))
     return False
+
+
+def _simple_term(e: ast.Call) -> Term:
+    """The ground term of a call whose arguments are integers and atoms (``near(t(3))``
+    has a term argument: not this).
+    """
+    return Term(e.name, tuple([cast(int, a.value) if isinstance(a, ast.Num)
+                               else cast(ast.Call, a).name for a in e.args]))
 
 
 def _clause(d: ast.SchemaDecl | ast.BehaviorDecl) -> str:

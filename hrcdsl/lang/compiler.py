@@ -169,6 +169,27 @@ class _GCond:
 
 @fast_frozen_init
 @dataclass(frozen=True, slots=True)
+class PreGround:
+    """A condition the checker's type walk already grounded (:class:`~hrcdsl.lang.checker.Checker`).
+
+    Built only for an expression without variables or quantifiers whose every name resolved
+    without a ground error, so its ground expression is the same under every head binding;
+    :meth:`CompiledLibrary._cond` takes it instead of grounding ``src`` again (one walk, not
+    two). What grounding would also have done is kept beside it: the parameters it reads
+    (for W601) and the derived predicates it names, grounded by the library in this order.
+    """
+
+    src: ast.Expr
+    expr: Expr
+    reads: tuple[str, ...]
+    """The world keys ``expr`` reads (its :attr:`_GCond.deps`)."""
+    params: tuple[str, ...]
+    derived: tuple[tuple[str, Term], ...]
+    """``(key, term)`` of each derived predicate named, in grounding order."""
+
+
+@fast_frozen_init
+@dataclass(frozen=True, slots=True)
 class _GInst:
     """A grounded instance: what :meth:`CompiledLibrary.instantiate` compiles."""
 
@@ -212,6 +233,8 @@ class CompiledLibrary:
     """The world keys the condition being grounded reads so far (its :attr:`_GCond.deps`)."""
     used_params: set[str] = field(default_factory=set, repr=False)
     """Parameters the grounded conditions and arguments read (for W601)."""
+    pre_ground: Mapping[int, PreGround] = field(default_factory=dict, repr=False)
+    """``id(expr)`` -> the condition the checker grounded already (:attr:`Checker.pre_ground`)."""
 
     # --- SchemaLibrary ----------------------------------------------------------------
 
@@ -476,6 +499,15 @@ class CompiledLibrary:
 
     def _cond(self, e: ast.Expr, env: dict[str, GVal]) -> _GCond:
         self._budget = MAX_CONDITION_SIZE
+        pre = self.pre_ground.get(id(e))
+        if pre is not None and pre.src is e:
+            if pre.params:
+                self.used_params.update(pre.params)
+            for k, term in pre.derived:  # grounded (or failing) as the walk would, in order
+                if self._ground_define(k, term) is None:  # pragma: no cover - it exists
+                    break
+            else:
+                return _GCond(pre.expr, e, env, e.span, "", pre.reads)
         reads = self._reads = []
         return _GCond(self.ground(e, env), e, env, e.span, "", tuple(reads))
 
