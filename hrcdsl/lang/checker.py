@@ -1045,6 +1045,17 @@ class Checker(NodeVisitor):
                 if parts is not None:
                     parts.append(a.name)
                 continue
+            elif isinstance(a, ast.Call) and a.args and parts is not None:  # a target term
+                if not self._arg(a, scope):
+                    ok = False
+                    parts = None
+                    continue
+                k = self._simple_target(a)  # t(3): its key, as grounding names it
+                if k is None:
+                    parts = None
+                else:
+                    parts.append(k)
+                continue
             parts = None
             if not self._arg(a, scope):
                 ok = False
@@ -1747,11 +1758,15 @@ def _mentions_var(e: ast.Expr, names: frozenset[str] | None) -> bool:
 
 
 def _simple_term(e: ast.Call) -> Term:
-    """The ground term of a call whose arguments are integers and atoms (``near(t(3))``
-    has a term argument: not this).
+    """The ground term of a call whose arguments are integers, atoms and terms of these
+    (``near(t(3))``), as :meth:`Checker._args` accepted them.
     """
-    return Term(e.name, tuple([cast(int, a.value) if isinstance(a, ast.Num)
-                               else cast(ast.Call, a).name for a in e.args]))
+    return Term(e.name, tuple([
+        cast(int, a.value) if isinstance(a, ast.Num)
+        else _simple_term(a) if isinstance(a, ast.Call) and a.args
+        else cast(ast.Call, a).name
+        for a in e.args
+    ]))
 
 
 def _clause(d: ast.SchemaDecl | ast.BehaviorDecl) -> str:

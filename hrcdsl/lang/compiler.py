@@ -501,12 +501,15 @@ class CompiledLibrary:
         self._budget = MAX_CONDITION_SIZE
         pre = self.pre_ground.get(id(e))
         if pre is not None and pre.src is e:
-            if pre.params:
-                self.used_params.update(pre.params)
-            for k, term in pre.derived:  # grounded (or failing) as the walk would, in order
-                if self._ground_define(k, term) is None:  # pragma: no cover - it exists
-                    break
+            try:  # the derived predicates it names, grounded in the walk's order
+                for k, term in pre.derived:
+                    if self._ground_define(k, term) is None:  # pragma: no cover - it exists
+                        raise KeyError(k)
+            except (GroundError, KeyError):
+                pass  # the walk below fails there too, having done what it does before
             else:
+                if pre.params:
+                    self.used_params.update(pre.params)
                 return _GCond(pre.expr, e, env, e.span, "", pre.reads)
         reads = self._reads = []
         return _GCond(self.ground(e, env), e, env, e.span, "", tuple(reads))
