@@ -173,9 +173,12 @@ def _checked(
     t = checker.t
     if not syntax_broken and not any(d.is_error for d in diags) and checker.root_term is not None:
         lib = make_library(t)
-        lib.pre_ground = checker.pre_ground  # the conditions the type walk grounded
+        # what the type walk grounded already: for the expansion only (the program's
+        # library grounds nothing more from the root, so it need not keep them)
+        lib.pre_ground = checker.pre_ground
         root_span = t.root.term.span if t.root is not None else None
         usage, ground = expander(lib, checker.root_term, root_span)
+        lib.pre_ground = {}
         diags.extend(ground)
         if not any(d.is_error for d in diags):
             static = StaticUses(
