@@ -139,6 +139,8 @@ class Checker(NodeVisitor):
         self._first_decl: dict[tuple[str, str], Span] = {}
         self._listed_names: set[str] = set()
         self._no_refs = 0
+        self._resolved: dict[Key, Resolution] = {}
+        """:func:`resolve` of each name and arity met in pass 2 (and later)."""
         self._target_names: set[str] = set()
         self._plugin_failed = False
         self._kept: set[int] = set()
@@ -722,14 +724,15 @@ class Checker(NodeVisitor):
         library grounds the condition itself, reporting what it finds).
         """
         reads, params, derived = self._g_reads, self._g_params, self._g_derived
-        nr, np_, nd = len(reads), len(params), len(derived)  # each walk appends its own
+        reads.clear()
+        np_, nd = len(params), len(derived)  # rarely any: appended to, not cleared
         self.expect(e, scope, "bool", what)
         g = self._g
         if g is not None:
             self.pre_ground[id(e)] = PreGround(
                 e,
                 g,
-                tuple(reads[nr:]),
+                tuple(reads),
                 tuple(params[np_:]) if len(params) > np_ else (),
                 tuple(derived[nd:]) if len(derived) > nd else (),
             )
@@ -919,7 +922,9 @@ class Checker(NodeVisitor):
         t = self.t
         arity = len(e.args)
         key = (e.name, arity)
-        what = resolve(t, e.name, arity)
+        what = self._resolved.get(key)
+        if what is None:  # the tables are complete after pass 1: resolved once per name
+            what = self._resolved[key] = resolve(t, e.name, arity)
         # self._g: the ground expression where grounding cannot fail (as CompiledLibrary._call)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
@@ -929,7 +934,8 @@ class Checker(NodeVisitor):
             return "number"
         if what is Resolution.VARIABLE:
             g = self._args(e, scope)
-            self._ref(RefRecord("variable", e.name, arity, e.name_span, g))
+            if not self._no_refs:  # self._ref, inline (the most frequent use)
+                self.refs.append(RefRecord("variable", e.name, arity, e.name_span, g))
             vty = t.var_types[key]
             if g is not None and self._gk_simple and g in t.variables:
                 self._g = Ref(g, vty)
@@ -1364,7 +1370,8 @@ class Checker(NodeVisitor):
         if src is not None:
             self._listed_names.add(call.name)
         for a in call.args:
-            self._arg(a, scope, terms=True)
+            if not (isinstance(a, ast.Num) and type(a.value) is int):  # _arg accepts those
+                self._arg(a, scope, terms=True)
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
             g = self._ground_key(call) if len(t.tasks[key]) > 1 else None
