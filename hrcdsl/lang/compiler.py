@@ -311,10 +311,11 @@ class CompiledLibrary:
                 clause.head.span,
             )
         g = self._build(term, clause, env)
+        below = depth + 1
+        depths = self._depth
         for st in g.subtasks:
-            d = self._depth.get(st[0])
-            if d is None or d > depth + 1:
-                self._depth[st[0]] = depth + 1
+            if depths.setdefault(st[0], below) > below:  # one lookup for a new subtask
+                depths[st[0]] = below
         self._ground[term] = g
         return g
 
@@ -889,8 +890,9 @@ def expand(
                 usage.writes.update(_plugin_keys(lib.tables, _prim.signature.effects))
         for sub, releaser, _w, sub_span in inst.subtasks:
             deps(releaser)
-            if sub not in queued:
-                queued.add(sub)
+            n = len(queued)
+            queued.add(sub)
+            if len(queued) != n:  # new (one hash, not two)
                 queue.append((sub, sub_span))
     return usage, diags
 
