@@ -1428,15 +1428,19 @@ class Checker(NodeVisitor):
             self._expect_cond(sub.releaser, sub_scope, "a releaser")
             if sub.weight is not None:
                 self.expect(sub.weight, sub_scope, "number", "an edge weight")
-                if not _mentions_var(sub.weight, None):
+                if isinstance(sub.weight, ast.Num):  # fold_number of a number, no error
+                    w: float | None = _float(sub.weight.value)
+                elif _mentions_var(sub.weight, None):
+                    w = None
+                else:
                     with self.rep.quiet():  # type errors were reported by expect()
                         w = self.fold_number(sub.weight, "an edge weight")
-                    if w is not None and not (math.isfinite(w) and w >= 0):
-                        self.error(
-                            "E505",
-                            f"edge weight {w:g} must be a finite number >= 0 (default 1)",
-                            sub.weight.span,
-                        )
+                if w is not None and not (math.isfinite(w) and w >= 0):
+                    self.error(
+                        "E505",
+                        f"edge weight {w:g} must be a finite number >= 0 (default 1)",
+                        sub.weight.span,
+                    )
         self._expect_cond(d.postcondition, scope, "a postcondition")
         self._unused_head_vars(d.head, scope)
 
