@@ -1244,6 +1244,13 @@ class Checker(NodeVisitor):
         """
         t = self.t
         for clauses in t.tasks.values():
+            if len(clauses) == 1:  # nothing to compare it with: no index to build
+                only = clauses[0]
+                pats1 = self._head_pattern(only)
+                if pats1 is not None:
+                    t.patterns[id(only)] = pats1
+                self._kept.add(id(only))
+                continue
             kept: list[ast.SchemaDecl | ast.BehaviorDecl] = []
             index = ClauseIndex()  # the kept clauses that have patterns
             for d in clauses:
