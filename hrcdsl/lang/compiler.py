@@ -15,6 +15,11 @@ arguments), caching every instance. Grounding an expression
 Each ground expression becomes a :class:`~hrcdsl.ltm.Condition`, i.e. one
 compiled Python function (not a tree walked every tick).
 
+A condition without variables (the releasers and postconditions of a schema whose
+head has no arguments, ``tool == tap and not done(3)``) is grounded by the checker's
+type walk already (:class:`PreGround`); the library takes that expression instead
+of walking the condition a second time.
+
 At check time :func:`expand` instantiates the whole tree from the root, so
 every ground problem (an undeclared ``hole(6)``, an index outside
 ``tapped(1..5)``) is a diagnostic before anything runs, and computes the
