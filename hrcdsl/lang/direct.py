@@ -41,7 +41,7 @@ import re
 from collections.abc import Callable
 from typing import Any
 
-from hrcdsl.diagnostics import Span
+from hrcdsl.diagnostics import Span, fast_maker
 from hrcdsl.lang import ast
 
 MAX_DEPTH = 64
@@ -103,6 +103,36 @@ _BINARY: dict[str, int] = {
 """The binary operators and their levels (the right operand binds one level tighter;
 ``==`` ... take sums, so ``_CMPL + 1 == _ADD``)."""
 
+# the nodes' constructors (diagnostics.fast_maker: the same nodes, built faster)
+_Arith = fast_maker(ast.Arith)
+_BalanceDecl = fast_maker(ast.BalanceDecl)
+_BehaviorDecl = fast_maker(ast.BehaviorDecl)
+_Bool = fast_maker(ast.Bool)
+_BoolOp = fast_maker(ast.BoolOp)
+_Call = fast_maker(ast.Call)
+_Compare = fast_maker(ast.Compare)
+_DefineDecl = fast_maker(ast.DefineDecl)
+_Effect = fast_maker(ast.Effect)
+_ForEach = fast_maker(ast.ForEach)
+_Ident = fast_maker(ast.Ident)
+_IncludeDecl = fast_maker(ast.IncludeDecl)
+_ModeDecl = fast_maker(ast.ModeDecl)
+_Neg = fast_maker(ast.Neg)
+_Not = fast_maker(ast.Not)
+_Num = fast_maker(ast.Num)
+_ParamDecl = fast_maker(ast.ParamDecl)
+_PluginDecl = fast_maker(ast.PluginDecl)
+_Quant = fast_maker(ast.Quant)
+_Range = fast_maker(ast.Range)
+_ResourceDecl = fast_maker(ast.ResourceDecl)
+_RobotDecl = fast_maker(ast.RobotDecl)
+_RootDecl = fast_maker(ast.RootDecl)
+_SchemaDecl = fast_maker(ast.SchemaDecl)
+_Subtask = fast_maker(ast.Subtask)
+_TargetDecl = fast_maker(ast.TargetDecl)
+_Var = fast_maker(ast.Var)
+_VarDecl = fast_maker(ast.VarDecl)
+
 
 class _Decline(Exception):
     """The declaration being read is left to the LALR parser."""
@@ -163,7 +193,7 @@ def parse_prefix(
     dep = 1  # nesting depth of the expression just built
     SpanC = Span
     new = tuple.__new__
-    Call, Num, BoolOp, Compare, Arith = ast.Call, ast.Num, ast.BoolOp, ast.Compare, ast.Arith
+    Call, Num, BoolOp, Compare, Arith = _Call, _Num, _BoolOp, _Compare, _Arith
 
     def tok_span() -> Span:
         """The span of token ``k`` (tokens never span lines)."""
@@ -258,7 +288,7 @@ def parse_prefix(
             raise _Decline
         dep = d
         a, b = lo.span, hi.span
-        return ast.Range(lo, hi, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)))
+        return _Range(lo, hi, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column)))
 
     def quantifier() -> ast.Quant:
         """``(ALL | ANY) VAR IN range ":" expr``."""
@@ -284,7 +314,7 @@ def parse_prefix(
         dep = d
         b = body.span
         span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
-        return ast.Quant(kind, var, r, body, span, var_span)  # type: ignore[arg-type]
+        return _Quant(kind, var, r, body, span, var_span)  # type: ignore[arg-type]
 
     def climb(minl: int) -> Any:
         """An expression whose binary operators all bind at least as tight as ``minl``.
@@ -312,7 +342,7 @@ def parse_prefix(
                 else:
                     left = term()
             elif w == "true" or w == "false":
-                left = ast.Bool(w == "true", tok_span())
+                left = _Bool(w == "true", tok_span())
                 k += 1
                 dep = 1
             elif w == "not":
@@ -326,7 +356,7 @@ def parse_prefix(
                     raise _Decline
                 dep = d
                 b = x.span
-                left = ast.Not(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
+                left = _Not(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
             else:  # all, any
                 if minl != _EXPR:  # a name here for lark (no quantifier can start)
                     raise _Decline
@@ -342,7 +372,7 @@ def parse_prefix(
             k += 1
             dep = 1
         elif "A" <= c <= "Z" or c == "_":
-            left = ast.Var(w, tok_span())
+            left = _Var(w, tok_span())
             k += 1
             dep = 1
         elif w == "(":
@@ -360,7 +390,7 @@ def parse_prefix(
                 raise _Decline
             dep = d
             b = x.span
-            left = ast.Neg(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
+            left = _Neg(x, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
         else:
             raise _Decline
         # --- the binary operators after it
@@ -429,7 +459,7 @@ def parse_prefix(
         if q >= cn:
             to_line(q)
         k += 1
-        return ast.Subtask(task, releaser, weight, new(SpanC, (f, ln, col, cl, q - cs + 2)))
+        return _Subtask(task, releaser, weight, new(SpanC, (f, ln, col, cl, q - cs + 2)))
 
     def entry() -> ast.Subtask | ast.ForEach:
         nonlocal k
@@ -443,7 +473,7 @@ def parse_prefix(
         var = V[k]
         if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
             raise _Decline
-        ident = ast.Ident(var, tok_span())
+        ident = _Ident(var, tok_span())
         k += 1
         expect("in")
         r = rng()
@@ -452,7 +482,7 @@ def parse_prefix(
             raise _Decline
         sub = subtask()
         b = sub.span
-        return ast.ForEach(
+        return _ForEach(
             ident, r, sub, new(SpanC, (f, sl, sc, b.end_line, b.end_column))
         )
 
@@ -485,7 +515,7 @@ def parse_prefix(
             k += 1
             stop = tok_span()
             k += 1
-            return ast.SchemaDecl(
+            return _SchemaDecl(
                 head, tuple(entries), post,
                 new(SpanC, (f, sl, sc, stop.end_line, stop.end_column)),
             )
@@ -507,7 +537,7 @@ def parse_prefix(
                             if d > MAX_DEPTH:
                                 raise _Decline
                             a, b = x.span, hi.span
-                            x = ast.Range(
+                            x = _Range(
                                 x, hi, new(SpanC, (f, a.line, a.column, b.end_line, b.end_column))
                             )
                         indices.append(x)
@@ -515,7 +545,7 @@ def parse_prefix(
                         v = V[k]
                         if not ("A" <= v[:1] <= "Z" or v[:1] == "_"):
                             raise _Decline
-                        indices.append(ast.Ident(v, tok_span()))
+                        indices.append(_Ident(v, tok_span()))
                         k += 1
                     if V[k] != ",":
                         break
@@ -526,21 +556,21 @@ def parse_prefix(
             b = value.span
             span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             if w == "var":
-                return ast.VarDecl(ast.Ident(name, nspan), tuple(indices), value, span)
-            return ast.DefineDecl(ast.Ident(name, nspan), tuple(indices), value, span)
+                return _VarDecl(_Ident(name, nspan), tuple(indices), value, span)
+            return _DefineDecl(_Ident(name, nspan), tuple(indices), value, span)
         if w == "param":
             name, nspan = name_tok()
             expect("=")
             value = climb(_EXPR)
             b = value.span
-            return ast.ParamDecl(
-                ast.Ident(name, nspan), value,
+            return _ParamDecl(
+                _Ident(name, nspan), value,
                 new(SpanC, (f, sl, sc, b.end_line, b.end_column)),
             )
         if w == "balance":
             value = climb(_EXPR)
             b = value.span
-            return ast.BalanceDecl(
+            return _BalanceDecl(
                 value, new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             )
         if w == "target":
@@ -561,24 +591,24 @@ def parse_prefix(
                 k += 1
                 area = last = climb(_EXPR)
             b = last.span
-            return ast.TargetDecl(
+            return _TargetDecl(
                 t, (e1, e2, e3), radius, area,
                 new(SpanC, (f, sl, sc, b.end_line, b.end_column)),
             )
         if w == "resource" or w == "mode":
-            names = [ast.Ident(*name_tok())]
+            names = [_Ident(*name_tok())]
             while w == "resource" and V[k] == ",":
                 k += 1
-                names.append(ast.Ident(*name_tok()))
+                names.append(_Ident(*name_tok()))
             b = names[-1].span
             span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
             if w == "mode":
-                return ast.ModeDecl(names[0], span)
-            return ast.ResourceDecl(tuple(names), span)
+                return _ModeDecl(names[0], span)
+            return _ResourceDecl(tuple(names), span)
         if w == "root":
             t = term()
             b = t.span
-            return ast.RootDecl(t, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
+            return _RootDecl(t, new(SpanC, (f, sl, sc, b.end_line, b.end_column)))
         # robot, include, plugin: a file name (robot: or a name)
         v = V[k]
         is_str = v[:1] == '"' and len(v) >= 2
@@ -588,10 +618,10 @@ def parse_prefix(
         k += 1
         span = new(SpanC, (f, sl, sc, b.end_line, b.end_column))
         if w == "robot":
-            return ast.RobotDecl(ast.Ident(v[1:-1] if is_str else v, b), is_str, span)
+            return _RobotDecl(_Ident(v[1:-1] if is_str else v, b), is_str, span)
         if w == "include":
-            return ast.IncludeDecl(v[1:-1], span)
-        return ast.PluginDecl(v[1:-1], span)
+            return _IncludeDecl(v[1:-1], span)
+        return _PluginDecl(v[1:-1], span)
 
     def behavior(sl: int, sc: int) -> ast.BehaviorDecl:
         """``BEHAVIOR head primitive [term] [ON NAME ("," NAME)*] [UNTIL expr] [THEN effect ...]``.
@@ -613,10 +643,10 @@ def parse_prefix(
         resources: list[ast.Ident] = []
         if V[k] == "on":
             k += 1
-            resources.append(ast.Ident(*name_tok()))
+            resources.append(_Ident(*name_tok()))
             while V[k] == ",":
                 k += 1
-                resources.append(ast.Ident(*name_tok()))
+                resources.append(_Ident(*name_tok()))
             last = resources[-1].span
         until = None
         if V[k] == "until":
@@ -632,12 +662,12 @@ def parse_prefix(
                 value = climb(_EXPR)
                 a, b = t.span, value.span
                 span = new(SpanC, (f, a.line, a.column, b.end_line, b.end_column))
-                effects.append(ast.Effect(t, value, span))
+                effects.append(_Effect(t, value, span))
                 if V[k] != ",":
                     break
                 k += 1
             last = effects[-1].span
-        return ast.BehaviorDecl(
+        return _BehaviorDecl(
             head, prim, target, tuple(resources), until, tuple(effects),
             new(SpanC, (f, sl, sc, last.end_line, last.end_column)), prim_span,
         )
