@@ -181,10 +181,11 @@ def _checked(
         lib.pre_ground = {}
         diags.extend(ground)
         if not any(d.is_error for d in diags):
+            refs = checker.refs
             static = StaticUses(
                 frozenset(checker.used_params),
                 checker.decl_params,
-                frozenset((r.kind, r.name, r.arity) for r in checker.refs),
+                names_of=lambda: frozenset((r.kind, r.name, r.arity) for r in refs),
             )
             diags.extend(usage_warnings(t, usage, static, lib))
             diags.extend(checker.postcondition_warnings())

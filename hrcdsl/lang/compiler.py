@@ -30,6 +30,7 @@ non-terminating expansion.
 
 from __future__ import annotations
 
+import functools
 import gc
 import math
 import re
@@ -918,6 +919,16 @@ class StaticUses:
     """Parameters used by declarations (targets, variables, heads, other parameters)."""
     names: frozenset[tuple[str, str, int]] = frozenset()
     """``(kind, name, arity)`` of every resolved use (``variable``, ``derived``)."""
+    names_of: Callable[[], frozenset[tuple[str, str, int]]] | None = field(
+        default=None, compare=False, repr=False
+    )
+    """Builds :attr:`names` on first use instead (when set): only a declaration that the
+    root never reaches asks, and the program's references are many."""
+
+    @functools.cached_property
+    def used(self) -> frozenset[tuple[str, str, int]]:
+        """:attr:`names`, built by :attr:`names_of` when that is set."""
+        return self.names if self.names_of is None else self.names_of()
 
 
 def usage_warnings(
@@ -943,7 +954,7 @@ def usage_warnings(
     for fam, vd in tables.var_decls.items():
         keys = tables.var_keys.get(fam, [])
         if keys and not any(k in usage.reads or k in usage.writes for k in keys):
-            if ("variable", fam[0], fam[1]) in static.names:
+            if ("variable", fam[0], fam[1]) in static.used:
                 w("W601", f"variable '{vd.name.name}' {only}", vd.name.span)
             else:
                 w("W601", f"variable '{vd.name.name}' is never read or written", vd.name.span)
@@ -958,7 +969,7 @@ def usage_warnings(
         used = any(k == fam[0] or k.startswith(fam[0] + "(") for k in usage.reads)
         if not used:
             shown = show_key(fam) if fam[1] else fam[0]
-            if ("derived", fam[0], fam[1]) in static.names:
+            if ("derived", fam[0], fam[1]) in static.used:
                 w("W601", f"derived predicate '{shown}' {only}", dd.name.span)
             else:
                 w("W601", f"derived predicate '{shown}' is never used", dd.name.span)

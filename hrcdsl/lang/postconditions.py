@@ -113,13 +113,20 @@ class _Domain:
 
 
 def _eval(e: ast.Expr, t: Tables, dom: _Domain | None, seen: dict[Key, Values]) -> Values:
-    """The values ``e`` may take (``None``: any); ``dom`` ``None``: variables are unknown."""
-    if isinstance(e, ast.Bool | ast.Num):
+    """The values ``e`` may take (``None``: any); ``dom`` ``None``: variables are unknown.
+
+    ``seen`` memoises the values of each name and arity (module docstring: they do
+    not depend on the arguments), so each is resolved once per check.
+    """
+    if type(e) is ast.Call:  # the most common node (every postcondition `done(I)`)
+        key = (e.name, e.arity)
+        if key in seen:
+            return seen[key]
+        return _eval_call(e, key, t, dom, seen)
+    if isinstance(e, (ast.Bool, ast.Num)):
         return frozenset({e.value})
     if isinstance(e, ast.Var):
         return None
-    if isinstance(e, ast.Call):
-        return _eval_call(e, t, dom, seen)
     if isinstance(e, ast.Not):
         v = _eval(e.operand, t, dom, seen)
         return None if v is None else frozenset(not x for x in v if isinstance(x, bool))
@@ -155,21 +162,23 @@ def _num(v: Value) -> float:
     return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else float("nan")
 
 
-def _eval_call(e: ast.Call, t: Tables, dom: _Domain | None, seen: dict[Key, Values]) -> Values:
+def _eval_call(
+    e: ast.Call, key: Key, t: Tables, dom: _Domain | None, seen: dict[Key, Values]
+) -> Values:
+    """The values of name and arity ``key`` (that of ``e``), recorded in ``seen``."""
     r = resolve(t, e.name, e.arity)
-    key = (e.name, e.arity)
+    vals: Values = None  # built-in robot facts, unknown names
     if r is Resolution.PARAM:
-        return frozenset({t.params[e.name]})
-    if r is Resolution.ATOM:
-        return frozenset({e.name})
-    if r is Resolution.VARIABLE:
-        return None if dom is None else dom.of(key)
-    if r is Resolution.DERIVED:
-        if key not in seen:  # each define once per check (its parameters are any value)
-            seen[key] = None  # a cycle (E307 elsewhere) reads as any value
-            seen[key] = _eval(t.defines[key].body, t, dom, seen)
-        return seen[key]
-    return None  # built-in robot facts, unknown names
+        vals = frozenset({t.params[e.name]})
+    elif r is Resolution.ATOM:
+        vals = frozenset({e.name})
+    elif r is Resolution.VARIABLE:
+        vals = None if dom is None else dom.of(key)
+    elif r is Resolution.DERIVED:  # each define once per check (its parameters are any value)
+        seen[key] = None  # a cycle (E307 elsewhere) reads as any value
+        vals = _eval(t.defines[key].body, t, dom, seen)
+    seen[key] = vals
+    return vals
 
 
 def _combine(fn: Callable[..., Value], parts: Sequence[Values]) -> Values:
