@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from collections.abc import Callable
 from enum import StrEnum
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, NamedTuple, TypeVar, cast
 
 _C = TypeVar("_C", bound=type)
 _T = TypeVar("_T")
@@ -55,20 +54,19 @@ def fast_frozen_init(cls: _C) -> _C:
     return cls
 
 
-def fast_maker(cls: Callable[..., _T]) -> Callable[..., _T]:
+def fast_maker(cls: type[_T]) -> type[_T]:
     """A faster constructor of a frozen, slotted dataclass: same signature, same instances.
 
     ``fast_maker(C)(...)`` returns a ``C`` equal in every field to ``C(...)``.
     It builds the object as an instance of a plain twin class with the same
     ``__slots__`` (so the field stores are Python's plain slot stores, which a
     frozen class's ``__setattr__`` rules out) and then sets its ``__class__`` to
-    ``C`` (allowed: the two layouts are the same): about 35 % faster than
+    ``C`` (allowed: the two layouts are the same; typed as ``type[C]``, so calls are
+    checked against ``C``'s signature): about 35 % faster than
     ``C(...)`` with :func:`fast_frozen_init`'s ``__init__``, for the parser's
     hundreds of thousands of nodes. A class this cannot twin (a base class, a
     ``__post_init__``, a default factory) gets ``C`` itself.
     """
-    if not isinstance(cls, type):
-        return cls
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     slots = cls.__dict__.get("__slots__")
     if (
@@ -94,7 +92,7 @@ def fast_maker(cls: Callable[..., _T]) -> Callable[..., _T]:
     twin = type(cls.__name__, (), {"__slots__": tuple(slots), "__init__": ns["__init__"],
                                    "__module__": cls.__module__,
                                    "__qualname__": cls.__qualname__})
-    return twin
+    return cast("type[_T]", twin)
 
 
 class Severity(StrEnum):

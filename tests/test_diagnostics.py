@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hrcdsl.diagnostics import Diagnostic, Severity, Span
+from hrcdsl.diagnostics import Diagnostic, Severity, Span, fast_maker
 from hrcdsl.lang import ast, builder, check_source
 from hrcdsl.lang.parser import parse
 
@@ -124,3 +124,46 @@ def test_diagnostics_still_sort_by_file_line_column_and_print_their_json() -> No
         "file": "f", "line": 1, "column": 2, "end_line": 1, "end_column": 3,
         "severity": "error", "code": "E999", "message": "m",
     }
+
+
+_NODE_CLASSES = [c for c in vars(ast).values()
+                 if isinstance(c, type) and dataclasses.is_dataclass(c) and c.__module__ == ast.__name__]
+
+
+@pytest.mark.parametrize("cls", _NODE_CLASSES, ids=lambda c: c.__name__)
+def test_fast_maker_builds_the_same_frozen_node(cls: type) -> None:
+    """``fast_maker(C)(...)`` is a ``C`` with the same fields as ``C(...)``, still frozen."""
+    make = fast_maker(cls)
+    assert make is not cls  # every AST node class is twinned (the parser relies on it)
+    span = Span("f.hrc", 2, 3, 2, 9)
+    args = [span if f.name.endswith("span") else f"v{i}"
+            for i, f in enumerate(dataclasses.fields(cls))]
+    fast, slow = make(*args), cls(*args)
+    assert type(fast) is cls
+    assert fast == slow and hash(fast) == hash(slow) and repr(fast) == repr(slow)
+    assert all(getattr(fast, f.name) is getattr(slow, f.name) for f in dataclasses.fields(cls))
+    assert pickle.loads(pickle.dumps(fast)) == slow
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.span = span
+    defaults = [f for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING]
+    if defaults:  # the defaults are the class's own
+        short = args[: len(args) - len(defaults)]
+        assert all(getattr(make(*short), f.name) is getattr(cls(*short), f.name) for f in defaults)
+
+
+def test_fast_maker_leaves_a_class_it_cannot_twin() -> None:
+    """A class with a ``__post_init__`` (or no slots, or a base class) keeps its own constructor."""
+
+    @dataclasses.dataclass(frozen=True, slots=True)
+    class Checked:
+        x: int
+
+        def __post_init__(self) -> None:
+            if self.x < 0:
+                raise ValueError("negative")
+
+    @dataclasses.dataclass(frozen=True)
+    class Plain:
+        x: int
+
+    assert fast_maker(Checked) is Checked and fast_maker(Plain) is Plain

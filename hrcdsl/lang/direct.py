@@ -220,7 +220,7 @@ def parse_prefix(
         """A NAME where only a name can stand (every word is then a name)."""
         nonlocal k
         w = V[k]
-        if not ("a" <= w[:1] <= "z"):
+        if not ("a" <= w < "{"):
             raise _Decline
         sp = tok_span()
         k += 1
@@ -230,7 +230,7 @@ def parse_prefix(
         """``NAME [ "(" expr ("," expr)* ")" ]`` (the ``term`` and ``head`` rules)."""
         nonlocal k, dep
         w = V[k]
-        if not ("a" <= w[:1] <= "z"):
+        if not ("a" <= w < "{"):
             raise _Decline
         p = P[k]
         if p >= cn:
@@ -247,7 +247,7 @@ def parse_prefix(
         d = 1
         while True:
             a = V[k]
-            if "0" <= a[:1] <= "9" and V[k + 1] in _ARG_END:  # a number alone: as climb() reads it
+            if "0" <= a < ":" and V[k + 1] in _ARG_END:  # a number alone: as climb() reads it
                 p = P[k]
                 if p >= cn:
                     to_line(p)
@@ -297,7 +297,7 @@ def parse_prefix(
         sl, sc = at()
         k += 1
         var = V[k]
-        if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
+        if not ("A" <= var < "[" or "_" <= var < "`"):
             raise _Decline
         var_span = tok_span()
         k += 1
@@ -325,10 +325,9 @@ def parse_prefix(
         """
         nonlocal k, dep
         w = V[k]
-        c = w[:1]
         left: Any
         # --- the operand (with its prefix operators)
-        if "a" <= c <= "z":
+        if "a" <= w < "{":  # a word (w < "{": its first letter is at most z)
             if w not in _OPERAND_WORDS:
                 if V[k + 1] != "(":  # a bare name: the most common operand
                     p = P[k]
@@ -361,7 +360,7 @@ def parse_prefix(
                 if minl != _EXPR:  # a name here for lark (no quantifier can start)
                     raise _Decline
                 return quantifier()  # its body takes every operator after it
-        elif "0" <= c <= "9":
+        elif "0" <= w < ":":
             p = P[k]
             if p >= cn:
                 to_line(p)
@@ -371,7 +370,7 @@ def parse_prefix(
             left = Num(value, new(SpanC, (f, cl, col, cl, col + len(w))))
             k += 1
             dep = 1
-        elif "A" <= c <= "Z" or c == "_":
+        elif "A" <= w < "[" or "_" <= w < "`":
             left = _Var(w, tok_span())
             k += 1
             dep = 1
@@ -471,7 +470,7 @@ def parse_prefix(
         sl, sc = at()
         k += 1
         var = V[k]
-        if not ("A" <= var[:1] <= "Z" or var[:1] == "_"):
+        if not ("A" <= var < "[" or "_" <= var < "`"):
             raise _Decline
         ident = _Ident(var, tok_span())
         k += 1
@@ -543,7 +542,7 @@ def parse_prefix(
                         indices.append(x)
                     else:  # a parameter: VAR
                         v = V[k]
-                        if not ("A" <= v[:1] <= "Z" or v[:1] == "_"):
+                        if not ("A" <= v < "[" or "_" <= v < "`"):
                             raise _Decline
                         indices.append(_Ident(v, tok_span()))
                         k += 1
