@@ -126,8 +126,10 @@ def test_diagnostics_still_sort_by_file_line_column_and_print_their_json() -> No
     }
 
 
-_NODE_CLASSES = [c for c in vars(ast).values()
-                 if isinstance(c, type) and dataclasses.is_dataclass(c) and c.__module__ == ast.__name__]
+_NODE_CLASSES = [
+    c for c in vars(ast).values()
+    if isinstance(c, type) and dataclasses.is_dataclass(c) and c.__module__ == ast.__name__
+]
 
 
 @pytest.mark.parametrize("cls", _NODE_CLASSES, ids=lambda c: c.__name__)
