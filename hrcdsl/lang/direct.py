@@ -443,9 +443,20 @@ def parse_prefix(
             to_line(p)
         ln, col = cl, p - cs + 1
         k += 1
-        task = term()
-        if V[k] != ",":
-            raise _Decline
+        w = V[k]
+        task: ast.Call
+        if "a" <= w < "{" and V[k + 1] == ",":  # a task without arguments: as term() builds it
+            p = P[k]
+            if p >= cn:
+                to_line(p)
+            c = p - cs + 1
+            nspan = new(SpanC, (f, cl, c, cl, c + len(w)))
+            task = Call(w, (), nspan, nspan)
+            k += 1
+        else:
+            task = term()
+            if V[k] != ",":
+                raise _Decline
         k += 1
         releaser = climb(_EXPR)
         weight = None

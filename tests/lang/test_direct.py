@@ -248,3 +248,14 @@ def test_direct_path_equals_lalr_on_seed_imports():
         text = import_seed(pl.read_text(), pl.name, bmap).text
         same_as_lalr(text)
         assert direct_items(text) == lark_items(text)
+
+
+def test_a_task_on_the_line_after_its_parenthesis():
+    """The task of an entry (read without term() when it has no arguments) on another line."""
+    text = (
+        "schema(s, [(\n  b, true), (\n\n% c\n    c(1), true), (d\n, true)], done).\n"
+        "var done = false\n"
+    )
+    same_as_lalr(text)
+    assert direct_items(text) == lark_items(text)
+    assert taken(text)[1] is None
