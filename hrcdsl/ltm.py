@@ -153,19 +153,41 @@ AnyPrimitive = Primitive | PluginPrimitive
 """A behavior's primitive: built-in or a plugin's."""
 
 
-@fast_frozen_init
 @dataclass(frozen=True, slots=True)
 class Term:
-    """A ground term such as ``hole(1)`` or ``tappingTask(3)``."""
+    """A ground term such as ``hole(1)`` or ``tappingTask(3)``.
+
+    Its hash, ``hash((name, args))`` as a frozen dataclass's, is computed once, when it
+    is made (the expansion and the executive key dictionaries by terms: each lookup
+    would hash the argument tuple again); it is not pickled (a string's hash differs
+    between processes), :meth:`__reduce__` makes the term again.
+    """
 
     name: str
     args: tuple[int | str | Term, ...] = ()
+    _hash: int = field(init=False, repr=False, compare=False, default=0)
+
+    def __init__(self, name: str, args: tuple[int | str | Term, ...] = ()) -> None:
+        _term_name(self, name)  # the slots' own setters, as fast_frozen_init stores them
+        _term_args(self, args)
+        _term_hash(self, hash((name, args)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __reduce__(self) -> tuple[type[Term], tuple[str, tuple[int | str | Term, ...]]]:
+        return (Term, (self.name, self.args))
 
     def __str__(self) -> str:
         """Canonical key: ``name`` or ``name(a,b)`` with no spaces."""
         if not self.args:
             return self.name
         return f"{self.name}({','.join(str(a) for a in self.args)})"
+
+
+_term_name = Term.__dict__["name"].__set__
+_term_args = Term.__dict__["args"].__set__
+_term_hash = Term.__dict__["_hash"].__set__
 
 
 # --- ground expressions -------------------------------------------------------
