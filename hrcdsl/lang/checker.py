@@ -28,12 +28,11 @@ import difflib
 import itertools
 import math
 from collections.abc import Collection, Iterable, Sequence
-from dataclasses import dataclass
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 
-from hrcdsl.diagnostics import Diagnostic, Span, fast_frozen_init
+from hrcdsl.diagnostics import Diagnostic, Span
 from hrcdsl.lang import ast
 from hrcdsl.lang.compiler import PreGround, _arith, _is_num
 from hrcdsl.lang.graphs import cyclic_components, topological_order
@@ -98,10 +97,14 @@ _EXACT = 2**53
 """Integers below this in magnitude survive the float folding of arguments unchanged."""
 
 
-@fast_frozen_init
-@dataclass(frozen=True, slots=True)
-class RefRecord:
-    """A resolved name use, for the symbol index."""
+class RefRecord(NamedTuple):
+    """A resolved name use, for the symbol index.
+
+    A named tuple (as :class:`~hrcdsl.diagnostics.Span`), made with ``tuple.__new__``
+    (:data:`_new_ref`): a large check records one per name use (several per schema).
+    Attribute names, ``repr``, equality among records and hashing are the frozen
+    dataclass's it was.
+    """
 
     kind: str
     name: str
@@ -109,6 +112,11 @@ class RefRecord:
     span: Span
     ground: str | None = None
     """The ground key when the use has constant arguments (``hole(1)``)."""
+
+
+_new_ref = tuple.__new__
+"""``_new_ref(RefRecord, (kind, name, arity, span, ground))``: a record without the
+generated ``__new__``'s Python frame (all five fields given)."""
 
 
 class Checker(NodeVisitor):
@@ -316,7 +324,7 @@ class Checker(NodeVisitor):
         if isinstance(e, ast.Call) and not e.args:
             if e.name in self.t.params:
                 self.used_params.add(e.name)
-                self._ref(RefRecord("param", e.name, 0, e.name_span))
+                self._ref(_new_ref(RefRecord, ("param", e.name, 0, e.name_span, None)))
                 return self.t.params[e.name]
             self.error(
                 "E203",
@@ -928,14 +936,14 @@ class Checker(NodeVisitor):
         # self._g: the ground expression where grounding cannot fail (as CompiledLibrary._call)
         if what is Resolution.PARAM:
             self.used_params.add(e.name)
-            self._ref(RefRecord("param", e.name, 0, e.name_span))
+            self._ref(_new_ref(RefRecord, ("param", e.name, 0, e.name_span, None)))
             self._g = Const(t.params[e.name])
             self._g_params.append(e.name)
             return "number"
         if what is Resolution.VARIABLE:
             g = self._args(e, scope)
             if not self._no_refs:  # self._ref, inline (the most frequent use)
-                self.refs.append(RefRecord("variable", e.name, arity, e.name_span, g))
+                self.refs.append(_new_ref(RefRecord, ("variable", e.name, arity, e.name_span, g)))
             vty = t.var_types[key]
             if g is not None and self._gk_simple and g in t.variables:
                 self._g = Ref(g, vty)
@@ -945,7 +953,7 @@ class Checker(NodeVisitor):
             return vty
         if what is Resolution.DERIVED:
             g = self._args(e, scope)
-            self._ref(RefRecord("derived", e.name, arity, e.name_span, g))
+            self._ref(_new_ref(RefRecord, ("derived", e.name, arity, e.name_span, g)))
             dty = t.define_types.get(key, "any")
             if g is not None and self._gk_simple and dty in ("bool", "number", "atom"):
                 self._g = Ref(g, cast(VarType, dty))
@@ -1047,7 +1055,7 @@ class Checker(NodeVisitor):
             elif (isinstance(a, ast.Call) and not a.args and a.name not in params
                   and (a.name, 0) not in var_types):
                 if (a.name, 0) in families:
-                    self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
+                    self._ref(_new_ref(RefRecord, ("target", a.name, 0, a.name_span, a.name)))
                 if parts is not None:
                     parts.append(a.name)
                 continue
@@ -1133,7 +1141,7 @@ class Checker(NodeVisitor):
         if isinstance(a, ast.Call) and not a.args:
             if a.name in t.params:
                 self.used_params.add(a.name)
-                self._ref(RefRecord("param", a.name, 0, a.name_span))
+                self._ref(_new_ref(RefRecord, ("param", a.name, 0, a.name_span, None)))
                 return True
             if (a.name, 0) in t.var_types:
                 self.error(
@@ -1144,7 +1152,7 @@ class Checker(NodeVisitor):
                 )
                 return False
             if (a.name, 0) in t.target_families:
-                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(_new_ref(RefRecord, ("target", a.name, 0, a.name_span, a.name)))
             return True
         if isinstance(a, ast.Call):
             if terms and a.name not in self._target_names:
@@ -1177,7 +1185,7 @@ class Checker(NodeVisitor):
         if key in t.target_families:
             ok = all(self._arg(x, scope) for x in a.args)
             g = self._ground_key(a) if ok else None
-            self._ref(RefRecord("target", a.name, arity, a.name_span, g))
+            self._ref(_new_ref(RefRecord, ("target", a.name, arity, a.name_span, g)))
             return ok
         others = sorted(self._arities("target", a.name))
         if others:
@@ -1211,7 +1219,7 @@ class Checker(NodeVisitor):
                 )
                 return
             if not a.args:
-                self._ref(RefRecord("target", a.name, 0, a.name_span, a.name))
+                self._ref(_new_ref(RefRecord, ("target", a.name, 0, a.name_span, a.name)))
                 return
             self._target_term(a, scope)
             return
@@ -1331,7 +1339,7 @@ class Checker(NodeVisitor):
             if a.name not in self.t.params:
                 return a.name
             self.used_params.add(a.name)
-            self._ref(RefRecord("param", a.name, 0, a.name_span))
+            self._ref(_new_ref(RefRecord, ("param", a.name, 0, a.name_span, None)))
             v = self.t.params[a.name]
             if math.isfinite(v) and v == int(v):
                 return int(v)
@@ -1382,7 +1390,7 @@ class Checker(NodeVisitor):
         if key in t.tasks:
             kind = "schema" if isinstance(t.tasks[key][0], ast.SchemaDecl) else "behavior"
             g = self._ground_key(call) if len(t.tasks[key]) > 1 else None
-            self._ref(RefRecord(kind, call.name, arity, call.name_span, g))
+            self._ref(_new_ref(RefRecord, (kind, call.name, arity, call.name_span, g)))
             if src is not None:
                 self._task_edges.setdefault(src, []).append((key, call.span))
             return
@@ -1472,7 +1480,7 @@ class Checker(NodeVisitor):
             )
         for r in d.resources:
             if r.name in t.resources:
-                self._ref(RefRecord("resource", r.name, 0, r.span))
+                self._ref(_new_ref(RefRecord, ("resource", r.name, 0, r.span, None)))
             else:
                 self.error(
                     "E204",
@@ -1500,7 +1508,7 @@ class Checker(NodeVisitor):
         prim = self.plugin(d.primitive, d.primitive_span)
         for r in d.resources:
             if r.name in t.resources:
-                self._ref(RefRecord("resource", r.name, 0, r.span))
+                self._ref(_new_ref(RefRecord, ("resource", r.name, 0, r.span, None)))
             else:
                 self.error("E204", f"undefined resource '{r.name}'; declare it with 'resource "
                            f"{r.name}'" + self._suggest_kind("resource", r.name), r.span)
@@ -1511,7 +1519,7 @@ class Checker(NodeVisitor):
         if prim is None:
             return
         sig = prim.signature
-        self._ref(RefRecord("plugin", sig.name, len(sig.args), d.primitive_span))
+        self._ref(_new_ref(RefRecord, ("plugin", sig.name, len(sig.args), d.primitive_span, None)))
         if len(d.args) != len(sig.args):
             self.error("E301", f"'{sig.name}' takes {_nargs(len(sig.args))} "
                        f"({sig.usage()}), got {len(d.args)}",
@@ -1568,7 +1576,8 @@ class Checker(NodeVisitor):
                 )
             return
         g = self._args(ef.target, scope)
-        self._ref(RefRecord("variable", ef.target.name, ef.target.arity, ef.target.name_span, g))
+        self._ref(_new_ref(
+            RefRecord, ("variable", ef.target.name, ef.target.arity, ef.target.name_span, g)))
         want = t.var_types[key]
         if not _is_constant(ef.value):
             self.error(
