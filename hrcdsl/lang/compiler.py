@@ -460,7 +460,10 @@ class CompiledLibrary:
             completion = _GCond(Ref(key, "bool"), None, {}, span, key, (key,))
         effects = self._effects(b, env)
         resources = tuple(r.name for r in b.resources)
-        return (Primitive(b.primitive), target, resources, completion, effects, ())
+        prim = _PRIMITIVES.get(b.primitive)
+        if prim is None:  # pragma: no cover - the checker accepted the spelling
+            prim = Primitive(b.primitive)
+        return (prim, target, resources, completion, effects, ())
 
     def _plugin_behavior(
         self, b: ast.BehaviorDecl, env: dict[str, GVal]
@@ -687,6 +690,10 @@ class CompiledLibrary:
         return key
 
 
+_PRIMITIVES: dict[str, Primitive] = {p.value: p for p in Primitive}
+"""Each primitive by its spelling (``Primitive(x)`` without the enum's lookup machinery)."""
+
+
 def _declared(d: ast.VarDecl) -> str:
     """``tapped(1..5)``: a variable declaration's head as written."""
     idx = ", ".join(
@@ -819,7 +826,14 @@ def expand(
     def deps(c: _GCond | None) -> None:
         if c is None:
             return
-        pending = list(expr_deps(c.expr) if c.deps is None else c.deps)
+        ks = c.deps
+        if ks is not None:
+            for k in ks:
+                if k not in derived_done:
+                    break
+            else:  # every key noted already (the common case): nothing to walk
+                return
+        pending = list(expr_deps(c.expr) if ks is None else ks)
         while pending:
             k = pending.pop()
             if k in derived_done:  # read, its target and its definition noted already
@@ -837,8 +851,11 @@ def expand(
             if dc is not None:
                 pending.extend(expr_deps(dc.expr) if dc.deps is None else dc.deps)
 
+    popleft, enqueue = queue.popleft, queue.append
+    add_task, add_clause, add_queued = usage.tasks.add, usage.clauses.add, queued.add
+    ground_instance = lib.ground_instance
     while queue:
-        term, span = queue.popleft()
+        term, span = popleft()
         usage.instances += 1
         if usage.instances > MAX_INSTANCES:
             note(
@@ -851,7 +868,7 @@ def expand(
             )
             break
         try:
-            inst = lib.ground_instance(term)
+            inst = ground_instance(term)
         except KeyError:
             clauses = lib.tables.tasks.get((term.name, len(term.args)), [])
             heads = ", ".join(print_expr(c.head) for c in clauses)
@@ -882,8 +899,8 @@ def expand(
                 )
             note(d)
             continue
-        usage.tasks.add((term.name, len(term.args)))
-        usage.clauses.add(inst.clause)
+        add_task((term.name, len(term.args)))
+        add_clause(inst.clause)
         deps(inst.post)
         if inst.behavior is not None:
             _prim, target, resources, completion, effects, _args = inst.behavior
@@ -897,9 +914,9 @@ def expand(
         for sub, releaser, _w, sub_span in inst.subtasks:
             deps(releaser)
             n = len(queued)
-            queued.add(sub)
+            add_queued(sub)
             if len(queued) != n:  # new (one hash, not two)
-                queue.append((sub, sub_span))
+                enqueue((sub, sub_span))
     return usage, diags
 
 
