@@ -734,7 +734,14 @@ class Checker(NodeVisitor):
         reads, params, derived = self._g_reads, self._g_params, self._g_derived
         reads.clear()
         np_, nd = len(params), len(derived)  # rarely any: appended to, not cleared
-        self.expect(e, scope, "bool", what)
+        fn = self._visits.get(type(e))  # self.expect(e, scope, "bool", what), inline
+        ty = fn(self, e, scope) if fn is not None else self.visit(e, scope)
+        if ty is not None and ty != "bool" and ty != "any":
+            self.error(
+                "E302",
+                f"{what} must be {_article('bool')}, but {_describe(e)} is {_article(ty)}",
+                e.span,
+            )
         g = self._g
         if g is not None:
             self.pre_ground[id(e)] = PreGround(
@@ -784,8 +791,17 @@ class Checker(NodeVisitor):
     def visit_BoolOp(self, e: ast.BoolOp, scope: frozenset[str]) -> Type | None:
         """The type of a ``BoolOp``."""
         ops: list[Expr] | None = []
-        for o in e.operands:
-            self.expect(o, scope, "bool", f"an operand of '{e.op}'")
+        visits = self._visits
+        for o in e.operands:  # self.expect(o, scope, "bool", ...), inline
+            fn = visits.get(type(o))
+            ty = fn(self, o, scope) if fn is not None else self.visit(o, scope)
+            if ty is not None and ty != "bool" and ty != "any":
+                self.error(
+                    "E302",
+                    f"an operand of '{e.op}' must be {_article('bool')}, but {_describe(o)} is "
+                    f"{_article(ty)}",
+                    o.span,
+                )
             g = self._g
             if g is None:
                 ops = None
@@ -941,7 +957,11 @@ class Checker(NodeVisitor):
             self._g_params.append(e.name)
             return "number"
         if what is Resolution.VARIABLE:
-            g = self._args(e, scope)
+            if arity:
+                g = self._args(e, scope)
+            else:  # what _args gives for no arguments, without the call
+                g = e.name
+                self._gk_simple = True
             if not self._no_refs:  # self._ref, inline (the most frequent use)
                 self.refs.append(_new_ref(RefRecord, ("variable", e.name, arity, e.name_span, g)))
             vty = t.var_types[key]
@@ -952,7 +972,11 @@ class Checker(NodeVisitor):
                 self._g = None
             return vty
         if what is Resolution.DERIVED:
-            g = self._args(e, scope)
+            if arity:
+                g = self._args(e, scope)
+            else:
+                g = e.name
+                self._gk_simple = True
             self._ref(_new_ref(RefRecord, ("derived", e.name, arity, e.name_span, g)))
             dty = t.define_types.get(key, "any")
             if g is not None and self._gk_simple and dty in ("bool", "number", "atom"):
