@@ -158,9 +158,10 @@ class Term:
     """A ground term such as ``hole(1)`` or ``tappingTask(3)``.
 
     Its hash, ``hash((name, args))`` as a frozen dataclass's, is computed once, when it
-    is made (the expansion and the executive key dictionaries by terms: each lookup
-    would hash the argument tuple again); it is not pickled (a string's hash differs
-    between processes), :meth:`__reduce__` makes the term again.
+    is first asked for (the expansion and the executive key dictionaries by terms: each
+    lookup would hash the argument tuple again; computing it when the term is made cost
+    more than it saved); it is not pickled (a string's hash differs between processes),
+    :meth:`__reduce__` makes the term again.
     """
 
     name: str
@@ -170,10 +171,14 @@ class Term:
     def __init__(self, name: str, args: tuple[int | str | Term, ...] = ()) -> None:
         _term_name(self, name)  # the slots' own setters, as fast_frozen_init stores them
         _term_args(self, args)
-        _term_hash(self, hash((name, args)))
+        _term_hash(self, 0)  # not computed yet
 
     def __hash__(self) -> int:
-        return self._hash
+        h = self._hash
+        if not h:  # (a hash of 0 is computed each time: harmless)
+            h = hash((self.name, self.args))
+            _term_hash(self, h)
+        return h
 
     def __reduce__(self) -> tuple[type[Term], tuple[str, tuple[int | str | Term, ...]]]:
         return (Term, (self.name, self.args))
