@@ -9,12 +9,29 @@ positions in exactly one place (:mod:`hrcdsl.lsp`).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, NamedTuple, TypeVar, cast
 
 _C = TypeVar("_C", bound=type)
 _T = TypeVar("_T")
+
+
+def _make_init(
+    fields: Sequence[dataclasses.Field[Any]], ns: dict[str, Any], body: list[str]
+) -> Callable[..., None]:
+    """An ``__init__(self, <fields with their defaults>)`` running ``body`` in namespace ``ns``."""
+    params = []
+    for i, f in enumerate(fields):
+        if f.default is dataclasses.MISSING:
+            params.append(f.name)
+        else:
+            ns[f"_d{i}"] = f.default
+            params.append(f"{f.name}=_d{i}")
+    src = f"def __init__(self, {', '.join(params)}):\n" + ("\n".join(body) or "    pass")
+    exec(src, ns)  # source built from the field names only
+    return cast("Callable[..., None]", ns["__init__"])
 
 
 def fast_frozen_init(cls: _C) -> _C:
@@ -36,18 +53,9 @@ def fast_frozen_init(cls: _C) -> _C:
     ):
         return cls
     ns: dict[str, Any] = {}
-    params, body = [], []
     for i, f in enumerate(fields):
         ns[f"_s{i}"] = cls.__dict__[f.name].__set__
-        if f.default is dataclasses.MISSING:
-            params.append(f.name)
-        else:
-            ns[f"_d{i}"] = f.default
-            params.append(f"{f.name}=_d{i}")
-        body.append(f"    _s{i}(self, {f.name})")
-    src = f"def __init__(self, {', '.join(params)}):\n" + ("\n".join(body) or "    pass")
-    exec(src, ns)  # source built above from the field names only
-    init = ns["__init__"]
+    init = _make_init(fields, ns, [f"    _s{i}(self, {f.name})" for i, f in enumerate(fields)])
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__doc__ = cls.__dict__["__init__"].__doc__
     setattr(cls, "__init__", init)  # noqa: B010 - mypy refuses a direct method assignment
@@ -77,19 +85,9 @@ def fast_maker(cls: type[_T]) -> type[_T]:
         or any(not f.init or f.default_factory is not dataclasses.MISSING for f in fields)
     ):
         return cls
-    ns: dict[str, Any] = {"_cls": cls}
-    params, body = [], []
-    for i, f in enumerate(fields):
-        if f.default is dataclasses.MISSING:
-            params.append(f.name)
-        else:
-            ns[f"_d{i}"] = f.default
-            params.append(f"{f.name}=_d{i}")
-        body.append(f"    self.{f.name} = {f.name}")
-    body.append("    self.__class__ = _cls")
-    src = f"def __init__(self, {', '.join(params)}):\n" + "\n".join(body)
-    exec(src, ns)  # source built above from the field names only
-    twin = type(cls.__name__, (), {"__slots__": tuple(slots), "__init__": ns["__init__"],
+    body = [f"    self.{f.name} = {f.name}" for f in fields] + ["    self.__class__ = _cls"]
+    init = _make_init(fields, {"_cls": cls}, body)
+    twin = type(cls.__name__, (), {"__slots__": tuple(slots), "__init__": init,
                                    "__module__": cls.__module__,
                                    "__qualname__": cls.__qualname__})
     return cast("type[_T]", twin)
