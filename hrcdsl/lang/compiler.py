@@ -31,7 +31,6 @@ non-terminating expansion.
 from __future__ import annotations
 
 import functools
-import gc
 import math
 import re
 from collections import deque
@@ -42,6 +41,7 @@ from typing import Any
 from hrcdsl.diagnostics import Diagnostic, Severity, Span, fast_frozen_init
 from hrcdsl.errors import ProgramError
 from hrcdsl.lang import ast
+from hrcdsl.lang.parser import gc_paused
 from hrcdsl.lang.printer import Template, format_value, print_expr, render, template
 from hrcdsl.lang.report import abbreviate_numbers
 from hrcdsl.lang.tables import (
@@ -255,19 +255,9 @@ class CompiledLibrary:
             return inst
         # the instance is a few dozen long-lived objects and no cycles: pausing the
         # cyclic GC keeps a tree's allocation (one call per task) from triggering full
-        # passes over the whole program (freeze/unfreeze: they join the oldest generation
-        # without counting towards the next full pass; see hrcdsl.lang.parser.gc_paused)
-        paused = gc.isenabled()
-        if paused:
-            gc.disable()
-        try:
+        # passes over the whole program
+        with gc_paused():
             return self._instantiate(term)
-        finally:
-            if paused:
-                if gc.get_freeze_count() == 0:
-                    gc.freeze()
-                    gc.unfreeze()
-                gc.enable()
 
     def _instantiate(self, term: Term) -> TaskInstance:
         g = self.ground_instance(term)
